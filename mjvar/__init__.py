@@ -1,0 +1,2 @@
+"""mjvar: morphological variation in evolutionary robotics, on MuJoCo."""
+__version__ = "0.1.0"
