@@ -1,0 +1,78 @@
+<!-- mjvar HalfCheetah: the Roboschool/PyBullet planar cheetah, written for mjvar.
+     Segment sizes, joint ranges, stiffness and damping follow PyBullet's half_cheetah;
+     gear = power 0.90 x coefficient (bthigh 120, bshin 90, bfoot 60, fthigh 140, fshin 60,
+     ffoot 30). One control step = 4 substeps. -->
+<mujoco model="halfcheetah">
+  <compiler angle="radian" inertiafromgeom="true"/>
+  <option timestep="0.004125" integrator="implicitfast"/>
+  <default>
+    <joint armature="0.1" damping="0.01" limited="true" solimplimit="0 0.8 0.03" solreflimit="0.02 1" stiffness="8"/>
+    <geom contype="1" conaffinity="0" condim="3" friction="0.4 0.1 0.1" density="1000" solimp="0.9 0.95 0.001" solref="0.02 1" rgba="0.8 0.6 0.4 1"/>
+    <motor ctrllimited="true" ctrlrange="-1 1"/>
+  </default>
+  <visual><headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/><global offwidth="1280" offheight="720"/></visual>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.2 0.3 0.4" rgb2="0.1 0.15 0.2" width="512" height="512"/>
+    <material name="grid" texture="grid" texrepeat="40 40" reflectance="0.1"/>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.4 0.6 0.8" rgb2="0 0 0" width="256" height="256"/>
+  </asset>
+  <worldbody>
+    <light name="sun" pos="0 0 5" dir="0 0 -1" directional="true"/>
+    <geom name="floor" type="plane" conaffinity="1" size="2000 20 0.1" material="grid" friction="0.8 0.1 0.1"/>
+    <body name="torso" pos="0 0 0.7">
+      <camera name="track" mode="trackcom" pos="0 -3 0.3" xyaxes="1 0 0 0 0 1"/>
+      <joint name="rootx" type="slide" axis="1 0 0" limited="false" armature="0" damping="0" stiffness="0"/>
+      <joint name="rootz" type="slide" axis="0 0 1" limited="false" armature="0" damping="0" stiffness="0"/>
+      <joint name="rooty" type="hinge" axis="0 1 0" limited="false" armature="0" damping="0" stiffness="0"/>
+      <geom name="torso" type="capsule" fromto="-0.5 0 0 0.5 0 0" size="0.046"/>
+      <geom name="head" type="capsule" pos="0.6 0 0.1" axisangle="0 1 0 0.87" size="0.046 0.15"/>
+      <body name="bthigh" pos="-0.5 0 0">
+        <joint name="bthigh" axis="0 1 0" range="-0.52 1.05" stiffness="240" damping="6"/>
+        <geom name="bthigh" type="capsule" pos="0.1 0 -0.13" axisangle="0 1 0 -3.8" size="0.046 0.145"/>
+        <body name="bshin" pos="0.16 0 -0.25">
+          <joint name="bshin" axis="0 1 0" range="-0.785 0.785" stiffness="180" damping="4.5"/>
+          <geom name="bshin" type="capsule" pos="-0.14 0 -0.07" axisangle="0 1 0 -2.03" size="0.046 0.15" rgba="0.9 0.6 0.6 1"/>
+          <body name="bfoot" pos="-0.28 0 -0.14">
+            <joint name="bfoot" axis="0 1 0" range="-0.4 0.785" stiffness="120" damping="3"/>
+            <geom name="bfoot" type="capsule" pos="0.03 0 -0.097" axisangle="0 1 0 -0.27" size="0.046 0.094" rgba="0.9 0.6 0.6 1"/>
+          </body>
+        </body>
+      </body>
+      <body name="fthigh" pos="0.5 0 0">
+        <joint name="fthigh" axis="0 1 0" range="-1 0.7" stiffness="180" damping="4.5"/>
+        <geom name="fthigh" type="capsule" pos="-0.07 0 -0.12" axisangle="0 1 0 0.52" size="0.046 0.133"/>
+        <body name="fshin" pos="-0.14 0 -0.24">
+          <joint name="fshin" axis="0 1 0" range="-1.2 0.87" stiffness="120" damping="3"/>
+          <geom name="fshin" type="capsule" pos="0.065 0 -0.09" axisangle="0 1 0 -0.6" size="0.046 0.106" rgba="0.9 0.6 0.6 1"/>
+          <body name="ffoot" pos="0.13 0 -0.18">
+            <joint name="ffoot" axis="0 1 0" range="-0.5 0.5" stiffness="60" damping="1.5"/>
+            <geom name="ffoot" type="capsule" pos="0.045 0 -0.07" axisangle="0 1 0 -0.6" size="0.046 0.07" rgba="0.9 0.6 0.6 1"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor name="bthigh" joint="bthigh" gear="108"/>
+    <motor name="bshin" joint="bshin" gear="81"/>
+    <motor name="bfoot" joint="bfoot" gear="54"/>
+    <motor name="fthigh" joint="fthigh" gear="126"/>
+    <motor name="fshin" joint="fshin" gear="54"/>
+    <motor name="ffoot" joint="ffoot" gear="27"/>
+  </actuator>
+  <sensor>
+    <framepos name="torso_pos" objtype="xbody" objname="torso"/>
+    <framequat name="torso_quat" objtype="xbody" objname="torso"/>
+    <framelinvel name="torso_linvel" objtype="xbody" objname="torso"/>
+    <contact name="contact_ffoot" body1="ffoot" geom2="floor" data="found" num="1" reduce="mindist"/>
+    <contact name="contact_fshin" body1="fshin" geom2="floor" data="found" num="1" reduce="mindist"/>
+    <contact name="contact_fthigh" body1="fthigh" geom2="floor" data="found" num="1" reduce="mindist"/>
+    <contact name="contact_bfoot" body1="bfoot" geom2="floor" data="found" num="1" reduce="mindist"/>
+    <contact name="contact_bshin" body1="bshin" geom2="floor" data="found" num="1" reduce="mindist"/>
+    <contact name="contact_bthigh" body1="bthigh" geom2="floor" data="found" num="1" reduce="mindist"/>
+  </sensor>
+  <keyframe>
+    <!-- home posture: actuated joints at 0 clipped into their range, lowest geom 0.5 mm above the floor -->
+    <key name="home" qpos="0 -0.0759055 0 0 0 0 0 0 0"/>
+  </keyframe>
+</mujoco>

@@ -1,0 +1,48 @@
+"""The five locomotion robots as ordinary dm_control environments.
+
+    from mjvar.tasks import load
+    env = load("hopper", reward="ea", init_noise=0.1, action_noise=0.01)
+    ts = env.reset()            # ts.observation["observations"]: the 15-value observation
+    ts = env.step(action)       # env.task.reward_terms: the weighted reward terms
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+from mjvar.tasks import ant, halfcheetah, hopper, humanoid, walker2d
+from mjvar.tasks.base import LocomotionTask, RobotPhysics, make_environment, make_physics
+from mjvar.tasks.robots import RobotLayout, RobotSpec, observation_names
+from mjvar.variations import NoiseConfig
+
+SPECS = {m.SPEC.name: m.SPEC for m in (hopper, walker2d, halfcheetah, ant, humanoid)}
+ROBOTS = tuple(SPECS)
+
+
+def get_spec(name: str) -> RobotSpec:
+    if name not in SPECS:
+        raise ValueError(f"unknown robot {name!r}; allowed: {', '.join(ROBOTS)}")
+    return SPECS[name]
+
+
+def load(name: str, reward: str = "ea", init_noise: float = 0.1, init_dist: str = "uniform",
+         action_noise: float = 0.01, schedule: str = "fixed", action_max: Optional[float] = None,
+         seed=None, flat_observation: bool = True):
+    """A dm_control `Environment` of robot `name` with 1000-step episodes.
+
+    reward: "ea" (Pagliuca et al. 2020, the paper's evolution reward) or "rl" (PyBullet's).
+    init_noise / init_dist: initial-posture noise on the actuated joints (uniform or gaussian).
+    action_noise / schedule / action_max: per-step Gaussian action noise and its schedule
+    (fixed, inc_episode, inc_generation; the incremental ones need action_max; for
+    inc_generation set `env.task.progress`).
+    seed: seeds the task's generator, from which every episode draws its episode seed.
+    """
+    spec = get_spec(name)
+    noise = NoiseConfig(init=init_noise, init_dist=init_dist, action=action_noise,
+                        schedule=schedule, action_max=action_max)
+    from mjvar.rewards import check_reward_set
+    check_reward_set(reward)
+    return make_environment(spec, reward, noise, seed=seed, flat_observation=flat_observation)
+
+
+__all__ = ["load", "get_spec", "SPECS", "ROBOTS", "LocomotionTask", "RobotPhysics", "RobotSpec",
+           "RobotLayout", "NoiseConfig", "make_physics", "observation_names"]

@@ -1,0 +1,142 @@
+"""The shared dm_control Task and Physics of the five locomotion robots."""
+from __future__ import annotations
+
+import collections
+from typing import Optional
+
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_env import specs
+
+from mjvar import rewards as R
+from mjvar.tasks import robots
+from mjvar.variations import (EPISODE_STEPS, NoiseConfig, action_noise, draw_episode_noise,
+                              init_noise)
+
+
+class RobotPhysics(dm_mujoco.Physics):
+    """dm_control Physics with the robot's quantities by name (batch of one)."""
+
+    layout: robots.RobotLayout
+
+    def quantities(self) -> robots.Quantities:
+        d = self.data
+        return robots.measure(self.layout, d.qpos[None], d.qvel[None], d.sensordata[None], d.xpos[None])
+
+    def torso_height(self) -> float:
+        return float(self.data.sensordata[self.layout.s_pos.start + 2])
+
+    def joint_positions(self) -> np.ndarray:
+        """Actuated joints' positions normalised to [-1, 1] between their limits."""
+        return self.quantities().joint_pos[0]
+
+    def contacts(self) -> np.ndarray:
+        return self.quantities().contacts[0]
+
+
+def make_physics(spec: robots.RobotSpec) -> RobotPhysics:
+    physics = RobotPhysics.from_xml_path(str(spec.xml_path))
+    physics.layout = robots.RobotLayout(spec, physics.model.ptr)
+    return physics
+
+
+class LocomotionTask(base.Task):
+    """Walk towards (1000, 0) under morphological variations, with R-EA or R-RL.
+
+    Every episode draws one integer episode seed from the task's generator (or takes
+    `next_episode_seed` when set); all its variations come from that seed, exactly as in
+    the population evaluator. `progress` (steps done / budget) drives `inc_generation`.
+    After each step, `reward_terms` holds the weighted terms whose sum is the reward.
+    """
+
+    def __init__(self, spec: robots.RobotSpec, reward: str, noise: NoiseConfig, random=None,
+                 flat_observation: bool = True):
+        super().__init__(random=random)
+        self.spec = spec
+        self.reward = R.check_reward_set(reward)
+        self.noise = noise
+        self.flat_observation = flat_observation
+        self.progress = 0.0
+        self.next_episode_seed: Optional[int] = None
+        self.episode_seed: Optional[int] = None
+        self.reward_terms: dict = {}
+        self.step_count = 0
+
+    # -- episode -------------------------------------------------------------------------
+    def initialize_episode(self, physics: RobotPhysics):
+        lay = physics.layout
+        if self.next_episode_seed is not None:
+            self.episode_seed, self.next_episode_seed = int(self.next_episode_seed), None
+        else:
+            self.episode_seed = int(self.random.randint(0, 2**31 - 1))
+        self._noise = draw_episode_noise([self.episode_seed], self.spec.act_size, self.noise.init_dist)
+        qpos = lay.home_qpos.copy()
+        qpos[lay.joint_qpos] += init_noise(self.noise, self._noise.init_unit[0])
+        physics.data.qpos[:] = qpos
+        physics.data.qvel[:] = 0.0
+        physics.forward()  # reset_context forwards again afterwards; mj_forward is idempotent
+        self.step_count = 0
+        self._q = physics.quantities()
+        self._z0 = self._q.torso_z.copy()
+        self._dist = robots.target_distance(self._q)
+        self._terminated = False
+        self._reward = 0.0
+        self.reward_terms = {}
+
+    def action_spec(self, physics):
+        n = self.spec.act_size
+        return specs.BoundedArray((n,), np.float64, -np.ones(n), np.ones(n), name="action")
+
+    def before_step(self, action, physics: RobotPhysics):
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (self.spec.act_size,):
+            raise ValueError(f"{self.spec.name}: action has shape {action.shape}, "
+                             f"expected ({self.spec.act_size},)")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"{self.spec.name}: action contains NaN or inf: {action}")
+        t = min(self.step_count, EPISODE_STEPS - 1)
+        self._action = action[None] + action_noise(self.noise, self._noise.action_unit[:, t], t, self.progress)
+        physics.set_control(np.clip(self._action[0], -1.0, 1.0))
+
+    def after_step(self, physics: RobotPhysics):
+        q = physics.quantities()
+        dist = robots.target_distance(q)
+        up = robots.upright(self.spec, physics.layout, q)
+        terms = R.reward_terms(
+            self.reward, self.spec.rewards, progress=R.progress(self._dist, dist, robots.CONTROL_DT),
+            upright=up, action=self._action, joint_speed=q.joint_speed, joint_pos_norm=q.joint_pos,
+            angle_to_target=robots.angle_to_target(q))
+        self._reward = float(R.total(terms)[0])
+        self.reward_terms = {k: float(v[0]) for k, v in terms.items()}
+        self._terminated = bool(R.terminated(self.reward, self.spec.rewards, up)[0])
+        self._q, self._dist = q, dist
+        self.step_count += 1
+
+    # -- outputs -------------------------------------------------------------------------
+    def get_observation(self, physics):
+        groups = robots.observe_groups(self._q, self._z0, robots.angle_to_target(self._q))
+        if self.flat_observation:
+            flat = np.concatenate([groups[k] for k in robots.OBS_GROUPS], axis=1)
+            return collections.OrderedDict(observations=np.clip(flat, -robots.OBS_CLIP, robots.OBS_CLIP)[0])
+        return collections.OrderedDict(
+            (k, np.clip(groups[k][0], -robots.OBS_CLIP, robots.OBS_CLIP)) for k in robots.OBS_GROUPS)
+
+    def get_reward(self, physics):
+        return self._reward
+
+    def get_termination(self, physics):
+        if self._terminated:
+            return 0.0
+        return None
+
+
+def make_environment(spec: robots.RobotSpec, reward: str, noise: NoiseConfig, seed=None,
+                     flat_observation: bool = True) -> control.Environment:
+    physics = make_physics(spec)
+    task = LocomotionTask(spec, reward, noise, random=seed, flat_observation=flat_observation)
+    control_dt = robots.N_SUBSTEPS * physics.timestep()
+    # half a step short of 1000, so float rounding cannot add a 1001st step
+    return control.Environment(physics, task, time_limit=(EPISODE_STEPS - 0.5) * control_dt,
+                               n_sub_steps=robots.N_SUBSTEPS)

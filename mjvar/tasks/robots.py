@@ -1,0 +1,177 @@
+"""Robot specifications and their named physical quantities, computed in batch.
+
+A `RobotSpec` says what is special about a robot (its model file, tracked parts, upright
+test, reward constants, paper population and budget). A `RobotLayout` resolves those
+names to indices in a compiled MjModel once. `measure` turns raw batched MuJoCo arrays
+(qpos, qvel, sensordata, xpos; shape [B, ...]) into named quantities, and `observe`,
+`upright` and `target_distance` compose them. The dm_control task calls these with B=1
+on its `Physics`; the population evaluator with B = the live episodes of a population.
+"""
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+from typing import Tuple
+
+import mujoco
+import numpy as np
+
+from mjvar.rewards import RewardParams
+
+ASSETS = pathlib.Path(__file__).resolve().parents[2] / "assets"
+CONTROL_DT = 0.0165       # one control step, seconds of simulated time (the original's)
+N_SUBSTEPS = 4            # physics substeps per control step (timestep 0.004125 s)
+TARGET = (1000.0, 0.0)    # the walking target on the floor
+OBS_CLIP = 5.0
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotSpec:
+    name: str
+    xml: str
+    obs_size: int
+    act_size: int
+    contact_parts: Tuple[str, ...]   # bodies whose floor contact is observed
+    upright_z: float | None          # torso z must exceed this (None: no height test)
+    pitch_limit: float | None        # |pitch| must stay below this (None: no test)
+    bad_contacts: Tuple[str, ...]    # parts that must not touch the floor (HalfCheetah)
+    rewards: RewardParams
+    hidden: int = 50                 # paper's controller hidden units
+    pop_size: int = 40               # paper's population size
+    max_steps: int = 50_000_000      # paper's budget of environment steps
+
+    @property
+    def xml_path(self) -> pathlib.Path:
+        return ASSETS / self.xml
+
+
+class RobotLayout:
+    """Indices of a robot's named parts in a compiled model."""
+
+    def __init__(self, spec: RobotSpec, model: mujoco.MjModel):
+        self.spec = spec
+        if model.nu != spec.act_size:
+            raise ValueError(f"{spec.xml}: {model.nu} actuators, expected {spec.act_size}")
+        joints = model.actuator_trnid[:, 0]
+        self.joint_qpos = model.jnt_qposadr[joints].copy()
+        self.joint_qvel = model.jnt_dofadr[joints].copy()
+        lo, hi = model.jnt_range[joints].T
+        self.joint_mid = 0.5 * (lo + hi)
+        self.joint_half_range = 0.5 * (hi - lo)
+        self.joint_lo, self.joint_hi = lo.copy(), hi.copy()
+
+        def sensor(name):
+            sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+            if sid < 0:
+                raise ValueError(f"{spec.xml} has no sensor {name!r}")
+            adr, dim = model.sensor_adr[sid], model.sensor_dim[sid]
+            return slice(int(adr), int(adr + dim))
+
+        self.s_pos = sensor("torso_pos")
+        self.s_quat = sensor("torso_quat")
+        self.s_linvel = sensor("torso_linvel")
+        self.s_contacts = np.array([sensor(f"contact_{p}").start for p in spec.contact_parts])
+        self.bad_contact_idx = np.array([spec.contact_parts.index(p) for p in spec.bad_contacts], dtype=int)
+        # "the robot's floor position": the mean of its body parts' positions (world excluded)
+        self.part_ids = np.arange(1, model.nbody)
+        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+        if key < 0:
+            raise ValueError(f"{spec.xml} has no 'home' keyframe")
+        self.home_qpos = model.key_qpos[key].copy()
+        obs = 8 + 2 * spec.act_size + len(spec.contact_parts)
+        if obs != spec.obs_size:
+            raise ValueError(f"{spec.name}: observation has {obs} values, spec says {spec.obs_size}")
+
+
+@dataclasses.dataclass
+class Quantities:
+    """Named physical quantities of a batch of robots, each [B, ...]."""
+
+    torso_z: np.ndarray
+    roll: np.ndarray
+    pitch: np.ndarray
+    yaw: np.ndarray
+    torso_velocity: np.ndarray   # [B, 3], world frame
+    body_xy: np.ndarray          # [B, 2], mean of the body parts' positions
+    joint_pos: np.ndarray        # [B, n] normalised to [-1, 1] between the limits
+    joint_speed: np.ndarray      # [B, n] 0.1 x joint velocity
+    contacts: np.ndarray         # [B, k] 0/1 floor contact of each tracked part
+
+
+def measure(layout: RobotLayout, qpos, qvel, sensordata, xpos) -> Quantities:
+    quat = sensordata[:, layout.s_quat]
+    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+    # roll/pitch/yaw as PyBullet's getEulerFromQuaternion (pitch through asin)
+    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    parts = xpos[:, layout.part_ids, :2]
+    body_xy = parts.sum(axis=1) / parts.shape[1]
+    return Quantities(
+        torso_z=sensordata[:, layout.s_pos.start + 2].copy(),
+        roll=roll, pitch=pitch, yaw=yaw,
+        torso_velocity=sensordata[:, layout.s_linvel].copy(),
+        body_xy=body_xy,
+        joint_pos=(qpos[:, layout.joint_qpos] - layout.joint_mid) / layout.joint_half_range,
+        joint_speed=0.1 * qvel[:, layout.joint_qvel],
+        contacts=(sensordata[:, layout.s_contacts] > 0).astype(np.float64),
+    )
+
+
+def angle_to_target(q: Quantities) -> np.ndarray:
+    """Target bearing minus torso yaw, wrapped to [-pi, pi)."""
+    theta = np.arctan2(TARGET[1] - q.body_xy[:, 1], TARGET[0] - q.body_xy[:, 0])
+    return np.mod(theta - q.yaw + np.pi, 2.0 * np.pi) - np.pi
+
+
+def target_distance(q: Quantities) -> np.ndarray:
+    return np.hypot(TARGET[0] - q.body_xy[:, 0], TARGET[1] - q.body_xy[:, 1])
+
+
+def upright(spec: RobotSpec, layout: RobotLayout, q: Quantities) -> np.ndarray:
+    ok = np.ones(q.torso_z.shape, dtype=bool)
+    if spec.upright_z is not None:
+        ok &= q.torso_z > spec.upright_z
+    if spec.pitch_limit is not None:
+        ok &= np.abs(q.pitch) < spec.pitch_limit
+    if len(layout.bad_contact_idx):
+        ok &= ~(q.contacts[:, layout.bad_contact_idx] > 0).any(axis=1)
+    return ok
+
+
+OBS_GROUPS = ("height", "heading", "velocity", "roll_pitch", "joints", "contacts")
+
+
+def observe_groups(q: Quantities, z0: np.ndarray, angle: np.ndarray):
+    """The observation's named components, in DESIGN's order (each [B, ...], unclipped)."""
+    c, s = np.cos(q.yaw), np.sin(q.yaw)
+    v = q.torso_velocity
+    # torso velocity rotated into the yaw frame, scaled by 0.3 as the original
+    vel = 0.3 * np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1], v[:, 2]], axis=1)
+    joints = np.stack([q.joint_pos, q.joint_speed], axis=2).reshape(len(z0), -1)
+    return {
+        "height": (q.torso_z - z0)[:, None],
+        "heading": np.stack([np.sin(angle), np.cos(angle)], axis=1),
+        "velocity": vel,
+        "roll_pitch": np.stack([q.roll, q.pitch], axis=1),
+        "joints": joints,          # per joint: normalised position, 0.1 x velocity
+        "contacts": q.contacts,
+    }
+
+
+def observe(q: Quantities, z0: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """The flat observation [B, obs_size], clipped to [-5, 5]."""
+    groups = observe_groups(q, z0, angle)
+    return np.clip(np.concatenate([groups[k] for k in OBS_GROUPS], axis=1), -OBS_CLIP, OBS_CLIP)
+
+
+def observation_names(spec: RobotSpec, layout: RobotLayout | None = None, model=None) -> list[str]:
+    """A name for every entry of the flat observation."""
+    names = ["z_minus_z0", "sin_angle_to_target", "cos_angle_to_target", "vx", "vy", "vz", "roll", "pitch"]
+    if model is None:
+        model = mujoco.MjModel.from_xml_path(str(spec.xml_path))
+    for a in range(model.nu):
+        j = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, model.actuator_trnid[a, 0])
+        names += [f"{j}_pos", f"{j}_speed"]
+    names += [f"contact_{p}" for p in spec.contact_parts]
+    return names

@@ -1,0 +1,107 @@
+"""Morphological variations: initial-posture noise and per-step action noise.
+
+Everything random about an episode is drawn up front from one integer *episode seed*,
+so the dm_control task and the batched evaluator see identical variations for the same
+seed (and the two members of a mirrored ES pair can share them exactly).
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Optional
+
+import numpy as np
+
+INIT_DISTS = ("uniform", "gaussian")
+SCHEDULES = ("fixed", "inc_episode", "inc_generation")
+EPISODE_STEPS = 1000  # the paper's episode length, in control steps
+
+
+@dataclasses.dataclass(frozen=True)
+class NoiseConfig:
+    """The variations of one condition (the `noise` config group).
+
+    init: initial-posture noise on every actuated joint, radians (paper: 0.1, 0.03).
+    init_dist: `uniform` draws U(-init, init) (the authors' code); `gaussian` draws
+        N(0, init^2) (the paper's wording).
+    action: standard deviation of the Gaussian noise added to every action component
+        every control step; with the incremental schedules, the level they start from.
+    schedule: `fixed`, `inc_episode` (rises linearly within the episode from `action` at
+        step 0 to `action_max` at step 1000) or `inc_generation` (max(action,
+        action_max * training progress), constant within a generation).
+    action_max: the final level of the incremental schedules.
+    """
+
+    init: float = 0.1
+    init_dist: str = "uniform"
+    action: float = 0.01
+    schedule: str = "fixed"
+    action_max: Optional[float] = None
+
+    def __post_init__(self):
+        validate_noise(self)
+
+
+def validate_noise(cfg: NoiseConfig) -> None:
+    for key in ("init", "action"):
+        value = getattr(cfg, key)
+        if not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
+            raise ValueError(f"noise.{key}={value!r} is not allowed: it must be a finite number >= 0")
+    if cfg.init_dist not in INIT_DISTS:
+        raise ValueError(f"noise.init_dist={cfg.init_dist!r} is unknown; allowed: {', '.join(INIT_DISTS)}")
+    if cfg.schedule not in SCHEDULES:
+        raise ValueError(f"noise.schedule={cfg.schedule!r} is unknown; allowed: {', '.join(SCHEDULES)}")
+    if cfg.schedule != "fixed":
+        if cfg.action_max is None:
+            raise ValueError(
+                f"noise.schedule={cfg.schedule!r} needs noise.action_max (the final action-noise level), "
+                "which is missing; give a number >= 0 (paper: 0.36 or 0.55)")
+    if cfg.action_max is not None:
+        v = cfg.action_max
+        if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+            raise ValueError(f"noise.action_max={v!r} is not allowed: it must be a finite number >= 0")
+
+
+@dataclasses.dataclass
+class EpisodeNoise:
+    """Unit-scale draws of a batch of episodes: scale them with the config."""
+
+    init_unit: np.ndarray    # [B, n_act], U(-1, 1) or N(0, 1)
+    action_unit: np.ndarray  # [B, T, n_act], N(0, 1)
+
+
+def draw_episode_noise(seeds, n_act: int, init_dist: str, steps: int = EPISODE_STEPS) -> EpisodeNoise:
+    """One generator per episode seed: the draws of an episode do not depend on the batch."""
+    seeds = np.atleast_1d(np.asarray(seeds, dtype=np.int64))
+    init = np.empty((len(seeds), n_act))
+    action = np.empty((len(seeds), steps, n_act))
+    for i, seed in enumerate(seeds):
+        rng = np.random.default_rng(int(seed))
+        init[i] = rng.uniform(-1.0, 1.0, n_act) if init_dist == "uniform" else rng.standard_normal(n_act)
+        action[i] = rng.standard_normal((steps, n_act))
+    return EpisodeNoise(init, action)
+
+
+def init_noise(cfg: NoiseConfig, unit: np.ndarray) -> np.ndarray:
+    """Joint-position offsets for the actuated joints (velocities start at zero)."""
+    return cfg.init * unit
+
+
+def action_sigma(cfg: NoiseConfig, step, progress: float = 0.0, steps: int = EPISODE_STEPS):
+    """Action-noise standard deviation at control step `step` (int or array).
+
+    `progress` = environment steps done / step budget, set by the trainer (used only by
+    `inc_generation`).
+    """
+    step = np.asarray(step, dtype=np.float64)
+    if cfg.schedule == "fixed":
+        return np.full_like(step, cfg.action)
+    if cfg.schedule == "inc_episode":
+        return cfg.action + (cfg.action_max - cfg.action) * step / steps
+    level = max(cfg.action, cfg.action_max * float(progress))
+    return np.full_like(step, level)
+
+
+def action_noise(cfg: NoiseConfig, unit_t: np.ndarray, step, progress: float = 0.0) -> np.ndarray:
+    """Noise added to the actions at control step `step`; unit_t is [B, n_act]."""
+    sigma = action_sigma(cfg, step, progress)
+    return np.asarray(sigma)[..., None] * unit_t if np.ndim(sigma) else sigma * unit_t
