@@ -1,0 +1,48 @@
+# mjvar.train: OpenAI-ES under morphological variations (Carvalho & Nolfi).
+# Every key is documented in README.md ("Configuration").
+defaults:
+  - task: hopper
+  - reward: ea
+  - _self_
+
+noise:
+  init: 0.1             # initial-posture noise on actuated joints (rad); paper: 0.1, 0.03
+  init_dist: uniform    # uniform U(-v, v) (authors' code) | gaussian N(0, v^2) (paper's text)
+  action: 0.01          # action-noise std per step; start level of incremental schedules
+  schedule: fixed       # fixed | inc_episode | inc_generation
+  action_max: null      # final level of the incremental schedules (paper: 0.36, 0.55)
+
+es:
+  pop_size: ${task.pop_size}   # even: pop_size/2 mirrored pairs
+  sigma: 0.02
+  lr: 0.01
+  weight_decay: 0.005
+  max_steps: ${task.max_steps} # budget of environment steps (multiplied by es.episodes)
+  episodes: 1                  # episodes per evaluation (paper: 1, 2, 3, 5, 10)
+  postevals: 3                 # post-evaluation episodes of each generation's best
+  seed: 0
+
+iv:
+  enabled: true         # re-evaluate the population under fresh variations every generation
+
+parallel:
+  workers: 0            # physics threads; 0 = all cores
+  backend: local        # local | ray
+  address: null         # ray: null starts a local Ray, "auto" joins a `ray start` cluster
+  ray_tasks: 0          # ray: population chunks per generation; 0 = one per Ray CPU
+
+log:
+  checkpoint_every: 10  # generations between checkpoints (also written at the end)
+  console: true         # one progress line per generation
+  tensorboard: true
+
+resume: null            # path of a run directory to continue
+
+hydra:
+  run:
+    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${task.name}_${reward.name}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${task.name}_${reward.name}
+  job:
+    chdir: false

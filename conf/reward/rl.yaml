@@ -1,0 +1,2 @@
+# R-RL: PyBullet's default locomotion reward
+name: rl

@@ -1,0 +1,5 @@
+# ant with the paper's population size, hidden units and step budget
+name: ant
+pop_size: 40
+hidden: 50
+max_steps: 50000000

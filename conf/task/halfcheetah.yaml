@@ -1,0 +1,5 @@
+# halfcheetah with the paper's population size, hidden units and step budget
+name: halfcheetah
+pop_size: 40
+hidden: 50
+max_steps: 50000000

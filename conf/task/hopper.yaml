@@ -1,0 +1,5 @@
+# hopper with the paper's population size, hidden units and step budget
+name: hopper
+pop_size: 40
+hidden: 50
+max_steps: 50000000

@@ -1,0 +1,5 @@
+# walker2d with the paper's population size, hidden units and step budget
+name: walker2d
+pop_size: 40
+hidden: 50
+max_steps: 50000000

@@ -1,0 +1,93 @@
+"""Typed training configuration: built from Hydra's DictConfig and validated before any
+compute starts, so the numerics only ever see plain typed values."""
+from __future__ import annotations
+
+import dataclasses
+import os
+from typing import Any, Mapping, Optional
+
+from mjvar.es import ESConfig
+from mjvar.rewards import check_reward_set
+from mjvar.variations import NoiseConfig
+
+BACKENDS = ("local", "ray")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    task: str
+    reward: str
+    hidden: int
+    noise: NoiseConfig
+    es: ESConfig
+    max_steps: int
+    episodes: int
+    postevals: int
+    seed: int
+    iv_enabled: bool = True
+    workers: int = 0
+    backend: str = "local"
+    address: Optional[str] = None
+    ray_tasks: int = 0
+    checkpoint_every: int = 10
+    console: bool = True
+    tensorboard: bool = True
+
+    @property
+    def step_budget(self) -> int:
+        """es.max_steps x es.episodes: k episodes per evaluation multiply the budget."""
+        return self.max_steps * self.episodes
+
+    @property
+    def n_workers(self) -> int:
+        return self.workers or (os.cpu_count() or 1)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "TrainConfig":
+        d = dict(d)
+        d["noise"] = NoiseConfig(**d["noise"])
+        d["es"] = ESConfig(**d["es"])
+        return cls(**d)
+
+
+def _int(key: str, value, lo: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+        raise ValueError(f"{key}={value!r} is not allowed: it must be an integer >= {lo}")
+    return value
+
+
+def from_hydra(cfg) -> TrainConfig:
+    """Validate a composed Hydra config (conf/config.yaml) into a TrainConfig."""
+    from omegaconf import OmegaConf
+    c = OmegaConf.to_container(cfg, resolve=True)
+    from mjvar.tasks import get_spec
+    task = c["task"]["name"]
+    try:
+        get_spec(task)
+    except ValueError as e:
+        raise ValueError(f"task={task!r}: {e}") from None
+    reward = c["reward"]["name"]
+    check_reward_set(reward)
+    noise = NoiseConfig(**c["noise"])
+    e = c["es"]
+    for key in ("sigma", "lr", "weight_decay"):
+        if isinstance(e[key], bool) or not isinstance(e[key], (int, float)):
+            raise ValueError(f"es.{key}={e[key]!r} is not allowed: it must be a number")
+    es = ESConfig(pop_size=_int("es.pop_size", e["pop_size"], 2), sigma=float(e["sigma"]),
+                  lr=float(e["lr"]), weight_decay=float(e["weight_decay"]))
+    es.validate()
+    p, lg = c["parallel"], c["log"]
+    if p["backend"] not in BACKENDS:
+        raise ValueError(f"parallel.backend={p['backend']!r} is unknown; allowed: {', '.join(BACKENDS)}")
+    return TrainConfig(
+        task=task, reward=reward, hidden=_int("task.hidden", c["task"]["hidden"], 1), noise=noise, es=es,
+        max_steps=_int("es.max_steps", e["max_steps"], 1), episodes=_int("es.episodes", e["episodes"], 1),
+        postevals=_int("es.postevals", e["postevals"], 1), seed=_int("es.seed", e["seed"], 0),
+        iv_enabled=bool(c["iv"]["enabled"]), workers=_int("parallel.workers", p["workers"], 0),
+        backend=p["backend"], address=p["address"], ray_tasks=_int("parallel.ray_tasks", p.get("ray_tasks", 0), 0),
+        checkpoint_every=_int("log.checkpoint_every", lg["checkpoint_every"], 1),
+        console=bool(lg["console"]), tensorboard=bool(lg["tensorboard"]),
+    )

@@ -1,0 +1,96 @@
+"""Where evaluations run: this machine's cores (local) or a Ray cluster (ray).
+
+Both backends return the same `EvalResult` for the same inputs, bit for bit: every
+episode's result depends only on its parameters, normaliser and episode seed, never on
+which process, thread or batch evaluated it.
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from mjvar.evaluator import EvalResult, PopulationEvaluator
+from mjvar.policy import MLPPolicy, Normalizer
+from mjvar.tasks import get_spec
+from mjvar.variations import NoiseConfig
+
+
+class LocalBackend:
+    """One process; MuJoCo's batch thread pool over `workers` cores."""
+
+    def __init__(self, task: str, reward: str, noise: NoiseConfig, hidden: int, workers: int = 0):
+        spec = get_spec(task)
+        self.policy = MLPPolicy(spec.obs_size, spec.act_size, hidden)
+        self.evaluator = PopulationEvaluator(spec, reward, noise, self.policy, workers=workers)
+
+    def evaluate(self, params, normalizer: Normalizer, seeds, progress: float = 0.0,
+                 noise: Optional[NoiseConfig] = None, record_obs: bool = False) -> EvalResult:
+        return self.evaluator.evaluate(params, normalizer, seeds, progress=progress, noise=noise,
+                                       record_obs=record_obs)
+
+    def close(self):
+        self.evaluator.close()
+
+
+class RayBackend:
+    """Population chunks evaluated by Ray actors, one `PopulationEvaluator` each.
+
+    address=None starts (or reuses) a local Ray instance; "auto" joins the cluster that
+    `ray start --head` started. Each actor uses `workers_per_actor` physics threads.
+    """
+
+    def __init__(self, task: str, reward: str, noise: NoiseConfig, hidden: int, address=None,
+                 actors: int = 0, workers_per_actor: int = 1):
+        try:
+            import ray
+        except ImportError as e:
+            raise ValueError("parallel.backend=ray needs Ray: pip install 'mjvar[ray]'") from e
+        self.ray = ray
+        if not ray.is_initialized():
+            ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                     ignore_reinit_error=True)
+        n = actors or max(1, int(ray.cluster_resources().get("CPU", 1)) // max(1, workers_per_actor))
+        spec = get_spec(task)
+        self.policy = MLPPolicy(spec.obs_size, spec.act_size, hidden)
+        remote = ray.remote(num_cpus=workers_per_actor)(_EvalActor)
+        self.actors = [remote.remote(task, reward, noise, hidden, workers_per_actor) for _ in range(n)]
+
+    def evaluate(self, params, normalizer: Normalizer, seeds, progress: float = 0.0,
+                 noise: Optional[NoiseConfig] = None, record_obs: bool = False) -> EvalResult:
+        params = np.atleast_2d(params)
+        seeds = np.asarray(seeds)
+        chunks = np.array_split(np.arange(len(params)), min(len(self.actors), len(params)))
+        norm_state = normalizer.state_dict()
+        futures = [a.evaluate.remote(params[c], norm_state, seeds[c], progress, noise, record_obs)
+                   for a, c in zip(self.actors, chunks) if len(c)]
+        parts = self.ray.get(futures)
+        obs = [p.observations for p in parts] if record_obs else None
+        return EvalResult(np.concatenate([p.returns for p in parts]),
+                          np.concatenate([p.lengths for p in parts]),
+                          np.concatenate([p.diverged for p in parts]),
+                          np.concatenate(obs) if record_obs else None)
+
+    def close(self):
+        for a in self.actors:
+            self.ray.kill(a)
+        self.actors = []
+
+
+class _EvalActor:
+    def __init__(self, task, reward, noise, hidden, workers):
+        self.backend = LocalBackend(task, reward, noise, hidden, workers)
+        self.size = self.backend.policy.obs_size
+
+    def evaluate(self, params, norm_state, seeds, progress, noise, record_obs):
+        norm = Normalizer(self.size)
+        norm.load_state_dict(norm_state)
+        return self.backend.evaluate(params, norm, seeds, progress, noise, record_obs)
+
+
+def make_backend(cfg) -> "LocalBackend | RayBackend":
+    """The backend a TrainConfig asks for."""
+    if cfg.backend == "ray":
+        return RayBackend(cfg.task, cfg.reward, cfg.noise, cfg.hidden, address=cfg.address,
+                          actors=cfg.ray_tasks, workers_per_actor=1)
+    return LocalBackend(cfg.task, cfg.reward, cfg.noise, cfg.hidden, workers=cfg.workers)

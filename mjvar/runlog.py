@@ -1,0 +1,109 @@
+"""The run log: TensorBoard events and a per-generation JSONL + CSV, with one set of names.
+
+Every number logged per generation has a stable key (the JSONL/CSV column) and a stable
+TensorBoard tag, listed in `TAGS` and documented in the README; the x-axis is the
+number of environment steps counted against the budget.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import pathlib
+from typing import Dict, Optional
+
+# JSONL/CSV key -> TensorBoard tag
+TAGS = {
+    "fitness_best": "fitness/best",
+    "fitness_mean": "fitness/mean",
+    "fitness_median": "fitness/median",
+    "fitness_worst": "fitness/worst",
+    "posteval": "fitness/posteval",
+    "best_posteval": "fitness/best_posteval",
+    "iv": "variations/iv",
+    "snr": "variations/snr",
+    "action_sigma": "variations/action_sigma",
+    "init_noise": "variations/init_noise",
+    "mean_length": "episode/mean_length",
+    "diverged": "faults/diverged_episodes",
+    "steps_per_s": "perf/steps_per_s",
+    "grad_norm": "es/grad_norm",
+    "update_norm": "es/update_norm",
+}
+# columns that are not plotted (the x-axis and bookkeeping)
+INDEX_KEYS = ("generation", "steps", "iv_steps", "wall_s")
+CSV_KEYS = list(INDEX_KEYS) + list(TAGS)
+HPARAM_METRIC = "fitness/best_posteval"
+
+
+class RunLog:
+    def __init__(self, run_dir, hparams: Dict[str, object], tensorboard: bool = True,
+                 resume_generation: Optional[int] = None, resume_step: Optional[int] = None):
+        self.dir = pathlib.Path(run_dir)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.jsonl = self.dir / "progress.jsonl"
+        self.csv = self.dir / "progress.csv"
+        self.rows = []
+        if resume_generation is not None and self.jsonl.exists():
+            # a resumed run repeats the generations after its checkpoint: drop their rows
+            for line in self.jsonl.read_text().splitlines():
+                if line.strip():
+                    row = json.loads(line)
+                    if row["generation"] <= resume_generation:
+                        self.rows.append(row)
+            self._rewrite()
+        else:
+            for p in (self.jsonl, self.csv):
+                if p.exists():
+                    p.unlink()
+        self.writer = None
+        if tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+            self.writer = SummaryWriter(log_dir=str(self.dir / "tb"),
+                                        purge_step=resume_step if resume_step else None)
+            if resume_generation is None:
+                self._write_hparams(hparams)
+
+    def _write_hparams(self, hparams):
+        from torch.utils.tensorboard.summary import hparams as hp_summary
+        clean = {k: (v if isinstance(v, (int, float, str, bool)) else str(v)) for k, v in hparams.items()}
+        exp, ssi, sei = hp_summary(clean, {HPARAM_METRIC: 0.0})
+        fw = self.writer._get_file_writer()
+        for s in (exp, ssi, sei):
+            fw.add_summary(s)
+
+    def log(self, row: Dict[str, float]) -> None:
+        row = {k: (float(v) if isinstance(v, float) else v) for k, v in row.items()}
+        self.rows.append(row)
+        with self.jsonl.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+        new = not self.csv.exists()
+        with self.csv.open("a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=CSV_KEYS, extrasaction="ignore")
+            if new:
+                w.writeheader()
+            w.writerow(row)
+        if self.writer is not None:
+            step = int(row["steps"])
+            for key, tag in TAGS.items():
+                v = row.get(key)
+                if v is not None and math.isfinite(v):
+                    self.writer.add_scalar(tag, v, step)
+            self.writer.flush()
+
+    def _rewrite(self):
+        with self.jsonl.open("w") as f:
+            for row in self.rows:
+                f.write(json.dumps(row) + "\n")
+        self._write_csv()
+
+    def _write_csv(self):
+        with self.csv.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=CSV_KEYS, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(self.rows)
+
+    def close(self):
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None

@@ -1,0 +1,240 @@
+"""`python -m mjvar.train`: evolve a controller with OpenAI-ES under morphological variations.
+
+The loop below is the paper's method section: each generation the ES asks for a
+population of mirrored pairs, every individual is evaluated (pairs share their episode
+seeds, so both members meet the same variations), the ES is told the fitnesses; the
+population is evaluated a second time under fresh variations to measure the Impact of
+Variations; the generation's best is post-evaluated and the best post-evaluation of the
+run is kept, with the normaliser it ran with; the normaliser then absorbs the
+post-evaluation observations, so all members of a generation see the same normaliser.
+"""
+from __future__ import annotations
+
+import math
+import pathlib
+import sys
+import time
+from typing import Optional
+
+import numpy as np
+
+from mjvar import checkpoint as ckpt
+from mjvar.config import TrainConfig
+from mjvar.es import OpenAIES
+from mjvar.iv import impact_of_variations, snr
+from mjvar.policy import MLPPolicy, Normalizer
+from mjvar.runlog import RunLog
+from mjvar.tasks import get_spec
+from mjvar.variations import EPISODE_STEPS, action_sigma
+
+SEED_HIGH = 2**31 - 1
+
+
+def _pair_seeds(rng: np.random.Generator, pop_size: int, episodes: int) -> np.ndarray:
+    """[pop, k] episode seeds; rows 2i and 2i+1 (a mirrored pair) share theirs."""
+    return np.repeat(rng.integers(0, SEED_HIGH, size=(pop_size // 2, episodes)), 2, axis=0)
+
+
+class Trainer:
+    def __init__(self, cfg: TrainConfig, run_dir, backend=None):
+        self.cfg = cfg
+        self.dir = pathlib.Path(run_dir)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        spec = get_spec(cfg.task)
+        self.policy = MLPPolicy(spec.obs_size, spec.act_size, cfg.hidden)
+        if backend is None:
+            from mjvar.parallel import make_backend
+            backend = make_backend(cfg)
+        self.backend = backend
+        init = self.policy.init_params(np.random.default_rng(cfg.seed))
+        self.es = OpenAIES(self.policy.num_params, cfg.es, seed=cfg.seed, init_params=init)
+        self.normalizer = Normalizer(spec.obs_size)
+        self.rng = np.random.default_rng([cfg.seed, 1])   # episode seeds
+        self.generation = 0
+        self.steps = 0
+        self.iv_steps = 0
+        self.diverged = 0
+        self.best_posteval = -math.inf
+        self.wall_s = 0.0
+        resumed = self._maybe_resume()
+        self.log = RunLog(self.dir, self._hparams(), tensorboard=cfg.tensorboard,
+                          resume_generation=self.generation if resumed else None,
+                          resume_step=self.steps + 1 if resumed else None)
+
+    # -- state ----------------------------------------------------------------------------
+    def _hparams(self):
+        c = self.cfg
+        return {"task": c.task, "reward": c.reward, "noise.init": c.noise.init,
+                "noise.init_dist": c.noise.init_dist, "noise.action": c.noise.action,
+                "noise.schedule": c.noise.schedule, "noise.action_max": str(c.noise.action_max),
+                "es.pop_size": c.es.pop_size, "es.sigma": c.es.sigma, "es.lr": c.es.lr,
+                "es.episodes": c.episodes, "es.max_steps": c.max_steps, "es.seed": c.seed,
+                "task.hidden": c.hidden}
+
+    def state_dict(self):
+        return {"config": self.cfg.to_dict(), "es": self.es.state_dict(),
+                "normalizer": self.normalizer.state_dict(), "rng": self.rng.bit_generator.state,
+                "generation": self.generation, "steps": self.steps, "iv_steps": self.iv_steps,
+                "diverged": self.diverged, "best_posteval": self.best_posteval, "wall_s": self.wall_s}
+
+    def _maybe_resume(self) -> bool:
+        state = ckpt.load_checkpoint(self.dir / "checkpoint.pt")
+        if state is None:
+            return False
+        saved = TrainConfig.from_dict(state["config"])
+        if saved != self.cfg:
+            raise ValueError(f"{self.dir}/checkpoint.pt was written with another configuration; "
+                             "resume it with its own (python -m mjvar.train resume=DIR)")
+        self.es.load_state_dict(state["es"])
+        self.normalizer.load_state_dict(state["normalizer"])
+        self.rng.bit_generator.state = state["rng"]
+        for key in ("generation", "steps", "iv_steps", "diverged", "best_posteval", "wall_s"):
+            setattr(self, key, state[key])
+        return True
+
+    def save_checkpoint(self):
+        ckpt.save_checkpoint(self.dir / "checkpoint.pt", self.state_dict())
+
+    # -- one generation ---------------------------------------------------------------------
+    def generation_step(self) -> dict:
+        cfg, t0 = self.cfg, time.perf_counter()
+        progress = self.steps / cfg.step_budget
+        population = self.es.ask()
+        res = self.backend.evaluate(population, self.normalizer,
+                                    _pair_seeds(self.rng, cfg.es.pop_size, cfg.episodes), progress)
+        fitness = res.fitness
+        self.steps += res.steps
+        self.diverged += int(res.diverged.sum())
+        es_info = self.es.tell(fitness)
+
+        iv = float("nan")
+        if cfg.iv_enabled:  # fresh variations; these steps do not count against the budget
+            res2 = self.backend.evaluate(population, self.normalizer,
+                                         _pair_seeds(self.rng, cfg.es.pop_size, cfg.episodes), progress)
+            self.iv_steps += res2.steps
+            self.diverged += int(res2.diverged.sum())
+            iv = impact_of_variations(fitness, res2.fitness)
+
+        best = int(np.argmax(fitness))
+        post = self.backend.evaluate(population[best:best + 1], self.normalizer,
+                                     self.rng.integers(0, SEED_HIGH, size=(1, cfg.postevals)),
+                                     progress, record_obs=True)
+        self.steps += post.steps
+        posteval = float(post.fitness[0])
+        if posteval > self.best_posteval:
+            self.best_posteval = posteval
+            ckpt.save_controller(self.dir / "best.npz", ckpt.Controller(
+                task=cfg.task, reward=cfg.reward, hidden=cfg.hidden, params=population[best].copy(),
+                normalizer=self.normalizer.copy(), noise=cfg.noise,
+                meta={"posteval": posteval, "generation": self.generation, "steps": self.steps,
+                      "fitness": float(fitness[best]), "seed": cfg.seed}))
+        self.normalizer.update(post.observations)
+
+        self.generation += 1
+        dt = time.perf_counter() - t0
+        self.wall_s += dt
+        sig = action_sigma(cfg.noise, np.arange(EPISODE_STEPS), progress)
+        row = {"generation": self.generation, "steps": self.steps, "iv_steps": self.iv_steps,
+               "wall_s": self.wall_s,
+               "fitness_best": float(fitness.max()), "fitness_mean": float(fitness.mean()),
+               "fitness_median": float(np.median(fitness)), "fitness_worst": float(fitness.min()),
+               "posteval": posteval, "best_posteval": self.best_posteval,
+               "iv": iv, "snr": snr(iv) if cfg.iv_enabled else float("nan"),
+               "action_sigma": float(sig.mean()), "init_noise": cfg.noise.init,
+               "mean_length": float(res.lengths.mean()), "diverged": self.diverged,
+               "steps_per_s": (res.steps + post.steps + (res2.steps if cfg.iv_enabled else 0)) / dt,
+               "grad_norm": float(es_info["grad_norm"]), "update_norm": float(es_info["update_norm"])}
+        self.log.log(row)
+        return row
+
+    def run(self, stop_after: Optional[int] = None) -> dict:
+        """Train until the step budget is spent (or `stop_after` more generations)."""
+        cfg, done_here, row = self.cfg, 0, {}
+        start_steps, t_start = self.steps, time.perf_counter()
+        try:
+            while self.steps < cfg.step_budget and (stop_after is None or done_here < stop_after):
+                row = self.generation_step()
+                done_here += 1
+                if self.generation % cfg.checkpoint_every == 0:
+                    self.save_checkpoint()
+                if cfg.console:
+                    print(self._progress_line(row, start_steps, t_start), flush=True)
+            self.save_checkpoint()
+        finally:
+            self.log.close()
+        return {"generation": self.generation, "steps": self.steps, "best_posteval": self.best_posteval,
+                "center": self.es.center, "run_dir": str(self.dir)}
+
+    def _progress_line(self, row, start_steps, t_start):
+        rate = (self.steps - start_steps) / max(time.perf_counter() - t_start, 1e-9)
+        eta = (self.cfg.step_budget - self.steps) / rate if rate > 0 else float("inf")
+        iv = "" if math.isnan(row["iv"]) else f" | IV {row['iv']:.3f} SNR {100 * row['snr']:.0f}%"
+        return (f"gen {self.generation:5d} | steps {_si(self.steps)}/{_si(self.cfg.step_budget)} "
+                f"({100 * self.steps / self.cfg.step_budget:4.1f}%) | best {row['fitness_best']:8.1f} "
+                f"| post {row['posteval']:8.1f} (best {self.best_posteval:8.1f}){iv} "
+                f"| {row['steps_per_s'] / 1e3:5.1f}k steps/s | ETA {_duration(eta)}")
+
+
+def _si(n: float) -> str:
+    for unit, div in (("G", 1e9), ("M", 1e6), ("k", 1e3)):
+        if n >= div:
+            return f"{n / div:.2f}{unit}"
+    return str(int(n))
+
+
+def _duration(s: float) -> str:
+    if not math.isfinite(s):
+        return "?"
+    s = int(s)
+    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
+
+
+def train(cfg: TrainConfig, run_dir, stop_after: Optional[int] = None) -> dict:
+    trainer = Trainer(cfg, run_dir)
+    try:
+        return trainer.run(stop_after=stop_after)
+    finally:
+        trainer.backend.close()
+
+
+def _run_json(cfg: TrainConfig, run_dir: pathlib.Path, overrides):
+    import json
+    d = cfg.to_dict()
+    d["overrides"] = list(overrides)
+    (run_dir / "run.json").write_text(json.dumps(d, indent=2))
+
+
+def main():
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+    from mjvar.config import from_hydra
+
+    conf_dir = str(pathlib.Path(__file__).resolve().parents[1] / "conf")
+
+    @hydra.main(config_path=conf_dir, config_name="config", version_base="1.3")
+    def _main(cfg):
+        try:
+            if cfg.resume:
+                run_dir = pathlib.Path(cfg.resume)
+                state = ckpt.load_checkpoint(run_dir / "checkpoint.pt")
+                if state is None:
+                    raise ValueError(f"resume={cfg.resume}: no checkpoint.pt in that directory")
+                tcfg = TrainConfig.from_dict(state["config"])
+                print(f"resuming {run_dir} at generation {state['generation']}, {state['steps']} steps")
+            else:
+                tcfg = from_hydra(cfg)
+                run_dir = pathlib.Path(HydraConfig.get().runtime.output_dir)
+                _run_json(tcfg, run_dir, HydraConfig.get().overrides.task)
+        except ValueError as e:
+            print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
+            sys.exit(2)
+        out = train(tcfg, run_dir)
+        print(f"done: {out['generation']} generations, {out['steps']} steps, best post-evaluation "
+              f"{out['best_posteval']:.2f}; run directory {run_dir}")
+        return out["best_posteval"]
+
+    _main()
+
+
+if __name__ == "__main__":
+    main()
