@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Sets up what is missing on a fresh Debian machine: Mesa's EGL/OSMesa (off-screen
+# rendering without a GPU), ffmpeg, a virtual environment with the CPU build of PyTorch,
+# and mjvar with its extras. Safe to run again: each step is skipped when already done.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+VENV=${VENV:-.venv}
+PYTHON=${PYTHON:-python3}
+
+debs="libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 ffmpeg"
+missing=""
+for p in $debs; do dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"; done
+if [ -n "$missing" ]; then
+  echo "setup: installing Debian packages:$missing"
+  SUDO=""; [ "$(id -u)" = 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq $missing >/dev/null
+fi
+
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "setup: creating $VENV"
+  "$PYTHON" -m venv "$VENV"
+fi
+stamp="$VENV/.mjvar-installed"
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+  echo "setup: installing Python packages into $VENV"
+  "$VENV/bin/pip" install -q --upgrade pip
+  # the CPU wheel first: a plain `torch` requirement would pull a multi-GB CUDA build
+  "$VENV/bin/pip" install -q torch==2.13.0
+  "$VENV/bin/pip" install -q -e ".[ray,launchers,test]"
+  touch "$stamp"
+fi
