@@ -1,0 +1,128 @@
+"""The five robots compile, have DESIGN's sizes and are numerically stable."""
+import mujoco
+import numpy as np
+import pytest
+
+import mjvar.tasks as T
+
+SIZES = {"hopper": (15, 3), "walker2d": (22, 6), "halfcheetah": (26, 6), "ant": (28, 8),
+         "humanoid": (44, 17)}
+ROBOTS = list(SIZES)
+
+
+def test_the_five_robots_of_design_are_exactly_the_ones_offered():
+    assert sorted(T.ROBOTS) == sorted(SIZES)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_observation_and_action_sizes_match_design(name):
+    obs_size, act_size = SIZES[name]
+    env = T.load(name, seed=0)
+    assert env.action_spec().shape == (act_size,)
+    np.testing.assert_array_equal(env.action_spec().minimum, -1.0)
+    np.testing.assert_array_equal(env.action_spec().maximum, 1.0)
+    ts = env.reset()
+    assert env.observation_spec()["observations"].shape == (obs_size,)
+    assert ts.observation["observations"].shape == (obs_size,)
+    ts = env.step(np.zeros(act_size))
+    assert ts.observation["observations"].shape == (obs_size,)
+    assert env.physics.model.nu == act_size
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "BUG mjvar/tasks/base.py LocomotionTask.get_observation uses self._q, which only "
+    "initialize_episode sets: env.observation_spec() before the first reset raises "
+    "AttributeError (dm_env agents read specs before reset)"))
+@pytest.mark.parametrize("name", ["hopper", "ant"])
+def test_observation_spec_is_available_before_the_first_reset(name):
+    obs_size, _ = SIZES[name]
+    env = T.load(name, seed=0)
+    assert env.observation_spec()["observations"].shape == (obs_size,)
+
+
+def _floor_and_robot_geoms(physics):
+    m = physics.model.ptr
+    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    assert floor >= 0, "every model has a geom named 'floor'"
+    robot = [g for g in range(m.ngeom) if m.geom_bodyid[g] != 0]
+    return floor, robot
+
+
+def _random_rollout(name, steps, seed, **kw):
+    """Random actions, reset after each episode end; yields (timestep, physics) per step.
+
+    MuJoCo warnings are collected before every reset (a reset clears them)."""
+    env = T.load(name, seed=seed, **kw)
+    rng = np.random.default_rng(seed)
+    n = env.action_spec().shape[0]
+    warnings = np.zeros(len(env.physics.data.warning), dtype=np.int64)
+    ts = env.reset()
+    episodes = 1
+    for _ in range(steps):
+        if ts.last():
+            warnings += [w.number for w in env.physics.data.warning]
+            ts = env.reset()
+            episodes += 1
+        ts = env.step(rng.uniform(-1.0, 1.0, n))
+        yield ts, env.physics, warnings, episodes
+    warnings += [w.number for w in env.physics.data.warning]
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_1000_random_steps_give_no_nan_and_no_mujoco_warnings(name):
+    # strongest paper conditions: posture noise 0.1, action noise 0.6
+    last = None
+    for ts, physics, warnings, episodes in _random_rollout(name, 1000, seed=3, init_noise=0.1,
+                                                          action_noise=0.6):
+        d = physics.data
+        assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)), "state became NaN/inf"
+        assert np.all(np.isfinite(d.qacc))
+        assert np.all(np.isfinite(ts.observation["observations"]))
+        assert np.isfinite(ts.reward)
+        last = warnings
+    # the generator has added the final episode's warnings after the loop ended
+    assert last is not None
+    names = [mujoco.mjtWarning(i).name for i in range(len(last))]
+    assert not last.any(), {n: int(c) for n, c in zip(names, last) if c}
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_observations_stay_inside_plus_minus_5_during_random_episodes(name):
+    seen = []
+    for ts, *_ in _random_rollout(name, 1000, seed=4, init_noise=0.1, action_noise=0.3):
+        seen.append(ts.observation["observations"])
+    seen = np.array(seen)
+    assert seen.min() >= -5.0 and seen.max() <= 5.0
+    # the rollout is lively enough for the bound to be meaningful (velocities move)
+    assert np.abs(seen).max() > 1.0
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_noiseless_reset_starts_at_rest_on_the_floor_without_penetration(name):
+    env = T.load(name, seed=0, init_noise=0.0, action_noise=0.0)
+    env.reset()
+    physics = env.physics
+    m, d = physics.model.ptr, physics.data.ptr
+    np.testing.assert_array_equal(physics.data.qvel, 0.0)
+    for i in range(d.ncon):
+        assert d.contact[i].dist > -1e-3, f"contact {i} penetrates by {-d.contact[i].dist} m"
+    floor, robot = _floor_and_robot_geoms(physics)
+    dist = [mujoco.mj_geomDistance(m, d, floor, g, 1.0, None) for g in robot]
+    lowest = min(dist)
+    assert -1e-3 < lowest < 5e-3, f"lowest robot geom is {lowest} m from the floor"
+    # and the robot starts from its home keyframe
+    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
+    np.testing.assert_array_equal(physics.data.qpos, m.key_qpos[key])
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_standing_still_from_a_noiseless_reset_does_not_sink_into_the_floor(name):
+    env = T.load(name, seed=0, init_noise=0.0, action_noise=0.0)
+    env.reset()
+    n = env.action_spec().shape[0]
+    worst = 0.0
+    for _ in range(60):
+        env.step(np.zeros(n))
+        d = env.physics.data
+        worst = min([worst] + [d.contact[i].dist for i in range(d.ncon)])
+    assert worst > -0.02, f"penetration of {-worst} m while settling"
