@@ -39,6 +39,10 @@ class EvalResult:
     lengths: np.ndarray      # [P, k] episode lengths (control steps)
     diverged: np.ndarray     # [P, k] bool: episode ended by a physics divergence
     observations: Optional[np.ndarray] = None  # [sum(lengths), obs] raw obs when recorded
+    # with record_controls (for the benchmark's open-loop replay): the state after reset
+    # [P*k, nstate] (mjSTATE_FULLPHYSICS) and the applied controls [P*k, T, nu]
+    initial_state: Optional[np.ndarray] = None
+    controls: Optional[np.ndarray] = None
 
     @property
     def fitness(self) -> np.ndarray:
@@ -76,7 +80,7 @@ class PopulationEvaluator:
 
     def evaluate(self, params: np.ndarray, normalizer: Normalizer, seeds: np.ndarray,
                  progress: float = 0.0, noise: Optional[NoiseConfig] = None,
-                 record_obs: bool = False) -> EvalResult:
+                 record_obs: bool = False, record_controls: bool = False) -> EvalResult:
         params = np.atleast_2d(np.asarray(params, dtype=np.float64))
         seeds = np.asarray(seeds, dtype=np.int64)
         if seeds.ndim == 1:
@@ -101,6 +105,14 @@ class PopulationEvaluator:
         batch.forward(sims, stage=_ACC)
         sensordata, xpos, warning = batch.bind("sensordata"), batch.bind("xpos"), batch.warning
 
+        initial_state = controls = None
+        if record_controls:
+            spec_full = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+            initial_state = np.empty((n, mujoco.mj_stateSize(self.model, spec_full)))
+            for i in range(n):
+                initial_state[i] = _sim_state(batch, i, self.model, spec_full)
+            controls = np.zeros((n, self.max_steps, self.model.nu))
+
         weights_all = self.policy.unflatten(params)
         returns = np.zeros(n)
         lengths = np.zeros(n, dtype=np.int64)
@@ -123,6 +135,8 @@ class PopulationEvaluator:
             action = self.policy.act(weights, normalizer(obs), rows=wsel)
             noisy = action + action_noise(noise, draws.action_unit[alive, t], t, progress)
             ctrl[alive] = np.clip(noisy, -1.0, 1.0)
+            if record_controls:
+                controls[alive, t] = ctrl[alive]
             batch.step(alive, nstep=robots.N_SUBSTEPS, stage=_VEL)
 
             q = robots.measure(lay, qpos[alive], qvel[alive], sensordata[alive], xpos[alive])
@@ -154,7 +168,14 @@ class PopulationEvaluator:
                 dist = new_dist
 
         return EvalResult(returns.reshape(P, k), lengths.reshape(P, k), diverged.reshape(P, k),
-                          np.concatenate(obs_log) if record_obs else None)
+                          np.concatenate(obs_log) if record_obs else None, initial_state, controls)
+
+
+def _sim_state(batch, i: int, model, spec: int) -> np.ndarray:
+    data = batch.get_data(i)
+    out = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, out, spec)
+    return out
 
 
 def _take(q: robots.Quantities, keep: np.ndarray) -> robots.Quantities:

@@ -7,6 +7,7 @@ seed (and the two members of a mirrored ES pair can share them exactly).
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from typing import Optional
 
 import numpy as np
@@ -44,7 +45,7 @@ class NoiseConfig:
 def validate_noise(cfg: NoiseConfig) -> None:
     for key in ("init", "action"):
         value = getattr(cfg, key)
-        if not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value) or value < 0:
             raise ValueError(f"noise.{key}={value!r} is not allowed: it must be a finite number >= 0")
     if cfg.init_dist not in INIT_DISTS:
         raise ValueError(f"noise.init_dist={cfg.init_dist!r} is unknown; allowed: {', '.join(INIT_DISTS)}")
@@ -57,7 +58,7 @@ def validate_noise(cfg: NoiseConfig) -> None:
                 "which is missing; give a number >= 0 (paper: 0.36 or 0.55)")
     if cfg.action_max is not None:
         v = cfg.action_max
-        if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not np.isfinite(v) or v < 0:
             raise ValueError(f"noise.action_max={v!r} is not allowed: it must be a finite number >= 0")
 
 

@@ -29,15 +29,15 @@ def test_observation_and_action_sizes_match_design(name):
     assert env.physics.model.nu == act_size
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG mjvar/tasks/base.py LocomotionTask.get_observation uses self._q, which only "
-    "initialize_episode sets: env.observation_spec() before the first reset raises "
-    "AttributeError (dm_env agents read specs before reset)"))
 @pytest.mark.parametrize("name", ["hopper", "ant"])
 def test_observation_spec_is_available_before_the_first_reset(name):
     obs_size, _ = SIZES[name]
     env = T.load(name, seed=0)
     assert env.observation_spec()["observations"].shape == (obs_size,)
+    grouped = T.load(name, seed=0, flat_observation=False)
+    spec = grouped.observation_spec()
+    ts = grouped.reset()
+    assert {k: v.shape for k, v in spec.items()} == {k: v.shape for k, v in ts.observation.items()}
 
 
 def _floor_and_robot_geoms(physics):

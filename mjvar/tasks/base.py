@@ -89,6 +89,16 @@ class LocomotionTask(base.Task):
         n = self.spec.act_size
         return specs.BoundedArray((n,), np.float64, -np.ones(n), np.ones(n), name="action")
 
+    def observation_spec(self, physics):
+        """Known before the first reset (dm_control would otherwise build it from an
+        observation, which needs an episode)."""
+        n = len(self.spec.contact_parts)
+        if self.flat_observation:
+            return collections.OrderedDict(
+                observations=specs.Array((self.spec.obs_size,), np.float64, name="observations"))
+        sizes = dict(height=1, heading=2, velocity=3, roll_pitch=2, joints=2 * self.spec.act_size, contacts=n)
+        return collections.OrderedDict((k, specs.Array((sizes[k],), np.float64, name=k)) for k in robots.OBS_GROUPS)
+
     def before_step(self, action, physics: RobotPhysics):
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (self.spec.act_size,):

@@ -1,0 +1,248 @@
+"""`python -m mjvar.bench`: throughput of the evaluator against its physics ceiling and
+against dm_control, per robot, measured side by side in one run.
+
+For each robot, in a fresh process (so peak memory is the robot's own), at its paper
+population size and in the training configuration (controller, normaliser, action noise,
+rewards, early termination, and the IV re-evaluation merged into the same batch):
+  a. `steps_per_s`: the evaluator on `workers` threads (default: all cores);
+  b. `ceiling_steps_per_s`: the very same trajectories (initial states and applied
+     controls recorded from a), replayed open-loop with `mujoco.rollout` on the same
+     number of threads; episodes that end leave the replay where they left the batch;
+  c. `dm_control_steps_per_s`: dm_control's `Environment.step` loop with the same
+     controller, on one core;
+plus `scaling_2_workers` (evaluator on 2 threads vs 1) and `peak_rss_mb`. Ratios:
+`ratio_to_ceiling` = a/b, `speedup_vs_dm_control` = (a per core)/c.
+
+    python -m mjvar.bench                       # all five robots
+    python -m mjvar.bench task=hopper,ant out=bench.json
+    python -m mjvar.bench task=hopper curves=true   # cost vs population size and episodes
+"""
+from __future__ import annotations
+
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
+KEYS = ("steps_per_s", "ceiling_steps_per_s", "dm_control_steps_per_s", "ratio_to_ceiling",
+        "speedup_vs_dm_control", "scaling_2_workers", "peak_rss_mb")
+DEFAULTS = dict(task=",".join(ROBOTS), out=None, workers=0, min_steps=40000, dm_steps=4000,
+                curves=False, seed=0, reward="ea", iv=True)
+
+
+def _population(task: str, seed: int):
+    from mjvar.es import ESConfig, OpenAIES
+    from mjvar.policy import MLPPolicy, Normalizer
+    from mjvar.tasks import get_spec
+    spec = get_spec(task)
+    policy = MLPPolicy(spec.obs_size, spec.act_size, spec.hidden)
+    es = OpenAIES(policy.num_params, ESConfig(pop_size=spec.pop_size), seed=seed,
+                  init_params=policy.init_params(np.random.default_rng(seed)))
+    return spec, policy, es.ask(), Normalizer(spec.obs_size)
+
+
+def _seeds(rng, pop: int, columns: int):
+    from mjvar.train import _pair_seeds
+    return np.concatenate([_pair_seeds(rng, pop, 1) for _ in range(columns)], axis=1)
+
+
+def _time_evaluator(ev, params, norm, seed_sets):
+    steps, t0 = 0, time.perf_counter()
+    for seeds in seed_sets:
+        steps += ev.evaluate(params, norm, seeds).steps
+    return steps, time.perf_counter() - t0
+
+
+def _replay_ceiling(model, res, nthread: int, substeps: int) -> float:
+    """Open-loop replay of recorded episodes with mujoco.rollout; seconds of rollout."""
+    import mujoco
+    import mujoco.rollout as rollout
+    lengths = res.lengths.reshape(-1)
+    state = res.initial_state.copy()
+    datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
+    bounds = np.unique(lengths)
+    t_prev, elapsed = 0, 0.0
+    for t_end in bounds:
+        ids = np.flatnonzero(lengths >= t_end)
+        ctrl = np.repeat(res.controls[ids, t_prev:t_end], substeps, axis=1)
+        ctrl = np.ascontiguousarray(ctrl)
+        nstep = ctrl.shape[1]
+        out_state = np.empty((len(ids), nstep, state.shape[1]))
+        out_sens = np.empty((len(ids), nstep, model.nsensordata))
+        init = np.ascontiguousarray(state[ids])
+        t0 = time.perf_counter()
+        rollout.rollout(model, datas, init, ctrl, state=out_state, sensordata=out_sens,
+                        persistent_pool=True)
+        elapsed += time.perf_counter() - t0
+        state[ids] = out_state[:, -1]
+        t_prev = t_end
+    rollout.shutdown_persistent_pool()
+    return elapsed
+
+
+def _dm_control_rate(task, reward, policy, params, norm, steps: int, seed: int) -> float:
+    from mjvar.tasks import load
+    env = load(task, reward=reward, init_noise=0.1, action_noise=0.01, seed=seed)
+    weights = policy.unflatten(params[:1])
+    n, t0 = 0, time.perf_counter()
+    while n < steps:
+        ts = env.reset()
+        while not ts.last() and n < steps:
+            a = policy.act(weights, norm(ts.observation["observations"][None]))[0]
+            ts = env.step(a)
+            n += 1
+    return n / (time.perf_counter() - t0)
+
+
+def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int = 4000,
+              seed: int = 0, reward: str = "ea", iv: bool = True) -> dict:
+    from mjvar.evaluator import PopulationEvaluator
+    from mjvar.tasks import robots
+    from mjvar.variations import NoiseConfig
+    spec, policy, params, norm = _population(task, seed)
+    nthread = workers or os.cpu_count() or 1
+    noise = NoiseConfig(init=0.1, action=0.01)
+    columns = 2 if iv else 1
+    rng = np.random.default_rng([seed, 7])
+    ev = PopulationEvaluator(spec, reward, noise, policy, workers=nthread)
+
+    ev.evaluate(params, norm, _seeds(rng, len(params), columns))       # warm-up
+    probe = ev.evaluate(params, norm, _seeds(rng, len(params), columns)).steps
+    reps = max(3, int(np.ceil(min_steps / max(probe, 1))))
+    seed_sets = [_seeds(rng, len(params), columns) for _ in range(reps)]
+    steps, t_eval = _time_evaluator(ev, params, norm, seed_sets)
+    rate = steps / t_eval
+
+    # the ceiling replays exactly these trajectories (the evaluator is deterministic)
+    t_roll = 0.0
+    for seeds in seed_sets:
+        rec = ev.evaluate(params, norm, seeds, record_controls=True)
+        t_roll += _replay_ceiling(ev.model, rec, nthread, robots.N_SUBSTEPS)
+    ceiling = steps / t_roll
+
+    one = PopulationEvaluator(spec, reward, noise, policy, workers=1)
+    one.evaluate(params, norm, seed_sets[0])
+    s1, t1 = _time_evaluator(one, params, norm, seed_sets)
+    two = PopulationEvaluator(spec, reward, noise, policy, workers=2)
+    two.evaluate(params, norm, seed_sets[0])
+    s2, t2 = _time_evaluator(two, params, norm, seed_sets)
+
+    dm_rate = _dm_control_rate(task, reward, policy, params, norm, dm_steps, seed)
+    return {
+        "task": task, "pop_size": len(params), "episodes_per_step_batch": len(params) * columns,
+        "threads": nthread, "steps": steps,
+        "steps_per_s": rate, "ceiling_steps_per_s": ceiling, "dm_control_steps_per_s": dm_rate,
+        "ratio_to_ceiling": rate / ceiling, "speedup_vs_dm_control": rate / nthread / dm_rate,
+        "scaling_2_workers": (s2 / t2) / (s1 / t1),
+        "mean_episode_length": steps / (reps * len(params) * columns),
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+
+
+def cost_curves(task: str, workers: int = 0, seed: int = 0, reward: str = "ea") -> dict:
+    """Wall time of one generation's evaluation vs population size and vs episodes."""
+    from mjvar.evaluator import PopulationEvaluator
+    from mjvar.variations import NoiseConfig
+    spec, policy, _, norm = _population(task, seed)
+    rng = np.random.default_rng([seed, 11])
+    noise = NoiseConfig(init=0.1, action=0.01)
+    ev = PopulationEvaluator(spec, reward, noise, policy, workers=workers)
+    out = {"population": [], "episodes": []}
+    init = policy.init_params(np.random.default_rng(seed))
+    for pop in (10, 20, 40, 80, 160, 320):
+        params = init + 0.02 * rng.standard_normal((pop, policy.num_params))
+        ev.evaluate(params, norm, _seeds(rng, pop, 1))
+        steps, t = _time_evaluator(ev, params, norm, [_seeds(rng, pop, 1) for _ in range(3)])
+        out["population"].append({"pop_size": pop, "s_per_generation": t / 3, "steps_per_s": steps / t})
+    pop = spec.pop_size
+    params = init + 0.02 * rng.standard_normal((pop, policy.num_params))
+    for k in (1, 2, 3, 5, 10):
+        steps, t = _time_evaluator(ev, params, norm, [_seeds(rng, pop, k) for _ in range(3)])
+        out["episodes"].append({"episodes": k, "s_per_generation": t / 3, "steps_per_s": steps / t})
+    return out
+
+
+def _parse(argv):
+    opts = dict(DEFAULTS)
+    for arg in argv:
+        if "=" not in arg:
+            raise ValueError(f"argument {arg!r} is not key=value; keys: {', '.join(DEFAULTS)}")
+        k, v = arg.split("=", 1)
+        if k not in DEFAULTS:
+            raise ValueError(f"unknown key {k!r}; allowed: {', '.join(DEFAULTS)}")
+        if k in ("workers", "min_steps", "dm_steps", "seed"):
+            v = int(v)
+        elif k in ("curves", "iv"):
+            v = v.lower() in ("1", "true", "yes")
+        opts[k] = v
+    tasks = opts["task"].split(",")
+    from mjvar.tasks import get_spec
+    for t in tasks:
+        get_spec(t)
+    opts["task"] = tasks
+    return opts
+
+
+def _table(results) -> str:
+    head = (f"{'robot':12s} {'pop':>4s} {'a/b ceiling':>11s} {'a/c per core':>12s} {'2w/1w':>6s} "
+            f"{'a steps/s':>10s} {'b ceiling':>10s} {'c dm_control':>12s} {'peak MB':>8s}")
+    lines = [head, "-" * len(head)]
+    for r in results:
+        lines.append(f"{r['task']:12s} {r['pop_size']:4d} {r['ratio_to_ceiling']:11.2f} "
+                     f"{r['speedup_vs_dm_control']:12.1f} {r['scaling_2_workers']:6.2f} "
+                     f"{r['steps_per_s']:10.0f} {r['ceiling_steps_per_s']:10.0f} "
+                     f"{r['dm_control_steps_per_s']:12.0f} {r['peak_rss_mb']:8.0f}")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--one"]:   # child process: one robot, JSON on the last stdout line
+        kw = json.loads(argv[1])
+        fn = cost_curves if kw.pop("curves") else bench_one
+        print(json.dumps(fn(**kw)))
+        return
+    try:
+        opts = _parse(argv)
+    except ValueError as e:
+        print(f"mjvar.bench: {e}", file=sys.stderr)
+        sys.exit(2)
+    results, curves = [], {}
+    for task in opts["task"]:
+        kw = dict(task=task, workers=opts["workers"], seed=opts["seed"], reward=opts["reward"],
+                  curves=False, min_steps=opts["min_steps"], dm_steps=opts["dm_steps"], iv=opts["iv"])
+        if opts["curves"]:
+            kw = dict(task=task, workers=opts["workers"], seed=opts["seed"], reward=opts["reward"], curves=True)
+        out = subprocess.run([sys.executable, "-m", "mjvar.bench", "--one", json.dumps(kw)],
+                             capture_output=True, text=True)
+        if out.returncode != 0:
+            print(out.stderr[-3000:], file=sys.stderr)
+            sys.exit(out.returncode)
+        res = json.loads(out.stdout.strip().splitlines()[-1])
+        if opts["curves"]:
+            curves[task] = res
+            for row in res["population"]:
+                print(f"{task:12s} pop {row['pop_size']:4d}: {row['s_per_generation']:7.3f} s/generation, "
+                      f"{row['steps_per_s']:8.0f} steps/s", flush=True)
+            for row in res["episodes"]:
+                print(f"{task:12s} episodes {row['episodes']:2d}: {row['s_per_generation']:7.3f} s/generation, "
+                      f"{row['steps_per_s']:8.0f} steps/s", flush=True)
+        else:
+            results.append(res)
+            print(_table([res]).splitlines()[-1] if len(results) > 1 else _table([res]), flush=True)
+    if results:
+        print()
+        print(_table(results))
+    if opts["out"]:
+        with open(opts["out"], "w") as f:
+            json.dump(curves if opts["curves"] else {r["task"]: r for r in results}, f, indent=2)
+        print(f"wrote {opts['out']}")
+
+
+if __name__ == "__main__":
+    main()
