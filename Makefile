@@ -12,7 +12,7 @@ train: setup
 	$(PY) -m mjvar.train es.max_steps=1000000 $(ARGS)
 
 test: setup
-	$(PY) -m pytest -q $(ARGS)
+	$(PY) -m pytest $(ARGS)
 
 bench: setup
 	$(PY) -m mjvar.bench $(ARGS)
