@@ -21,16 +21,14 @@ import mujoco.batch
 import numpy as np
 
 from mjvar import rewards as R
-from mjvar.policy import MLPPolicy, Normalizer
+from mjvar.policy import MLPPolicy, Normalizer, runs_of
 from mjvar.tasks import robots
 from mjvar.tasks.robots import RobotSpec
-from mjvar.variations import EPISODE_STEPS, NoiseConfig, action_noise, draw_episode_noise, init_noise
+from mjvar.variations import EPISODE_STEPS, NoiseConfig, action_sigma, draw_episode_noise, init_noise
 
 _VEL = mujoco.mjtStage.mjSTAGE_VEL.value
 _ACC = mujoco.mjtStage.mjSTAGE_ACC.value
 _NONE = mujoco.mjtStage.mjSTAGE_NONE.value
-# re-gather controller weights for the live rows only when this share of them has ended
-_REGATHER = 0.75
 
 
 @dataclasses.dataclass
@@ -81,6 +79,7 @@ class PopulationEvaluator:
     def evaluate(self, params: np.ndarray, normalizer: Normalizer, seeds: np.ndarray,
                  progress: float = 0.0, noise: Optional[NoiseConfig] = None,
                  record_obs: bool = False, record_controls: bool = False) -> EvalResult:
+        """Run episode e of individual i from seed seeds[i, e]; returns [P, k] results."""
         params = np.atleast_2d(np.asarray(params, dtype=np.float64))
         seeds = np.asarray(seeds, dtype=np.int64)
         if seeds.ndim == 1:
@@ -91,84 +90,116 @@ class PopulationEvaluator:
                              f"for {P} rows of seeds")
         noise = self.noise if noise is None else noise
         n = P * k
-        spec, lay, rw = self.spec, self.layout, self.spec.rewards
+        spec, lay, rw, T = self.spec, self.layout, self.spec.rewards, self.max_steps
         batch = self._get_batch(n)
         sims = np.arange(n, dtype=np.int32)
-        owner = np.repeat(np.arange(P), k)            # simulation -> individual
-        draws = draw_episode_noise(seeds.reshape(-1), spec.act_size, noise.init_dist, self.max_steps)
+        # episode-major layout: simulation e*P + i is episode e of individual i, so the
+        # controller sees k runs of consecutive individuals and never gathers weights
+        owner = np.tile(np.arange(P), k)
+        draws = draw_episode_noise(seeds.T.reshape(-1), spec.act_size, noise.init_dist, T)
+        unit = np.ascontiguousarray(draws.action_unit.transpose(1, 0, 2))   # [T, n, nu]
+        sigma = action_sigma(noise, np.arange(T), progress)
 
-        batch.reset(sims, stage=_NONE)
+        full = None if n == batch.nsim else sims
+        batch.reset(full, stage=_NONE)
         qpos, qvel, ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
         qpos[:n] = lay.home_qpos
         qpos[:n, lay.joint_qpos] += init_noise(noise, draws.init_unit)
         qvel[:n] = 0.0
-        batch.forward(sims, stage=_ACC)
+        batch.forward(full, stage=_ACC)
         sensordata, xpos, warning = batch.bind("sensordata"), batch.bind("xpos"), batch.warning
 
         initial_state = controls = None
         if record_controls:
             spec_full = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
-            initial_state = np.empty((n, mujoco.mj_stateSize(self.model, spec_full)))
-            for i in range(n):
-                initial_state[i] = _sim_state(batch, i, self.model, spec_full)
-            controls = np.zeros((n, self.max_steps, self.model.nu))
+            initial_state = np.stack([_sim_state(batch, i, self.model, spec_full) for i in range(n)])
+            controls = np.zeros((n, T, self.model.nu))
 
-        weights_all = self.policy.unflatten(params)
+        weights = self.policy.unflatten(params)
         returns = np.zeros(n)
         lengths = np.zeros(n, dtype=np.int64)
         diverged = np.zeros(n, dtype=bool)
         obs_log = [] if record_obs else None
 
-        alive = sims.copy()
+        # state of the live episodes, indexed like `alive`
+        alive = sims
+        ret = np.zeros(n)
         q = robots.measure(lay, qpos[:n], qvel[:n], sensordata[:n], xpos[:n])
         z0 = q.torso_z.copy()
         dist = robots.target_distance(q)
-        gathered = alive                 # rows the current `weights` hold, a superset of alive
-        weights = weights_all if k == 1 else self.policy.unflatten(params[owner])
-        wsel = np.arange(n)              # position of each live sim within `gathered`
-        warn0 = warning[:n, :, 0].sum(axis=1).copy()
-
-        for t in range(self.max_steps):
-            obs = robots.observe(q, z0, robots.angle_to_target(q))
+        angle = robots.angle_to_target(q)
+        runs = runs_of(owner, P)
+        warn_total = int(warning[:n, :, 1].sum())
+        t_final = T
+        for t in range(T):
+            obs = robots.observe(q, z0, angle)
             if record_obs:
                 obs_log.append(obs)
-            action = self.policy.act(weights, normalizer(obs), rows=wsel)
-            noisy = action + action_noise(noise, draws.action_unit[alive, t], t, progress)
-            ctrl[alive] = np.clip(noisy, -1.0, 1.0)
+            act = self.policy.act(weights, normalizer(obs), runs=runs)
+            act += sigma[t] * (unit[t] if alive.size == n else unit[t, alive])
+            u = np.clip(act, -1.0, 1.0)
+            if alive.size == n:
+                ctrl[:n] = u
+                batch.step(full, nstep=robots.N_SUBSTEPS, stage=_VEL)
+                q = robots.measure(lay, qpos[:n], qvel[:n], sensordata[:n], xpos[:n])
+            else:
+                ctrl[alive] = u
+                batch.step(alive, nstep=robots.N_SUBSTEPS, stage=_VEL)
+                q = robots.measure(lay, qpos[alive], qvel[alive], sensordata[alive], xpos[alive])
             if record_controls:
-                controls[alive, t] = ctrl[alive]
-            batch.step(alive, nstep=robots.N_SUBSTEPS, stage=_VEL)
+                controls[alive, t] = u
 
-            q = robots.measure(lay, qpos[alive], qvel[alive], sensordata[alive], xpos[alive])
             new_dist = robots.target_distance(q)
+            angle = robots.angle_to_target(q)
             up = robots.upright(spec, lay, q)
             terms = R.reward_terms(self.reward, rw, progress=R.progress(dist, new_dist, robots.CONTROL_DT),
-                                   upright=up, action=noisy, joint_speed=q.joint_speed,
-                                   joint_pos_norm=q.joint_pos, angle_to_target=robots.angle_to_target(q))
+                                   upright=up, action=act, joint_speed=q.joint_speed,
+                                   joint_pos_norm=q.joint_pos, angle_to_target=angle)
             r = R.total(terms)
-            # a divergence (a MuJoCo warning, or a non-finite state) ends the episode there
-            bad = (warning[alive, :, 0].sum(axis=1) > warn0[alive]) | ~np.isfinite(r)
-            bad |= ~np.isfinite(qvel[alive]).all(axis=1)
-            r = np.where(bad, 0.0, r)
-            returns[alive] += r
-            lengths[alive] += 1
-            diverged[alive] |= bad
-            done = R.terminated(self.reward, rw, up) | bad
+            done = R.terminated(self.reward, rw, up)
+            # a divergence (a MuJoCo warning: NaN, inf or runaway state) ends the episode
+            # there, scoring only what was earned before it
+            bad = ~np.isfinite(r)
+            now = int(warning[:n, :, 1].sum())
+            if now != warn_total:
+                warn_total = now
+                bad |= warning[alive, :, 1].sum(axis=1) > 0   # [..., 1] is mjWarningStat.number; a reset clears it
+            if bad.any():
+                r[bad] = 0.0
+                diverged[alive[bad]] = True
+                done |= bad
+            ret += r
             if done.any():
+                ended = alive[done]
+                returns[ended] = ret[done]
+                lengths[ended] = t + 1
                 keep = ~done
-                alive, dist, z0, wsel = alive[keep], new_dist[keep], z0[keep], wsel[keep]
+                alive, ret, dist, z0, angle = alive[keep], ret[keep], new_dist[keep], z0[keep], angle[keep]
                 q = _take(q, keep)
                 if alive.size == 0:
+                    t_final = t + 1
                     break
-                if alive.size < _REGATHER * gathered.size:
-                    gathered = alive
-                    weights = self.policy.unflatten(params[owner[alive]])
-                    wsel = np.arange(alive.size)
+                runs = runs_of(owner[alive], P)
             else:
                 dist = new_dist
+        if alive.size:
+            returns[alive] = ret
+            lengths[alive] = t_final
 
-        return EvalResult(returns.reshape(P, k), lengths.reshape(P, k), diverged.reshape(P, k),
-                          np.concatenate(obs_log) if record_obs else None, initial_state, controls)
+        return EvalResult(returns.reshape(k, P).T.copy(), lengths.reshape(k, P).T.copy(),
+                          diverged.reshape(k, P).T.copy(),
+                          np.concatenate(obs_log) if record_obs else None,
+                          None if initial_state is None else _episode_to_individual(initial_state, P, k),
+                          None if controls is None else _episode_to_individual(controls, P, k))
+
+
+def _episode_to_individual(x: np.ndarray, P: int, k: int) -> np.ndarray:
+    """Reorder per-simulation rows (episode-major) to individual-major, like seeds.reshape(-1)."""
+    return x.reshape(k, P, *x.shape[1:]).swapaxes(0, 1).reshape(P * k, *x.shape[1:])
+
+
+def _take(q: robots.Quantities, keep: np.ndarray) -> robots.Quantities:
+    return robots.Quantities(**{f.name: getattr(q, f.name)[keep] for f in dataclasses.fields(q)})
 
 
 def _sim_state(batch, i: int, model, spec: int) -> np.ndarray:
@@ -176,7 +207,3 @@ def _sim_state(batch, i: int, model, spec: int) -> np.ndarray:
     out = np.empty(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, out, spec)
     return out
-
-
-def _take(q: robots.Quantities, keep: np.ndarray) -> robots.Quantities:
-    return robots.Quantities(**{f.name: getattr(q, f.name)[keep] for f in dataclasses.fields(q)})

@@ -113,8 +113,8 @@ class MLPPolicy:
         w1, b1, w2, b2, _ = np.split(params, self._splits, axis=1)
         return Weights(W1=w1.reshape(p, o, h), b1=b1, W2=w2.reshape(p, h, a), b2=b2)
 
-    def act(self, weights: Weights, obs: np.ndarray, rows: np.ndarray | None = None
-            ) -> np.ndarray:
+    def act(self, weights: Weights, obs: np.ndarray, rows: np.ndarray | None = None,
+            runs=None) -> np.ndarray:
         """Actions [B, act_size] for normalised observations ``obs`` [B, obs_size].
 
         Batch entry ``b`` is driven by individual ``rows[b]`` of ``weights``; ``rows=None``
@@ -141,7 +141,9 @@ class MLPPolicy:
             raise ValueError(
                 f"weights do not match {self!r}: W1 {weights.W1.shape}, W2 {weights.W2.shape}")
         batch, pop = obs.shape[0], weights.pop_size
-        if rows is None:
+        if runs is not None:   # precomputed by the caller with runs_of(rows)
+            starts, firsts, lengths = runs
+        elif rows is None:
             if batch != pop:
                 raise ValueError(
                     f"rows=None needs one observation per individual: got B={batch} "
@@ -159,6 +161,11 @@ class MLPPolicy:
             a += weights.b2[r:r + n]
             out[s:s + n] = a
         return out
+
+
+def runs_of(rows, pop: int):
+    """Precompute `act`'s runs for `rows` once, for as long as the rows stay the same."""
+    return _consecutive_runs(rows, len(rows), pop)
 
 
 def _consecutive_runs(rows, batch: int, pop: int):

@@ -100,20 +100,24 @@ class Trainer:
         cfg, t0 = self.cfg, time.perf_counter()
         progress = self.steps / cfg.step_budget
         population = self.es.ask()
-        res = self.backend.evaluate(population, self.normalizer,
-                                    _pair_seeds(self.rng, cfg.es.pop_size, cfg.episodes), progress)
-        fitness = res.fitness
-        self.steps += res.steps
+        k = cfg.episodes
+        seeds = _pair_seeds(self.rng, cfg.es.pop_size, k)
+        if cfg.iv_enabled:
+            # the IV re-evaluation under fresh variations rides in the same batch (more
+            # episodes per control step amortise the per-step overhead); its steps do not
+            # count against the budget
+            seeds = np.concatenate([seeds, _pair_seeds(self.rng, cfg.es.pop_size, k)], axis=1)
+        res = self.backend.evaluate(population, self.normalizer, seeds, progress)
+        fitness = res.returns[:, :k].mean(axis=1)
+        counted = int(res.lengths[:, :k].sum())
+        self.steps += counted
         self.diverged += int(res.diverged.sum())
         es_info = self.es.tell(fitness)
 
         iv = float("nan")
-        if cfg.iv_enabled:  # fresh variations; these steps do not count against the budget
-            res2 = self.backend.evaluate(population, self.normalizer,
-                                         _pair_seeds(self.rng, cfg.es.pop_size, cfg.episodes), progress)
-            self.iv_steps += res2.steps
-            self.diverged += int(res2.diverged.sum())
-            iv = impact_of_variations(fitness, res2.fitness)
+        if cfg.iv_enabled:
+            self.iv_steps += res.steps - counted
+            iv = impact_of_variations(fitness, res.returns[:, k:].mean(axis=1))
 
         best = int(np.argmax(fitness))
         post = self.backend.evaluate(population[best:best + 1], self.normalizer,
@@ -141,8 +145,8 @@ class Trainer:
                "posteval": posteval, "best_posteval": self.best_posteval,
                "iv": iv, "snr": snr(iv) if cfg.iv_enabled else float("nan"),
                "action_sigma": float(sig.mean()), "init_noise": cfg.noise.init,
-               "mean_length": float(res.lengths.mean()), "diverged": self.diverged,
-               "steps_per_s": (res.steps + post.steps + (res2.steps if cfg.iv_enabled else 0)) / dt,
+               "mean_length": float(res.lengths[:, :k].mean()), "diverged": self.diverged,
+               "steps_per_s": (res.steps + post.steps) / dt,
                "grad_norm": float(es_info["grad_norm"]), "update_norm": float(es_info["update_norm"])}
         self.log.log(row)
         return row

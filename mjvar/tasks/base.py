@@ -23,7 +23,9 @@ class RobotPhysics(dm_mujoco.Physics):
 
     def quantities(self) -> robots.Quantities:
         d = self.data
-        return robots.measure(self.layout, d.qpos[None], d.qvel[None], d.sensordata[None], d.xpos[None])
+        # copies: the quantities must not change under us when the physics steps on
+        return robots.measure(self.layout, d.qpos[None].copy(), d.qvel[None].copy(),
+                              d.sensordata[None].copy(), d.xpos[None].copy())
 
     def torso_height(self) -> float:
         return float(self.data.sensordata[self.layout.s_pos.start + 2])
@@ -96,8 +98,9 @@ class LocomotionTask(base.Task):
         if self.flat_observation:
             return collections.OrderedDict(
                 observations=specs.Array((self.spec.obs_size,), np.float64, name="observations"))
-        sizes = dict(height=1, heading=2, velocity=3, roll_pitch=2, joints=2 * self.spec.act_size, contacts=n)
-        return collections.OrderedDict((k, specs.Array((sizes[k],), np.float64, name=k)) for k in robots.OBS_GROUPS)
+        slices = robots.group_slices(self.spec.act_size, n)
+        return collections.OrderedDict((k, specs.Array((sl.stop - sl.start,), np.float64, name=k))
+                                       for k, sl in slices.items())
 
     def before_step(self, action, physics: RobotPhysics):
         action = np.asarray(action, dtype=np.float64)
@@ -126,12 +129,11 @@ class LocomotionTask(base.Task):
 
     # -- outputs -------------------------------------------------------------------------
     def get_observation(self, physics):
-        groups = robots.observe_groups(self._q, self._z0, robots.angle_to_target(self._q))
+        flat = robots.observe(self._q, self._z0, robots.angle_to_target(self._q))[0]
         if self.flat_observation:
-            flat = np.concatenate([groups[k] for k in robots.OBS_GROUPS], axis=1)
-            return collections.OrderedDict(observations=np.clip(flat, -robots.OBS_CLIP, robots.OBS_CLIP)[0])
-        return collections.OrderedDict(
-            (k, np.clip(groups[k][0], -robots.OBS_CLIP, robots.OBS_CLIP)) for k in robots.OBS_GROUPS)
+            return collections.OrderedDict(observations=flat)
+        slices = robots.group_slices(self.spec.act_size, len(self.spec.contact_parts))
+        return collections.OrderedDict((k, flat[slices[k]].copy()) for k in robots.OBS_GROUPS)
 
     def get_reward(self, physics):
         return self._reward

@@ -72,8 +72,15 @@ class RobotLayout:
         self.s_linvel = sensor("torso_linvel")
         self.s_contacts = np.array([sensor(f"contact_{p}").start for p in spec.contact_parts])
         self.bad_contact_idx = np.array([spec.contact_parts.index(p) for p in spec.bad_contacts], dtype=int)
+        self.contacts_idx = _as_slice(self.s_contacts)
+        self.bad_idx = _as_slice(self.bad_contact_idx)
+        self.qpos_idx = _as_slice(self.joint_qpos)
+        self.qvel_idx = _as_slice(self.joint_qvel)
         # "the robot's floor position": the mean of its body parts' positions (world excluded)
         self.part_ids = np.arange(1, model.nbody)
+        self.parts = slice(1, model.nbody)
+        self.n_act = spec.act_size
+        self.n_contacts = len(spec.contact_parts)
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         if key < 0:
             raise ValueError(f"{spec.xml} has no 'home' keyframe")
@@ -81,6 +88,14 @@ class RobotLayout:
         obs = 8 + 2 * spec.act_size + len(spec.contact_parts)
         if obs != spec.obs_size:
             raise ValueError(f"{spec.name}: observation has {obs} values, spec says {spec.obs_size}")
+
+
+def _as_slice(idx: np.ndarray):
+    """A basic slice when the indices are contiguous (a view instead of a gather)."""
+    idx = np.asarray(idx, dtype=int)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0] + idx.size))
+    return idx
 
 
 @dataclasses.dataclass
@@ -100,21 +115,20 @@ class Quantities:
 
 def measure(layout: RobotLayout, qpos, qvel, sensordata, xpos) -> Quantities:
     quat = sensordata[:, layout.s_quat]
-    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+    w, x, y, z = quat.T
     # roll/pitch/yaw as PyBullet's getEulerFromQuaternion (pitch through asin)
     roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
     yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    parts = xpos[:, layout.part_ids, :2]
-    body_xy = parts.sum(axis=1) / parts.shape[1]
+    parts = xpos[:, layout.parts, :2]
     return Quantities(
-        torso_z=sensordata[:, layout.s_pos.start + 2].copy(),
+        torso_z=sensordata[:, layout.s_pos.start + 2],
         roll=roll, pitch=pitch, yaw=yaw,
-        torso_velocity=sensordata[:, layout.s_linvel].copy(),
-        body_xy=body_xy,
-        joint_pos=(qpos[:, layout.joint_qpos] - layout.joint_mid) / layout.joint_half_range,
-        joint_speed=0.1 * qvel[:, layout.joint_qvel],
-        contacts=(sensordata[:, layout.s_contacts] > 0).astype(np.float64),
+        torso_velocity=sensordata[:, layout.s_linvel],
+        body_xy=parts.sum(axis=1) / parts.shape[1],
+        joint_pos=(qpos[:, layout.qpos_idx] - layout.joint_mid) / layout.joint_half_range,
+        joint_speed=0.1 * qvel[:, layout.qvel_idx],
+        contacts=(sensordata[:, layout.contacts_idx] > 0).astype(np.float64),
     )
 
 
@@ -135,34 +149,55 @@ def upright(spec: RobotSpec, layout: RobotLayout, q: Quantities) -> np.ndarray:
     if spec.pitch_limit is not None:
         ok &= np.abs(q.pitch) < spec.pitch_limit
     if len(layout.bad_contact_idx):
-        ok &= ~(q.contacts[:, layout.bad_contact_idx] > 0).any(axis=1)
+        ok &= ~(q.contacts[:, layout.bad_idx] > 0).any(axis=1)
     return ok
 
 
 OBS_GROUPS = ("height", "heading", "velocity", "roll_pitch", "joints", "contacts")
 
 
-def observe_groups(q: Quantities, z0: np.ndarray, angle: np.ndarray):
-    """The observation's named components, in DESIGN's order (each [B, ...], unclipped)."""
+def observe_raw(q: Quantities, z0: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """The flat observation [B, obs_size] before clipping, in DESIGN's order:
+    z - z0, sin/cos of the angle to the target, 0.3 x torso velocity in the yaw frame,
+    roll, pitch, then per joint (normalised position, 0.1 x velocity), then contacts."""
+    B, n = q.joint_pos.shape
+    out = np.empty((B, 8 + 2 * n + q.contacts.shape[1]))
     c, s = np.cos(q.yaw), np.sin(q.yaw)
     v = q.torso_velocity
-    # torso velocity rotated into the yaw frame, scaled by 0.3 as the original
-    vel = 0.3 * np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1], v[:, 2]], axis=1)
-    joints = np.stack([q.joint_pos, q.joint_speed], axis=2).reshape(len(z0), -1)
-    return {
-        "height": (q.torso_z - z0)[:, None],
-        "heading": np.stack([np.sin(angle), np.cos(angle)], axis=1),
-        "velocity": vel,
-        "roll_pitch": np.stack([q.roll, q.pitch], axis=1),
-        "joints": joints,          # per joint: normalised position, 0.1 x velocity
-        "contacts": q.contacts,
-    }
+    np.subtract(q.torso_z, z0, out=out[:, 0])
+    np.sin(angle, out=out[:, 1])
+    np.cos(angle, out=out[:, 2])
+    out[:, 3] = 0.3 * (c * v[:, 0] + s * v[:, 1])
+    out[:, 4] = 0.3 * (-s * v[:, 0] + c * v[:, 1])
+    out[:, 5] = 0.3 * v[:, 2]
+    out[:, 6] = q.roll
+    out[:, 7] = q.pitch
+    out[:, 8:8 + 2 * n:2] = q.joint_pos
+    out[:, 9:9 + 2 * n:2] = q.joint_speed
+    out[:, 8 + 2 * n:] = q.contacts
+    return out
+
+
+def group_slices(n_act: int, n_contacts: int):
+    """Where each named component lies in the flat observation."""
+    sizes = dict(height=1, heading=2, velocity=3, roll_pitch=2, joints=2 * n_act, contacts=n_contacts)
+    out, i = {}, 0
+    for k in OBS_GROUPS:
+        out[k] = slice(i, i + sizes[k])
+        i += sizes[k]
+    return out
+
+
+def observe_groups(q: Quantities, z0: np.ndarray, angle: np.ndarray):
+    """The observation's named components (each [B, ...], unclipped)."""
+    raw = observe_raw(q, z0, angle)
+    return {k: raw[:, sl] for k, sl in group_slices(q.joint_pos.shape[1], q.contacts.shape[1]).items()}
 
 
 def observe(q: Quantities, z0: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """The flat observation [B, obs_size], clipped to [-5, 5]."""
-    groups = observe_groups(q, z0, angle)
-    return np.clip(np.concatenate([groups[k] for k in OBS_GROUPS], axis=1), -OBS_CLIP, OBS_CLIP)
+    raw = observe_raw(q, z0, angle)
+    return np.clip(raw, -OBS_CLIP, OBS_CLIP, out=raw)
 
 
 def observation_names(spec: RobotSpec, layout: RobotLayout | None = None, model=None) -> list[str]:

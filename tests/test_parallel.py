@@ -1,0 +1,135 @@
+"""Parallel execution: worker counts, the Ray backend, Hydra launchers, the benchmark CLI.
+
+Promise: an evaluation's result depends only on parameters, normaliser and episode
+seeds, never on how many threads, processes or machines computed it.
+"""
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mjvar.bench import KEYS, _population
+from mjvar.parallel import LocalBackend
+from mjvar.variations import NoiseConfig
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+NOISE = NoiseConfig(init=0.1, action=0.05)
+
+
+def _setup(task="hopper"):
+    spec, policy, params, norm = _population(task, 0)
+    norm.update(np.random.default_rng(0).normal(size=(200, spec.obs_size)))
+    seeds = np.repeat(np.random.default_rng(1).integers(0, 2**31 - 1, size=(len(params) // 2, 2)), 2, axis=0)
+    return spec, params, norm, seeds
+
+
+def _same(a, b):
+    np.testing.assert_array_equal(a.returns, b.returns)
+    np.testing.assert_array_equal(a.lengths, b.lengths)
+    np.testing.assert_array_equal(a.diverged, b.diverged)
+
+
+@pytest.mark.parametrize("task", ["hopper", "ant"])
+def test_local_backend_results_do_not_depend_on_the_worker_count(task):
+    spec, params, norm, seeds = _setup(task)
+    one = LocalBackend(task, "rl", NOISE, spec.hidden, workers=1).evaluate(params, norm, seeds)
+    two = LocalBackend(task, "rl", NOISE, spec.hidden, workers=2).evaluate(params, norm, seeds)
+    _same(one, two)
+
+
+def _train_rows(tmp_path, name, *overrides):
+    from hydra import compose, initialize_config_dir
+    from mjvar.config import from_hydra
+    from mjvar.train import train
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        cfg = from_hydra(compose("config", overrides=[
+            "es.pop_size=6", "task.hidden=8", "es.max_steps=100000", "log.console=false", *overrides]))
+    out = train(cfg, tmp_path / name, stop_after=3)
+    rows = [json.loads(l) for l in (tmp_path / name / "progress.jsonl").read_text().splitlines()]
+    for r in rows:
+        r.pop("wall_s"), r.pop("steps_per_s")
+    return out, rows
+
+
+def test_training_is_identical_with_one_or_two_workers(tmp_path):
+    a, rows_a = _train_rows(tmp_path, "w1", "parallel.workers=1")
+    b, rows_b = _train_rows(tmp_path, "w2", "parallel.workers=2")
+    np.testing.assert_array_equal(a["center"], b["center"])
+    assert rows_a == rows_b
+
+
+@pytest.fixture(scope="module")
+def ray_local():
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def test_ray_backend_gives_the_local_backends_results(ray_local):
+    from mjvar.parallel import RayBackend
+    spec, params, norm, seeds = _setup("hopper")
+    local = LocalBackend("hopper", "ea", NOISE, spec.hidden, workers=2).evaluate(params, norm, seeds, record_obs=False)
+    backend = RayBackend("hopper", "ea", NOISE, spec.hidden, actors=2)
+    try:
+        remote = backend.evaluate(params, norm, seeds)
+        _same(local, remote)
+        one = backend.evaluate(params[:1], norm, seeds[:1, :1], record_obs=True)
+        ref = LocalBackend("hopper", "ea", NOISE, spec.hidden).evaluate(params[:1], norm, seeds[:1, :1], record_obs=True)
+        np.testing.assert_array_equal(one.observations, ref.observations)
+    finally:
+        backend.close()
+
+
+def test_training_on_ray_matches_local_training(tmp_path, ray_local):
+    a, rows_a = _train_rows(tmp_path, "local")
+    b, rows_b = _train_rows(tmp_path, "ray", "parallel.backend=ray", "parallel.ray_tasks=2")
+    np.testing.assert_array_equal(a["center"], b["center"])
+    assert rows_a == rows_b
+
+
+def _cli(*args, timeout=300):
+    env = dict(os.environ, MUJOCO_GL="egl")
+    return subprocess.run([sys.executable, "-m", *args], cwd=REPO, env=env, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("launcher", ["submitit_local", "joblib"])
+def test_hydra_launcher_runs_a_two_job_sweep(tmp_path, launcher):
+    pytest.importorskip({"submitit_local": "hydra_plugins.hydra_submitit_launcher",
+                         "joblib": "hydra_plugins.hydra_joblib_launcher"}[launcher])
+    sweep = tmp_path / "sweep"
+    out = _cli("mjvar.train", "-m", f"hydra/launcher={launcher}", "es.seed=0,1", "es.max_steps=1500",
+               "es.pop_size=4", "task.hidden=4", "log.console=false", f"hydra.sweep.dir={sweep}")
+    assert out.returncode == 0, out.stderr[-2000:]
+    runs = sorted(p.parent for p in sweep.glob("*/run.json"))
+    assert len(runs) == 2
+    seeds = sorted(json.loads((r / "run.json").read_text())["seed"] for r in runs)
+    assert seeds == [0, 1]
+    for r in runs:
+        assert (r / "best.npz").is_file() and (r / "progress.jsonl").read_text().strip()
+
+
+def test_bench_cli_writes_every_documented_key(tmp_path):
+    out_file = tmp_path / "bench.json"
+    out = _cli("mjvar.bench", "task=hopper", "min_steps=2000", "dm_steps=200", f"out={out_file}")
+    assert out.returncode == 0, out.stderr[-2000:]
+    data = json.loads(out_file.read_text())
+    assert set(data) == {"hopper"}
+    row = data["hopper"]
+    for key in KEYS:
+        assert np.isfinite(row[key]) and row[key] > 0, key
+    assert row["pop_size"] == 40
+    assert abs(row["ratio_to_ceiling"] - row["steps_per_s"] / row["ceiling_steps_per_s"]) < 1e-9
+    assert "a/b ceiling" in out.stdout
+
+
+def test_bench_rejects_an_unknown_key_or_robot():
+    out = _cli("mjvar.bench", "robot=hopper")
+    assert out.returncode == 2 and "unknown key 'robot'" in out.stderr
+    out = _cli("mjvar.bench", "task=snake")
+    assert out.returncode == 2 and "snake" in out.stderr
