@@ -1,20 +1,27 @@
 """Batched population evaluator: many MuJoCo simulations stepped together.
 
-All episodes of a population (individuals x episodes) live in one `mujoco.batch.Batch`
+All episodes of a population (individuals x episodes) live in `mujoco.batch.Batch`es
 (one MjData per simulation, stepped on a native thread pool with the GIL released). Per
 control step there is one batched observation, one batched controller forward, one
 batched reward computation — the same functions the dm_control tasks call with a batch
 of one — and one `Batch.step` over the live episodes. Finished episodes leave the batch.
 
+The episodes are split into two groups that take turns: while one group's physics runs
+(GIL released), the Python/numpy work of the other group proceeds, so the cores are not
+idle while numpy computes observations, actions and rewards.
+
 Exactness: `Batch.step(nstep=4, stage=VEL)` on a persistent batch performs exactly the
 calls of dm_control's legacy `Physics.step` (mj_step2, mj_step x3, mj_step1), and every
 per-row computation here is independent of the other rows, so for the same controller,
-seed and variations an episode's return and length equal the dm_control environment's.
+seed and variations an episode's return and length equal the dm_control environment's,
+whatever the grouping, the batch composition or the number of threads.
 """
 from __future__ import annotations
 
+import collections
+import concurrent.futures
 import dataclasses
-from typing import Optional
+from typing import List, Optional
 
 import mujoco
 import mujoco.batch
@@ -29,6 +36,10 @@ from mjvar.variations import EPISODE_STEPS, NoiseConfig, action_sigma, draw_epis
 _VEL = mujoco.mjtStage.mjSTAGE_VEL.value
 _ACC = mujoco.mjtStage.mjSTAGE_ACC.value
 _NONE = mujoco.mjtStage.mjSTAGE_NONE.value
+# below this many episodes a single group (no overlap) is cheaper
+_MIN_SPLIT = 16
+# re-gather the live rows' weights when finished episodes have cut them into more runs
+_MAX_RUNS = 4
 
 
 @dataclasses.dataclass
@@ -66,15 +77,20 @@ class PopulationEvaluator:
         self.max_steps = int(max_steps)
         self.model = mujoco.MjModel.from_xml_path(str(spec.xml_path))
         self.layout = robots.RobotLayout(spec, self.model)
-        self._batch: Optional[mujoco.batch.Batch] = None
+        self._batches: List[Optional[mujoco.batch.Batch]] = [None, None]
+        self._pool: Optional[concurrent.futures.ThreadPoolExecutor] = None
 
-    def _get_batch(self, n: int) -> mujoco.batch.Batch:
-        if self._batch is None or self._batch.nsim < n:
-            self._batch = mujoco.batch.Batch(self.model, n, self.workers, persistent=True)
-        return self._batch
+    def _get_batch(self, slot: int, n: int) -> mujoco.batch.Batch:
+        b = self._batches[slot]
+        if b is None or b.nsim < n:
+            b = self._batches[slot] = mujoco.batch.Batch(self.model, n, self.workers, persistent=True)
+        return b
 
     def close(self):
-        self._batch = None
+        self._batches = [None, None]
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
 
     def evaluate(self, params: np.ndarray, normalizer: Normalizer, seeds: np.ndarray,
                  progress: float = 0.0, noise: Optional[NoiseConfig] = None,
@@ -89,111 +105,177 @@ class PopulationEvaluator:
             raise ValueError(f"params has shape {params.shape}, expected ({P}, {self.policy.num_params}) "
                              f"for {P} rows of seeds")
         noise = self.noise if noise is None else noise
-        n = P * k
-        spec, lay, rw, T = self.spec, self.layout, self.spec.rewards, self.max_steps
-        batch = self._get_batch(n)
-        sims = np.arange(n, dtype=np.int32)
+        n, T = P * k, self.max_steps
         # episode-major layout: simulation e*P + i is episode e of individual i, so the
-        # controller sees k runs of consecutive individuals and never gathers weights
+        # controller sees k runs of consecutive individuals and needs no weight gather
         owner = np.tile(np.arange(P), k)
-        draws = draw_episode_noise(seeds.T.reshape(-1), spec.act_size, noise.init_dist, T)
-        unit = np.ascontiguousarray(draws.action_unit.transpose(1, 0, 2))   # [T, n, nu]
+        draws = draw_episode_noise(seeds.T.reshape(-1), self.spec.act_size, noise.init_dist, T)
         sigma = action_sigma(noise, np.arange(T), progress)
+        bounds = [0, n] if n < _MIN_SPLIT else [0, n // 2, n]
+        groups = [_Group(self, self._get_batch(g, hi - lo), lo, hi, owner, params, draws, noise,
+                         sigma, normalizer, record_obs, record_controls)
+                  for g, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:]))]
 
-        full = None if n == batch.nsim else sims
-        batch.reset(full, stage=_NONE)
-        qpos, qvel, ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
-        qpos[:n] = lay.home_qpos
-        qpos[:n, lay.joint_qpos] += init_noise(noise, draws.init_unit)
-        qvel[:n] = 0.0
-        batch.forward(full, stage=_ACC)
-        sensordata, xpos, warning = batch.bind("sensordata"), batch.bind("xpos"), batch.warning
+        if len(groups) == 1:
+            g = groups[0]
+            while g.pre_step():
+                g.step()
+                g.post_step()
+        else:
+            # two groups take turns: a group's numpy work overlaps the other's physics
+            if self._pool is None:
+                self._pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="mjvar-physics")
+            pending = collections.deque()
+            for g in groups:
+                if g.pre_step():
+                    pending.append((g, self._pool.submit(g.step)))
+            while pending:
+                g, fut = pending.popleft()
+                fut.result()
+                g.post_step()
+                if g.pre_step():
+                    pending.append((g, self._pool.submit(g.step)))
 
-        initial_state = controls = None
+        def cat(name):
+            return np.concatenate([getattr(g, name) for g in groups])
+        returns, lengths, diverged = cat("returns"), cat("lengths"), cat("diverged")
+        obs = None
+        if record_obs:  # ordered by (step, simulation) whatever the grouping
+            steps = max(len(g.obs_log) for g in groups)
+            obs = np.concatenate([g.obs_log[t] for t in range(steps) for g in groups if t < len(g.obs_log)])
+        init = ctrls = None
+        if record_controls:
+            init, ctrls = _to_individual(cat("initial_state"), P, k), _to_individual(cat("controls"), P, k)
+        return EvalResult(returns.reshape(k, P).T.copy(), lengths.reshape(k, P).T.copy(),
+                          diverged.reshape(k, P).T.copy(), obs, init, ctrls)
+
+
+class _Group:
+    """Simulations [lo, hi) of one evaluation, on their own Batch."""
+
+    def __init__(self, ev: PopulationEvaluator, batch, lo, hi, owner, params, draws, noise, sigma,
+                 normalizer, record_obs, record_controls):
+        n = hi - lo
+        self.ev, self.batch, self.n, self.t = ev, batch, n, 0
+        self.T = ev.max_steps
+        self.normalizer, self.sigma = normalizer, sigma
+        self.unit = np.ascontiguousarray(draws.action_unit[lo:hi].transpose(1, 0, 2))  # [T, n, nu]
+        lay = ev.layout
+        self.full = None if n == batch.nsim else np.arange(n, dtype=np.int32)
+        batch.reset(self.full, stage=_NONE)
+        self.qpos, self.qvel, self.ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
+        self.qpos[:n] = lay.home_qpos
+        self.qpos[:n, lay.joint_qpos] += init_noise(noise, draws.init_unit[lo:hi])
+        self.qvel[:n] = 0.0
+        batch.forward(self.full, stage=_ACC)
+        self.sensordata, self.xpos, self.warning = batch.bind("sensordata"), batch.bind("xpos"), batch.warning
+
+        self.record_obs, self.record_controls = record_obs, record_controls
+        self.obs_log = []
         if record_controls:
             spec_full = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
-            initial_state = np.stack([_sim_state(batch, i, self.model, spec_full) for i in range(n)])
-            controls = np.zeros((n, T, self.model.nu))
+            self.initial_state = np.stack([_sim_state(batch, i, ev.model, spec_full) for i in range(n)])
+            self.controls = np.zeros((n, self.T, ev.model.nu))
 
-        weights = self.policy.unflatten(params)
-        returns = np.zeros(n)
-        lengths = np.zeros(n, dtype=np.int64)
-        diverged = np.zeros(n, dtype=bool)
-        obs_log = [] if record_obs else None
+        # the controller rows of this group's individuals, as views while they stay few
+        self.params = params
+        self.wparam = owner[lo:hi]                 # params row of each weights row
+        self.weights = ev.policy.unflatten(params)
+        self.wrow = self.wparam.copy()             # weights row of each live simulation
+        self.runs = runs_of(self.wrow, params.shape[0])
+        if len(self.runs[0]) > _MAX_RUNS:
+            self._regather()
 
-        # state of the live episodes, indexed like `alive`
-        alive = sims
-        ret = np.zeros(n)
-        q = robots.measure(lay, qpos[:n], qvel[:n], sensordata[:n], xpos[:n])
-        z0 = q.torso_z.copy()
-        dist = robots.target_distance(q)
+        self.returns = np.zeros(n)
+        self.lengths = np.zeros(n, dtype=np.int64)
+        self.diverged = np.zeros(n, dtype=bool)
+        self.alive = np.arange(n, dtype=np.int32)
+        self.ret = np.zeros(n)
+        self.q = robots.measure(lay, self.qpos[:n], self.qvel[:n], self.sensordata[:n], self.xpos[:n])
+        self.z0 = self.q.torso_z.copy()
+        self.dist = robots.target_distance(self.q)
+        self.angle = robots.angle_to_target(self.q)
+        self.warn_total = int(self.warning[:n, :, 1].sum())
+
+    def _regather(self):
+        self.wparam = self.wparam[self.wrow]
+        self.weights = self.ev.policy.unflatten(self.params[self.wparam])
+        self.wrow = np.arange(self.wparam.size)
+        self.runs = runs_of(self.wrow, self.wparam.size)
+
+    def pre_step(self) -> bool:
+        """Observe, act and write the controls; False when the group has finished."""
+        if self.alive.size == 0 or self.t >= self.T:
+            if self.alive.size:   # reached the episode length
+                self.returns[self.alive] = self.ret
+                self.lengths[self.alive] = self.t
+                self.alive = self.alive[:0]
+            return False
+        t, n, alive = self.t, self.n, self.alive
+        obs = robots.observe(self.q, self.z0, self.angle)
+        if self.record_obs:
+            self.obs_log.append(obs)
+        act = self.ev.policy.act(self.weights, self.normalizer(obs), runs=self.runs)
+        act += self.sigma[t] * (self.unit[t] if alive.size == n else self.unit[t, alive])
+        u = np.clip(act, -1.0, 1.0)
+        if alive.size == n:
+            self.ctrl[:n] = u
+        else:
+            self.ctrl[alive] = u
+        if self.record_controls:
+            self.controls[alive, t] = u
+        self.act = act
+        return True
+
+    def step(self):
+        self.batch.step(self.full if self.alive.size == self.n else self.alive,
+                        nstep=robots.N_SUBSTEPS, stage=_VEL)
+
+    def post_step(self):
+        ev, lay, spec, rw = self.ev, self.ev.layout, self.ev.spec, self.ev.spec.rewards
+        n, alive = self.n, self.alive
+        if alive.size == n:
+            q = robots.measure(lay, self.qpos[:n], self.qvel[:n], self.sensordata[:n], self.xpos[:n])
+        else:
+            q = robots.measure(lay, self.qpos[alive], self.qvel[alive], self.sensordata[alive], self.xpos[alive])
+        new_dist = robots.target_distance(q)
         angle = robots.angle_to_target(q)
-        runs = runs_of(owner, P)
-        warn_total = int(warning[:n, :, 1].sum())
-        t_final = T
-        for t in range(T):
-            obs = robots.observe(q, z0, angle)
-            if record_obs:
-                obs_log.append(obs)
-            act = self.policy.act(weights, normalizer(obs), runs=runs)
-            act += sigma[t] * (unit[t] if alive.size == n else unit[t, alive])
-            u = np.clip(act, -1.0, 1.0)
-            if alive.size == n:
-                ctrl[:n] = u
-                batch.step(full, nstep=robots.N_SUBSTEPS, stage=_VEL)
-                q = robots.measure(lay, qpos[:n], qvel[:n], sensordata[:n], xpos[:n])
-            else:
-                ctrl[alive] = u
-                batch.step(alive, nstep=robots.N_SUBSTEPS, stage=_VEL)
-                q = robots.measure(lay, qpos[alive], qvel[alive], sensordata[alive], xpos[alive])
-            if record_controls:
-                controls[alive, t] = u
-
-            new_dist = robots.target_distance(q)
-            angle = robots.angle_to_target(q)
-            up = robots.upright(spec, lay, q)
-            terms = R.reward_terms(self.reward, rw, progress=R.progress(dist, new_dist, robots.CONTROL_DT),
-                                   upright=up, action=act, joint_speed=q.joint_speed,
-                                   joint_pos_norm=q.joint_pos, angle_to_target=angle)
-            r = R.total(terms)
-            done = R.terminated(self.reward, rw, up)
-            # a divergence (a MuJoCo warning: NaN, inf or runaway state) ends the episode
-            # there, scoring only what was earned before it
-            bad = ~np.isfinite(r)
-            now = int(warning[:n, :, 1].sum())
-            if now != warn_total:
-                warn_total = now
-                bad |= warning[alive, :, 1].sum(axis=1) > 0   # [..., 1] is mjWarningStat.number; a reset clears it
-            if bad.any():
-                r[bad] = 0.0
-                diverged[alive[bad]] = True
-                done |= bad
-            ret += r
-            if done.any():
-                ended = alive[done]
-                returns[ended] = ret[done]
-                lengths[ended] = t + 1
-                keep = ~done
-                alive, ret, dist, z0, angle = alive[keep], ret[keep], new_dist[keep], z0[keep], angle[keep]
-                q = _take(q, keep)
-                if alive.size == 0:
-                    t_final = t + 1
-                    break
-                runs = runs_of(owner[alive], P)
-            else:
-                dist = new_dist
-        if alive.size:
-            returns[alive] = ret
-            lengths[alive] = t_final
-
-        return EvalResult(returns.reshape(k, P).T.copy(), lengths.reshape(k, P).T.copy(),
-                          diverged.reshape(k, P).T.copy(),
-                          np.concatenate(obs_log) if record_obs else None,
-                          None if initial_state is None else _episode_to_individual(initial_state, P, k),
-                          None if controls is None else _episode_to_individual(controls, P, k))
+        up = robots.upright(spec, lay, q)
+        terms = R.reward_terms(ev.reward, rw, progress=R.progress(self.dist, new_dist, robots.CONTROL_DT),
+                               upright=up, action=self.act, joint_speed=q.joint_speed,
+                               joint_pos_norm=q.joint_pos, angle_to_target=angle)
+        r = R.total(terms)
+        done = R.terminated(ev.reward, rw, up)
+        # a divergence (a MuJoCo warning: NaN, inf or a runaway state) ends the episode
+        # there, scoring only what was earned before it
+        bad = ~np.isfinite(r)
+        now = int(self.warning[:n, :, 1].sum())   # [..., 1] is mjWarningStat.number
+        if now != self.warn_total:
+            self.warn_total = now
+            bad |= self.warning[alive, :, 1].sum(axis=1) > 0   # a reset cleared the counters
+        if bad.any():
+            r[bad] = 0.0
+            self.diverged[alive[bad]] = True
+            done |= bad
+        self.ret += r
+        self.t += 1
+        if done.any():
+            ended = alive[done]
+            self.returns[ended] = self.ret[done]
+            self.lengths[ended] = self.t
+            keep = ~done
+            self.alive, self.ret, self.z0 = alive[keep], self.ret[keep], self.z0[keep]
+            self.dist, self.angle, self.q = new_dist[keep], angle[keep], _take(q, keep)
+            if self.alive.size:
+                self.wrow = self.wrow[keep]
+                self.runs = runs_of(self.wrow, self.wparam.size)
+                if len(self.runs[0]) > _MAX_RUNS:
+                    self._regather()
+        else:
+            self.dist, self.angle, self.q = new_dist, angle, q
 
 
-def _episode_to_individual(x: np.ndarray, P: int, k: int) -> np.ndarray:
+def _to_individual(x: np.ndarray, P: int, k: int) -> np.ndarray:
     """Reorder per-simulation rows (episode-major) to individual-major, like seeds.reshape(-1)."""
     return x.reshape(k, P, *x.shape[1:]).swapaxes(0, 1).reshape(P * k, *x.shape[1:])
 
