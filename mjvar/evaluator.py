@@ -169,6 +169,7 @@ class _Group:
         self.qvel[:n] = 0.0
         batch.forward(self.full, stage=_ACC)
         self.sensordata, self.xpos, self.warning = batch.bind("sensordata"), batch.bind("xpos"), batch.warning
+        self.xmat = batch.bind("xmat")
 
         self.record_obs, self.record_controls = record_obs, record_controls
         self.obs_log = []
@@ -191,7 +192,7 @@ class _Group:
         self.diverged = np.zeros(n, dtype=bool)
         self.alive = np.arange(n, dtype=np.int32)
         self.ret = np.zeros(n)
-        self.q = robots.measure(lay, self.qpos[:n], self.qvel[:n], self.sensordata[:n], self.xpos[:n])
+        self.q = robots.measure(lay, self.qpos[:n], self.qvel[:n], self.sensordata[:n], self.xpos[:n], self.xmat[:n])
         self.z0 = self.q.torso_z.copy()
         self.dist = robots.target_distance(self.q)
         self.angle = robots.angle_to_target(self.q)
@@ -235,9 +236,10 @@ class _Group:
         ev, lay, spec, rw = self.ev, self.ev.layout, self.ev.spec, self.ev.spec.rewards
         n, alive = self.n, self.alive
         if alive.size == n:
-            q = robots.measure(lay, self.qpos[:n], self.qvel[:n], self.sensordata[:n], self.xpos[:n])
+            q = robots.measure(lay, self.qpos[:n], self.qvel[:n], self.sensordata[:n], self.xpos[:n], self.xmat[:n])
         else:
-            q = robots.measure(lay, self.qpos[alive], self.qvel[alive], self.sensordata[alive], self.xpos[alive])
+            q = robots.measure(lay, self.qpos[alive], self.qvel[alive], self.sensordata[alive], self.xpos[alive],
+                                self.xmat[alive])
         new_dist = robots.target_distance(q)
         angle = robots.angle_to_target(q)
         up = robots.upright(spec, lay, q)

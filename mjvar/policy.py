@@ -152,6 +152,14 @@ class MLPPolicy:
         else:
             starts, firsts, lengths = _consecutive_runs(rows, batch, pop)
 
+        if len(starts) == 1:   # the common case: one run, no copy into `out`
+            r = firsts[0]
+            h = np.einsum("bi,bih->bh", obs, weights.W1[r:r + batch])
+            h += weights.b1[r:r + batch]
+            np.tanh(h, out=h)
+            a = np.einsum("bh,bha->ba", h, weights.W2[r:r + batch])
+            a += weights.b2[r:r + batch]
+            return a
         out = np.empty((batch, self.act_size))
         for s, r, n in zip(starts, firsts, lengths):
             h = np.einsum("bi,bih->bh", obs[s:s + n], weights.W1[r:r + n])

@@ -25,7 +25,8 @@ class RobotPhysics(dm_mujoco.Physics):
         d = self.data
         # copies: the quantities must not change under us when the physics steps on
         return robots.measure(self.layout, d.qpos[None].copy(), d.qvel[None].copy(),
-                              d.sensordata[None].copy(), d.xpos[None].copy())
+                              d.sensordata[None].copy(), d.xpos[None].copy(),
+                              d.xmat[None].copy())
 
     def torso_height(self) -> float:
         return float(self.data.sensordata[self.layout.s_pos.start + 2])

@@ -3,7 +3,7 @@
 A `RobotSpec` says what is special about a robot (its model file, tracked parts, upright
 test, reward constants, paper population and budget). A `RobotLayout` resolves those
 names to indices in a compiled MjModel once. `measure` turns raw batched MuJoCo arrays
-(qpos, qvel, sensordata, xpos; shape [B, ...]) into named quantities, and `observe`,
+(qpos, qvel, sensordata, xpos, xmat; shape [B, ...]) into named quantities, and `observe`,
 `upright` and `target_distance` compose them. The dm_control task calls these with B=1
 on its `Physics`; the population evaluator with B = the live episodes of a population.
 """
@@ -79,6 +79,7 @@ class RobotLayout:
         # "the robot's floor position": the mean of its body parts' positions (world excluded)
         self.part_ids = np.arange(1, model.nbody)
         self.parts = slice(1, model.nbody)
+        self.torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
         self.n_act = spec.act_size
         self.n_contacts = len(spec.contact_parts)
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
@@ -113,13 +114,15 @@ class Quantities:
     contacts: np.ndarray         # [B, k] 0/1 floor contact of each tracked part
 
 
-def measure(layout: RobotLayout, qpos, qvel, sensordata, xpos) -> Quantities:
-    quat = sensordata[:, layout.s_quat]
-    w, x, y, z = quat.T
-    # roll/pitch/yaw as PyBullet's getEulerFromQuaternion (pitch through asin)
-    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+def measure(layout: RobotLayout, qpos, qvel, sensordata, xpos, xmat) -> Quantities:
+    """Named quantities from raw batched arrays: qpos [B, nq], qvel [B, nv],
+    sensordata [B, ns], xpos [B, nbody, 3], xmat [B, nbody, 9]."""
+    R = xmat[:, layout.torso]
+    # roll/pitch/yaw as PyBullet's getEulerFromQuaternion (pitch through asin), read off
+    # the torso's rotation matrix: the same angles in fewer operations
+    roll = np.arctan2(R[:, 7], R[:, 8])
+    pitch = np.arcsin(np.clip(-R[:, 6], -1.0, 1.0))
+    yaw = np.arctan2(R[:, 3], R[:, 0])
     parts = xpos[:, layout.parts, :2]
     return Quantities(
         torso_z=sensordata[:, layout.s_pos.start + 2],
