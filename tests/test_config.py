@@ -1,0 +1,144 @@
+"""Configuration errors are caught before any compute, and say what is wrong.
+
+Each bad value is tried at both entry points: `mjvar.config.from_hydra` on a composed
+config (in-process) and the `python -m mjvar.train` CLI (a subprocess, which must exit
+with status 2 and 'configuration error' and leave no run output behind). The message
+must name the key, the bad value and what is allowed.
+"""
+import os
+import pathlib
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException
+
+from mjvar.config import TrainConfig, from_hydra
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+CONF = REPO / "conf"
+RUN_OUTPUTS = ("progress.jsonl", "progress.csv", "checkpoint.pt", "best.npz", "run.json", "tb")
+
+# override -> fragments the message must contain: the key, the bad value, what is allowed
+CASES = {
+    "task.name=foo": ["task", "'foo'", "hopper", "walker2d", "halfcheetah", "ant", "humanoid"],
+    "reward.name=foo": ["reward", "'foo'", "ea", "rl"],
+    "es.sigma=-0.1": ["es.sigma", "-0.1", "> 0"],
+    "es.pop_size=5": ["es.pop_size", "5", "even"],
+    "es.episodes=0": ["es.episodes", "0", ">= 1"],
+    "noise.action=-0.1": ["noise.action", "-0.1", ">= 0"],
+    "noise.schedule=foo": ["noise.schedule", "'foo'", "fixed", "inc_episode", "inc_generation"],
+    "noise.schedule=inc_episode": ["noise.action_max", "inc_episode", "missing", ">= 0"],
+    "parallel.backend=foo": ["parallel.backend", "'foo'", "local", "ray"],
+    "noise.init_dist=foo": ["noise.init_dist", "'foo'", "uniform", "gaussian"],
+    "es.max_steps=0": ["es.max_steps", "0", ">= 1"],
+}
+# through the CLI too (a subprocess each, so not the extra cases above)
+CLI_CASES = [o for o in CASES if o not in ("noise.init_dist=foo", "es.max_steps=0")]
+# config-group options that do not exist: Hydra itself rejects them and lists the options
+GROUP_CASES = {
+    "task=foo": ["task/foo", "ant", "halfcheetah", "hopper", "humanoid", "walker2d"],
+    "reward=foo": ["reward/foo", "ea", "rl"],
+}
+
+
+def compose_cfg(*overrides):
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return compose("config", overrides=list(overrides))
+
+
+def assert_names(message, fragments):
+    for fragment in fragments:
+        assert fragment in message, f"{fragment!r} missing from the message {message!r}"
+
+
+# ---- from_hydra ----------------------------------------------------------------------------
+
+def test_the_default_config_and_a_tiny_one_are_valid():
+    cfg = from_hydra(compose_cfg())
+    assert isinstance(cfg, TrainConfig)
+    assert (cfg.task, cfg.reward, cfg.es.pop_size, cfg.hidden, cfg.max_steps) == ("hopper", "ea", 40, 50, 50_000_000)
+    assert cfg.noise.schedule == "fixed" and cfg.noise.action_max is None
+    tiny = from_hydra(compose_cfg("task=ant", "reward=rl", "es.pop_size=4", "noise.schedule=inc_episode",
+                                  "noise.action_max=0.55", "parallel.backend=ray"))
+    assert (tiny.task, tiny.reward, tiny.es.pop_size, tiny.noise.action_max, tiny.backend) == \
+        ("ant", "rl", 4, 0.55, "ray")
+
+
+@pytest.mark.parametrize("override", list(CASES))
+def test_from_hydra_rejects_a_bad_value_naming_key_value_and_what_is_allowed(override):
+    cfg = compose_cfg(override)
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError) as err:
+        from_hydra(cfg)
+    assert time.perf_counter() - t0 < 1.0  # validation only: nothing is built or run
+    assert_names(str(err.value), CASES[override])
+
+
+@pytest.mark.parametrize("override", list(GROUP_CASES))
+def test_hydra_rejects_an_unknown_config_group_option_listing_the_options(override):
+    with pytest.raises(ConfigCompositionException) as err:
+        compose_cfg(override)
+    assert_names(str(err.value), GROUP_CASES[override])
+
+
+# ---- the CLI ---------------------------------------------------------------------------------
+
+def _cli(override, tmp):
+    """(returncode, stderr, CPU seconds of the child, its run dir). CPU time, not wall time,
+    so the check holds on a loaded machine: it is interpreter start and imports only."""
+    run_dir = tmp / override.replace("=", "_").replace(".", "_")
+    err_path = tmp / (run_dir.name + ".stderr")
+    env = dict(os.environ)
+    env.pop("HYDRA_FULL_ERROR", None)
+    with open(err_path, "w") as err:
+        proc = subprocess.Popen([sys.executable, "-m", "mjvar.train", override, f"hydra.run.dir={run_dir}"],
+                                cwd=tmp, env=env, stdout=subprocess.DEVNULL, stderr=err)
+        _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return proc.returncode, err_path.read_text(), usage.ru_utime + usage.ru_stime, run_dir
+
+
+@pytest.fixture(scope="module")
+def cli_results(tmp_path_factory):
+    """Every bad override through the CLI, two subprocesses at a time."""
+    tmp = tmp_path_factory.mktemp("cli")
+    overrides = list(CLI_CASES) + list(GROUP_CASES)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(lambda o: _cli(o, tmp), overrides))
+    return tmp, dict(zip(overrides, results))
+
+
+def _no_run_output(run_dir):
+    if not run_dir.exists():
+        return
+    found = [p.name for p in run_dir.rglob("*") if p.name in RUN_OUTPUTS]
+    assert not found, f"{run_dir} holds run output {found}"
+
+
+@pytest.mark.parametrize("override", CLI_CASES)
+def test_cli_exits_2_with_a_configuration_error_before_any_compute(cli_results, override):
+    tmp, results = cli_results
+    rc, stderr, cpu_s, run_dir = results[override]
+    assert rc == 2, stderr[-2000:]
+    assert "configuration error" in stderr
+    assert_names(stderr, CASES[override])
+    assert "Traceback" not in stderr
+    assert cpu_s < 8.0, f"{cpu_s:.1f} CPU s: more than starting up and validating"
+    _no_run_output(run_dir)
+    assert not (tmp / "outputs").exists()
+
+
+@pytest.mark.parametrize("override", list(GROUP_CASES))
+def test_cli_rejects_an_unknown_config_group_option_before_any_compute(cli_results, override):
+    tmp, results = cli_results
+    rc, stderr, cpu_s, run_dir = results[override]
+    # Hydra's own error (its exit status 1), raised while composing, before mjvar runs
+    assert rc != 0
+    assert_names(stderr, GROUP_CASES[override])
+    assert cpu_s < 8.0
+    _no_run_output(run_dir)
+    assert not (tmp / "outputs").exists()

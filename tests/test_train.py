@@ -1,0 +1,345 @@
+"""The trainer: OpenAI-ES with mirrored pairs, its run log, checkpoints, resume and the CLI.
+
+Budgets are tiny (a few thousand Hopper steps, populations of 4-6, 8 hidden units) and
+every run directory lives under pytest's tmp_path.
+"""
+import csv
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from mjvar import checkpoint as ckpt
+from mjvar.config import from_hydra
+from mjvar.parallel import LocalBackend
+from mjvar.runlog import CSV_KEYS, HPARAM_METRIC, INDEX_KEYS, TAGS
+from mjvar.train import Trainer, _pair_seeds, train
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+CONF = REPO / "conf"
+BASE = ("es.pop_size=6", "task.hidden=8", "es.max_steps=3000", "log.console=false",
+        "parallel.workers=1")
+NOT_REPRODUCIBLE = {"wall_s", "steps_per_s"}  # timing columns
+
+
+def make_cfg(*overrides):
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose("config", overrides=list(BASE) + list(overrides))
+    return from_hydra(cfg)
+
+
+def read_jsonl(path):
+    return [json.loads(line) for line in pathlib.Path(path).read_text().splitlines() if line.strip()]
+
+
+def reproducible(rows):
+    return [{k: v for k, v in r.items() if k not in NOT_REPRODUCIBLE} for r in rows]
+
+
+def cli(*args, cwd, timeout=120):
+    env = dict(os.environ, HYDRA_FULL_ERROR="1")
+    return subprocess.run([sys.executable, "-m", "mjvar.train", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+# ---- mirrored pairs ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("pop,k", [(6, 1), (40, 3)])
+def test_pair_seeds_give_both_members_of_a_pair_the_same_episodes(pop, k):
+    seeds = _pair_seeds(np.random.default_rng(0), pop, k)
+    assert seeds.shape == (pop, k)
+    np.testing.assert_array_equal(seeds[0::2], seeds[1::2])
+    # ... and different pairs (and a pair's k episodes) get different ones
+    assert len(np.unique(seeds[0::2])) == pop // 2 * k
+    assert seeds.min() >= 0
+
+
+class RecordingBackend:
+    """The local backend, remembering what each evaluate() was asked."""
+
+    def __init__(self, cfg):
+        self.inner = LocalBackend(cfg.task, cfg.reward, cfg.noise, cfg.hidden, workers=cfg.workers)
+        self.calls = []
+
+    def evaluate(self, params, normalizer, seeds, progress=0.0, noise=None, record_obs=False):
+        self.calls.append((np.array(params, copy=True), np.array(seeds, copy=True), record_obs))
+        return self.inner.evaluate(params, normalizer, seeds, progress, noise, record_obs)
+
+    def close(self):
+        self.inner.close()
+
+
+def test_trainer_evaluates_mirrored_pairs_theta_plus_minus_sigma_eps_on_shared_seeds(tmp_path):
+    cfg = make_cfg("es.episodes=2", "es.max_steps=1000000")
+    backend = RecordingBackend(cfg)
+    trainer = Trainer(cfg, tmp_path / "run", backend=backend)
+    sigma, pop, k = cfg.es.sigma, cfg.es.pop_size, cfg.episodes
+    seen = set()
+    try:
+        for _ in range(2):
+            theta = trainer.es.center
+            backend.calls.clear()
+            trainer.generation_step()
+            # the population's evaluations (selection, and IV's re-evaluation, whether in
+            # the same batch or a second call) and the post-evaluation of the best
+            whole = [c for c in backend.calls if c[0].shape[0] == pop]
+            post = [c for c in backend.calls if c[0].shape[0] == 1]
+            assert len(whole) + len(post) == len(backend.calls) and len(post) == 1
+            p1 = whole[0][0]
+            assert p1.shape == (pop, theta.size)
+            for params, _, _ in whole:
+                np.testing.assert_array_equal(params, p1)  # IV re-evaluates the same population
+            # rows 2i, 2i+1 are theta + sigma*eps_i and theta - sigma*eps_i
+            np.testing.assert_allclose((p1[0::2] + p1[1::2]) / 2,
+                                       np.broadcast_to(theta, (pop // 2, theta.size)), rtol=0, atol=1e-12)
+            eps = (p1[0::2] - p1[1::2]) / (2 * sigma)
+            assert abs(eps.std() - 1.0) < 0.1 and abs(eps.mean()) < 0.1  # eps ~ N(0, I)
+            assert len(np.unique(eps.round(12), axis=0)) == pop // 2
+            # both members of a pair meet the same variations, in every evaluation
+            seeds = np.concatenate([s for _, s, _ in whole], axis=1)
+            assert seeds.shape == (pop, 2 * k)                        # k episodes, twice (IV)
+            np.testing.assert_array_equal(seeds[0::2], seeds[1::2])
+            assert len(np.unique(seeds[0::2])) == seeds[0::2].size    # IV's variations are fresh
+            # post-evaluation: the generation's best, postevals episodes, observations kept
+            p3, s3, rec = post[0]
+            assert s3.shape == (1, cfg.postevals) and rec
+            assert any(np.array_equal(p3[0], row) for row in p1)
+            # new seeds every generation
+            assert not seen & set(seeds.ravel().tolist())
+            seen |= set(seeds.ravel().tolist())
+    finally:
+        trainer.log.close()
+        backend.close()
+
+
+# ---- a two-generation run: what it writes -----------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def two_gen_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("two_gen") / "run"
+    cfg = make_cfg()
+    out = train(cfg, run, stop_after=2)
+    return cfg, run, out
+
+
+def test_two_generation_run_logs_every_tag_against_steps_in_tensorboard(two_gen_run):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    cfg, run, out = two_gen_run
+    rows = read_jsonl(run / "progress.jsonl")
+    acc = EventAccumulator(str(run / "tb"), size_guidance={"scalars": 0, "tensors": 0})
+    acc.Reload()
+    scalars = set(acc.Tags()["scalars"])
+    missing = set(TAGS.values()) - scalars
+    assert not missing, f"TensorBoard lacks tags {sorted(missing)}"
+    for key, tag in TAGS.items():
+        events = acc.Scalars(tag)
+        steps = [e.step for e in events]
+        assert steps == [r["steps"] for r in rows], tag        # x-axis: environment steps
+        assert all(a < b for a, b in zip(steps, steps[1:])), tag
+        np.testing.assert_allclose([e.value for e in events], [r[key] for r in rows], rtol=1e-6)
+
+
+def test_two_generation_run_writes_the_hparams_plugin_data(two_gen_run):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    from tensorboard.plugins.hparams import plugin_data_pb2
+    cfg, run, out = two_gen_run
+    acc = EventAccumulator(str(run / "tb"))
+    acc.Reload()
+    content = acc.PluginTagToContent("hparams")
+    assert {"_hparams_/experiment", "_hparams_/session_start_info"} <= set(content)
+    exp = plugin_data_pb2.HParamsPluginData.FromString(content["_hparams_/experiment"]).experiment
+    assert HPARAM_METRIC in [m.name.tag for m in exp.metric_infos]
+    names = {h.name for h in exp.hparam_infos}
+    assert {"task", "reward", "noise.init", "noise.action", "noise.schedule", "es.pop_size",
+            "es.episodes", "task.hidden"} <= names
+    start = plugin_data_pb2.HParamsPluginData.FromString(content["_hparams_/session_start_info"])
+    hp = start.session_start_info.hparams
+    assert hp["task"].string_value == "hopper" and hp["reward"].string_value == "ea"
+    assert hp["es.pop_size"].number_value == 6 and hp["task.hidden"].number_value == 8
+    assert hp["noise.init"].number_value == pytest.approx(0.1)
+
+
+def test_two_generation_run_writes_jsonl_and_csv_with_the_documented_columns(two_gen_run):
+    cfg, run, out = two_gen_run
+    rows = read_jsonl(run / "progress.jsonl")
+    assert len(rows) == 2
+    assert [r["generation"] for r in rows] == [1, 2]
+    for r in rows:
+        assert set(r) == set(INDEX_KEYS) | set(TAGS)
+    assert rows[0]["steps"] < rows[1]["steps"] == out["steps"]
+    assert rows[-1]["best_posteval"] == out["best_posteval"] == max(r["posteval"] for r in rows)
+    assert all(r["action_sigma"] == pytest.approx(0.01) and r["init_noise"] == pytest.approx(0.1) for r in rows)
+    with open(run / "progress.csv", newline="") as f:
+        reader = csv.DictReader(f)
+        assert reader.fieldnames == CSV_KEYS
+        csv_rows = list(reader)
+    assert len(csv_rows) == 2
+    for c, j in zip(csv_rows, rows):
+        for key in CSV_KEYS:
+            assert float(c[key]) == pytest.approx(j[key], rel=1e-12, nan_ok=True), key
+
+
+def test_two_generation_run_writes_a_checkpoint_and_a_runnable_best_controller(two_gen_run):
+    cfg, run, out = two_gen_run
+    state = ckpt.load_checkpoint(run / "checkpoint.pt")
+    assert state["generation"] == 2 and state["steps"] == out["steps"]
+    np.testing.assert_array_equal(state["es"]["center"].numpy(), out["center"])
+
+    controller = ckpt.load_controller(run / "best.npz")
+    assert (controller.task, controller.reward, controller.hidden) == ("hopper", "ea", 8)
+    assert controller.noise == cfg.noise
+    assert controller.meta["posteval"] == out["best_posteval"]
+    assert controller.normalizer.count >= 0
+    env = controller.environment()
+    ts = env.reset()
+    total, n = 0.0, 0
+    while not ts.last():
+        action = controller.act(ts.observation["observations"])
+        assert action.shape == (3,) and np.all(np.isfinite(action))
+        ts = env.step(action)
+        total += ts.reward
+        n += 1
+    assert 0 < n <= 1000 and np.isfinite(total)
+
+
+# ---- resume ------------------------------------------------------------------------------------
+
+def test_a_resumed_run_is_identical_to_an_uninterrupted_one(tmp_path):
+    cfg = make_cfg("es.max_steps=1000000", "log.checkpoint_every=2")
+    a = train(cfg, tmp_path / "A", stop_after=6)
+    assert a["generation"] == 6
+
+    # run B is killed after generation 3: its last checkpoint is generation 2's
+    b_dir = tmp_path / "B"
+    killed = Trainer(cfg, b_dir)
+    for _ in range(3):
+        killed.generation_step()
+        if killed.generation % cfg.checkpoint_every == 0:
+            killed.save_checkpoint()
+    killed.log.close()
+    killed.backend.close()
+    assert ckpt.load_checkpoint(b_dir / "checkpoint.pt")["generation"] == 2
+    assert len(read_jsonl(b_dir / "progress.jsonl")) == 3
+
+    resumed = Trainer(cfg, b_dir)
+    assert resumed.generation == 2
+    try:
+        b = resumed.run(stop_after=4)
+    finally:
+        resumed.backend.close()
+    assert b["generation"] == 6
+    np.testing.assert_array_equal(b["center"], a["center"])
+    assert b["best_posteval"] == a["best_posteval"]
+    assert b["steps"] == a["steps"]
+    rows_a, rows_b = read_jsonl(tmp_path / "A" / "progress.jsonl"), read_jsonl(b_dir / "progress.jsonl")
+    assert [r["generation"] for r in rows_b] == [1, 2, 3, 4, 5, 6]
+    assert reproducible(rows_b) == reproducible(rows_a)
+    best_a, best_b = ckpt.load_controller(tmp_path / "A" / "best.npz"), ckpt.load_controller(b_dir / "best.npz")
+    np.testing.assert_array_equal(best_a.params, best_b.params)
+    for key, value in best_a.normalizer.state_dict().items():
+        np.testing.assert_array_equal(best_b.normalizer.state_dict()[key], value)
+
+
+def test_a_resumed_run_leaves_one_tensorboard_point_per_generation(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    cfg = make_cfg("es.max_steps=1000000", "log.checkpoint_every=2")
+    killed = Trainer(cfg, tmp_path)
+    for _ in range(3):
+        killed.generation_step()
+        if killed.generation % cfg.checkpoint_every == 0:
+            killed.save_checkpoint()
+    killed.log.close()
+    killed.backend.close()
+    resumed = Trainer(cfg, tmp_path)
+    try:
+        resumed.run(stop_after=2)
+    finally:
+        resumed.backend.close()
+    rows = read_jsonl(tmp_path / "progress.jsonl")
+    assert [r["generation"] for r in rows] == [1, 2, 3, 4]
+    acc = EventAccumulator(str(tmp_path / "tb"), size_guidance={"scalars": 0})
+    acc.Reload()
+    assert [e.step for e in acc.Scalars("fitness/best")] == [r["steps"] for r in rows]
+
+
+def test_resume_refuses_another_configuration(tmp_path):
+    cfg = make_cfg()
+    train(cfg, tmp_path, stop_after=1)
+    with pytest.raises(ValueError, match="another configuration"):
+        Trainer(make_cfg("es.sigma=0.05"), tmp_path)
+
+
+# ---- budget ------------------------------------------------------------------------------------
+
+def test_episodes_per_evaluation_multiply_the_step_budget():
+    one, two = make_cfg(), make_cfg("es.episodes=2")
+    assert one.step_budget == 3000 and one.episodes == 1
+    assert two.step_budget == 6000 and two.episodes == 2
+    assert make_cfg("es.episodes=5", "es.max_steps=777").step_budget == 5 * 777
+
+
+@pytest.mark.parametrize("episodes", [1, 2])
+def test_a_run_stops_at_the_first_generation_that_spends_the_budget(tmp_path, episodes):
+    cfg = make_cfg("es.pop_size=4", "es.max_steps=600", f"es.episodes={episodes}")
+    out = train(cfg, tmp_path)
+    rows = read_jsonl(tmp_path / "progress.jsonl")
+    assert out["steps"] == rows[-1]["steps"] >= cfg.step_budget
+    assert all(r["steps"] < cfg.step_budget for r in rows[:-1])
+    assert ckpt.load_checkpoint(tmp_path / "checkpoint.pt")["generation"] == len(rows)
+
+
+# ---- the Hydra CLI -----------------------------------------------------------------------------
+
+def test_cli_multirun_sweeps_conditions_into_one_run_directory_each(tmp_path):
+    sweep = tmp_path / "sweep"
+    args = ["-m", "task=hopper,ant", "noise.action=0.3", "es.max_steps=2000", "es.pop_size=4",
+            "task.hidden=4", "log.console=false", f"hydra.sweep.dir={sweep}"]
+    proc = cli(*args, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    runs = sorted(p for p in sweep.iterdir() if p.is_dir() and (p / "run.json").exists())
+    assert [p.name for p in runs] == ["0_hopper_ea", "1_ant_ea"]
+    for run, task in zip(runs, ["hopper", "ant"]):
+        meta = json.loads((run / "run.json").read_text())
+        assert meta["task"] == task and meta["noise"]["action"] == 0.3
+        assert meta["es"]["pop_size"] == 4 and meta["hidden"] == 4 and meta["max_steps"] == 2000
+        # (Hydra's sweeper writes booleans back as False)
+        assert {o.lower() for o in meta["overrides"]} >= {
+            f"task={task}", "noise.action=0.3", "es.max_steps=2000", "es.pop_size=4", "task.hidden=4",
+            "log.console=false"}
+        assert meta["console"] is False
+        rows = read_jsonl(run / "progress.jsonl")
+        assert rows and rows[-1]["steps"] >= 2000
+        controller = ckpt.load_controller(run / "best.npz")
+        assert controller.task == task and controller.noise.action == 0.3
+        assert (run / "checkpoint.pt").is_file()
+    assert not (tmp_path / "outputs").exists()
+
+
+def test_cli_resume_continues_a_run_to_the_same_end_as_an_uninterrupted_one(tmp_path):
+    cfg = make_cfg("es.pop_size=4", "es.max_steps=1500")
+    whole = train(cfg, tmp_path / "whole")
+    run = tmp_path / "run"
+    train(cfg, run, stop_after=1)
+    assert len(read_jsonl(run / "progress.jsonl")) == 1
+
+    proc = cli(f"resume={run}", f"hydra.run.dir={tmp_path / 'hydra'}", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "resuming" in proc.stdout
+    rows = read_jsonl(run / "progress.jsonl")
+    assert len(rows) > 1 and rows[-1]["steps"] >= cfg.step_budget
+    assert reproducible(rows) == reproducible(read_jsonl(tmp_path / "whole" / "progress.jsonl"))
+    state = ckpt.load_checkpoint(run / "checkpoint.pt")
+    assert state["generation"] == len(rows) and state["steps"] == whole["steps"]
+    np.testing.assert_array_equal(state["es"]["center"].numpy(), whole["center"])
+    assert not (tmp_path / "outputs").exists()
+
+
+def test_cli_resume_of_a_directory_without_checkpoint_is_a_configuration_error(tmp_path):
+    proc = cli(f"resume={tmp_path / 'nothing'}", f"hydra.run.dir={tmp_path / 'hydra'}", cwd=tmp_path)
+    assert proc.returncode == 2
+    assert "configuration error" in proc.stderr and "checkpoint" in proc.stderr
