@@ -224,6 +224,11 @@ def main():
                 if state is None:
                     raise ValueError(f"resume={cfg.resume}: no checkpoint.pt in that directory")
                 tcfg = TrainConfig.from_dict(state["config"])
+                ignored = [o for o in HydraConfig.get().overrides.task
+                           if not o.startswith(("resume=", "hydra.", "hydra/"))]
+                if ignored:
+                    print(f"mjvar.train: resume continues with the run's own configuration; "
+                          f"ignoring {' '.join(ignored)}", file=sys.stderr)
                 print(f"resuming {run_dir} at generation {state['generation']}, {state['steps']} steps")
             else:
                 tcfg = from_hydra(cfg)
