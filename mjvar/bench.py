@@ -10,7 +10,9 @@ rewards, early termination, and the IV re-evaluation merged into the same batch)
      number of threads; episodes that end leave the replay where they left the batch;
   c. `dm_control_steps_per_s`: dm_control's `Environment.step` loop with the same
      controller, on one core;
-plus `scaling_2_workers` (evaluator on 2 threads vs 1) and `peak_rss_mb`. Ratios:
+plus `scaling_2_workers` (evaluator on 2 threads vs 1) and `peak_rss_mb` (the process's
+peak resident memory through the evaluator measurement: the memory training needs;
+`peak_rss_bench_mb` adds the replay's recording buffers). Ratios:
 `ratio_to_ceiling` = a/b, `speedup_vs_dm_control` = (a per core)/c.
 
     python -m mjvar.bench                       # all five robots
@@ -117,6 +119,8 @@ def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int
     seed_sets = [_seeds(rng, len(params), columns) for _ in range(reps)]
     steps, t_eval = _time_evaluator(ev, params, norm, seed_sets)
     rate = steps / t_eval
+    # the evaluation's own peak, before the replay's recording buffers exist
+    peak_eval = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
     # the ceiling replays exactly these trajectories (the evaluator is deterministic)
     t_roll = 0.0
@@ -140,7 +144,8 @@ def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int
         "ratio_to_ceiling": rate / ceiling, "speedup_vs_dm_control": rate / nthread / dm_rate,
         "scaling_2_workers": (s2 / t2) / (s1 / t1),
         "mean_episode_length": steps / (reps * len(params) * columns),
-        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "peak_rss_mb": peak_eval,
+        "peak_rss_bench_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
 
 

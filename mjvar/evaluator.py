@@ -31,13 +31,15 @@ from mjvar import rewards as R
 from mjvar.policy import MLPPolicy, Normalizer, runs_of
 from mjvar.tasks import robots
 from mjvar.tasks.robots import RobotSpec
-from mjvar.variations import EPISODE_STEPS, NoiseConfig, action_sigma, draw_episode_noise, init_noise
+from mjvar.variations import EPISODE_STEPS, EpisodeNoiseStream, NoiseConfig, action_sigma, init_noise
 
 _VEL = mujoco.mjtStage.mjSTAGE_VEL.value
 _ACC = mujoco.mjtStage.mjSTAGE_ACC.value
 _NONE = mujoco.mjtStage.mjSTAGE_NONE.value
 # below this many episodes a single group (no overlap) is cheaper
 _MIN_SPLIT = 16
+# control steps of action noise drawn at a time
+_NOISE_BLOCK = 50
 # re-gather the live rows' weights when finished episodes have cut them into more runs
 _MAX_RUNS = 4
 
@@ -109,10 +111,11 @@ class PopulationEvaluator:
         # episode-major layout: simulation e*P + i is episode e of individual i, so the
         # controller sees k runs of consecutive individuals and needs no weight gather
         owner = np.tile(np.arange(P), k)
-        draws = draw_episode_noise(seeds.T.reshape(-1), self.spec.act_size, noise.init_dist, T)
+        episode_seeds = seeds.T.reshape(-1)
         sigma = action_sigma(noise, np.arange(T), progress)
         bounds = [0, n] if n < _MIN_SPLIT else [0, n // 2, n]
-        groups = [_Group(self, self._get_batch(g, hi - lo), lo, hi, owner, params, draws, noise,
+        groups = [_Group(self, self._get_batch(g, hi - lo), lo, hi, owner, params,
+                         EpisodeNoiseStream(episode_seeds[lo:hi], self.spec.act_size, noise.init_dist), noise,
                          sigma, normalizer, record_obs, record_controls)
                   for g, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:]))]
 
@@ -159,13 +162,14 @@ class _Group:
         self.ev, self.batch, self.n, self.t = ev, batch, n, 0
         self.T = ev.max_steps
         self.normalizer, self.sigma = normalizer, sigma
-        self.unit = np.ascontiguousarray(draws.action_unit[lo:hi].transpose(1, 0, 2))  # [T, n, nu]
+        self.draws = draws
+        self.unit = None            # [block steps, live episodes, nu], refilled every block
         lay = ev.layout
         self.full = None if n == batch.nsim else np.arange(n, dtype=np.int32)
         batch.reset(self.full, stage=_NONE)
         self.qpos, self.qvel, self.ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
         self.qpos[:n] = lay.home_qpos
-        self.qpos[:n, lay.joint_qpos] += init_noise(noise, draws.init_unit[lo:hi])
+        self.qpos[:n, lay.joint_qpos] += init_noise(noise, draws.init_unit)
         self.qvel[:n] = 0.0
         batch.forward(self.full, stage=_ACC)
         self.sensordata, self.xpos, self.warning = batch.bind("sensordata"), batch.bind("xpos"), batch.warning
@@ -217,7 +221,14 @@ class _Group:
         if self.record_obs:
             self.obs_log.append(obs)
         act = self.ev.policy.act(self.weights, self.normalizer(obs), runs=self.runs)
-        act += self.sigma[t] * (self.unit[t] if alive.size == n else self.unit[t, alive])
+        b = t % _NOISE_BLOCK
+        if b == 0:
+            self.unit = self.draws.block(alive, min(_NOISE_BLOCK, self.T - t))
+            self.unit_rows = alive
+        live = self.unit[b]
+        if self.unit_rows.size != alive.size:   # episodes ended within this block
+            live = live[np.searchsorted(self.unit_rows, alive)]
+        act += self.sigma[t] * live
         u = np.clip(act, -1.0, 1.0)
         if alive.size == n:
             self.ctrl[:n] = u

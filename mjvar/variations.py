@@ -82,6 +82,31 @@ def draw_episode_noise(seeds, n_act: int, init_dist: str, steps: int = EPISODE_S
     return EpisodeNoise(init, action)
 
 
+class EpisodeNoiseStream:
+    """The same draws as `draw_episode_noise`, produced block by block.
+
+    A numpy Generator fills a (steps, n) block with the same numbers however the steps
+    are split across calls, so drawing the action noise of the live episodes a block at
+    a time gives each episode exactly its `draw_episode_noise` values, without holding
+    [episodes, 1000, n_act] in memory (136 MB for a Humanoid population with IV).
+    """
+
+    def __init__(self, seeds, n_act: int, init_dist: str):
+        seeds = np.atleast_1d(np.asarray(seeds, dtype=np.int64))
+        self.n_act = n_act
+        self.generators = [np.random.default_rng(int(s)) for s in seeds]
+        self.init_unit = np.empty((len(seeds), n_act))
+        for i, g in enumerate(self.generators):
+            self.init_unit[i] = g.uniform(-1.0, 1.0, n_act) if init_dist == "uniform" else g.standard_normal(n_act)
+
+    def block(self, ids, steps: int) -> np.ndarray:
+        """The next `steps` steps of action noise of episodes `ids`: [steps, len(ids), n_act]."""
+        out = np.empty((steps, len(ids), self.n_act))
+        for j, i in enumerate(ids):
+            out[:, j] = self.generators[i].standard_normal((steps, self.n_act))
+        return out
+
+
 def init_noise(cfg: NoiseConfig, unit: np.ndarray) -> np.ndarray:
     """Joint-position offsets for the actuated joints (velocities start at zero)."""
     return cfg.init * unit
