@@ -1,0 +1,382 @@
+"""`python -m mjvar.evaluate`: post-evaluate and robustness-test evolved controllers.
+
+Two tests of a run's best controller (`<run>/best.npz`), as in the paper:
+
+* **Standard post-evaluation**: `episodes` (10) episodes with action noise
+  `action_noise` (0.01) and the run's own initial-posture noise (`init_noise` overrides it).
+* **Robustness test**: 10 sets of 10 episodes with initial-posture noise 0.1, set i at
+  action noise `ROBUSTNESS_ACTION_NOISE[i]` = 0.01, 0.07, ..., 0.55.
+
+Action noise is always on the `fixed` schedule here, whatever schedule the controller was
+evolved under; the posture-noise distribution (uniform or Gaussian) is the run's. Episode
+seeds come from `seed` only, not from the run, so every controller of a sweep meets the
+same variations (common random numbers) and an evaluation is reproducible bit for bit.
+
+Usage::
+
+    python -m mjvar.evaluate run=<run dir>                 # or run=[dir1,dir2], run=dir1,dir2
+    python -m mjvar.evaluate sweep=<multirun dir>          # every run (dir with run.json) in it
+    python -m mjvar.evaluate run=DIR init_noise=0.03 action_noise=0.3 episodes=20 seed=1
+
+Keys: `run`, `sweep` (one or more directories; at least one of the two), `episodes`
+(post-evaluation episodes, 10), `init_noise` (post-evaluation posture noise, rad; default
+the run's `noise.init`), `action_noise` (post-evaluation action-noise sigma, 0.01), `seed`
+(episode seeds, 0), `workers` (physics threads, 0 = all cores), `tensorboard` (true).
+
+Writes, per run:
+
+* `<run>/evaluation.json`: `{"run", "task", "reward", "controller": {meta of best.npz},
+  "seed", "post_evaluation": {"init_noise", "action_noise", "episodes", "returns",
+  "lengths", "seeds", "mean", "std"}, "robustness": {"init_noise", "episodes_per_level",
+  "action_noise_levels", "returns" [10 levels][10 episodes], "lengths", "seeds", "mean"
+  [per level], "std" [per level], "overall_mean"}, "wall_s"}`. `std` is over episodes
+  (ddof 0); returns are episode fitness under the run's reward set.
+* `<run>/evaluation.csv`: one row per episode: `test` (`post_evaluation` | `robustness`),
+  `init_noise`, `action_noise`, `episode` (index within its set), `seed`, `return`,
+  `length`, `diverged`.
+* TensorBoard scalars in `<run>/tb` (an events file with suffix `.eval`):
+  `eval/posteval_mean`, `eval/posteval_std`, `eval/robustness_mean` (mean of all 100
+  robustness episodes) and `eval/robustness/sigma_<level>` (mean of one set, e.g.
+  `eval/robustness/sigma_0.07`), all at step = the run's environment steps (its last
+  generation); and `eval/robustness_curve`, the per-set means at step = level index 0..9
+  (the x axis of that one tag is the index into ROBUSTNESS_ACTION_NOISE).
+
+Bad input (a run without best.npz, an unreadable controller, a sweep without runs, an
+unknown key) is reported in one line naming the path, before any episode runs, with exit
+status 2.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import math
+import pathlib
+import sys
+import time
+from typing import Dict, Iterable, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from mjvar import checkpoint as ckpt
+from mjvar.variations import NoiseConfig
+
+# the paper's robustness test: 10 sets of 10 episodes, posture noise 0.1, these action noises
+ROBUSTNESS_ACTION_NOISE = np.round(0.01 + 0.06 * np.arange(10), 2)
+ROBUSTNESS_INIT_NOISE = 0.1
+ROBUSTNESS_EPISODES = 10
+POSTEVAL_EPISODES = 10
+POSTEVAL_ACTION_NOISE = 0.01
+SEED_HIGH = 2**31 - 1
+CSV_COLUMNS = ("test", "init_noise", "action_noise", "episode", "seed", "return", "length", "diverged")
+TB_TAGS = ("eval/posteval_mean", "eval/posteval_std", "eval/robustness_mean",
+           "eval/robustness/sigma_<level>", "eval/robustness_curve")
+
+
+class EvaluationError(ValueError):
+    """Bad input a user can fix: the message names the path and what is wrong."""
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalSettings:
+    episodes: int = POSTEVAL_EPISODES
+    init_noise: Optional[float] = None      # None: the run's noise.init
+    action_noise: float = POSTEVAL_ACTION_NOISE
+    seed: int = 0
+    workers: int = 0
+    tensorboard: bool = True
+
+    def __post_init__(self):
+        if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) or self.episodes < 1:
+            raise EvaluationError(f"episodes={self.episodes!r} is not allowed: it must be an integer >= 1")
+        for key in ("init_noise", "action_noise"):
+            v = getattr(self, key)
+            if v is not None and (not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0):
+                raise EvaluationError(f"{key}={v!r} is not allowed: it must be a finite number >= 0")
+        for key in ("seed", "workers"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise EvaluationError(f"{key}={v!r} is not allowed: it must be an integer >= 0")
+
+
+# -- command-line key=value parsing (shared with mjvar.report) ------------------------------
+def _split_list(value: str) -> List[str]:
+    value = value.strip()
+    if value.startswith("[") and value.endswith("]"):
+        value = value[1:-1]
+    return [v.strip().strip("'\"") for v in value.split(",") if v.strip()]
+
+
+def _bool(key: str, value: str) -> bool:
+    v = value.strip().lower()
+    if v in ("true", "1", "yes", "on"):
+        return True
+    if v in ("false", "0", "no", "off"):
+        return False
+    raise EvaluationError(f"{key}={value!r} is not allowed: it must be true or false")
+
+
+def parse_cli(argv: Sequence[str], kinds: Dict[str, str], prog: str) -> Dict[str, object]:
+    """Parse `key=value` arguments. kinds maps each allowed key to `list` (paths, which
+    may repeat or be given as [a,b] / a,b), `int`, `float`, `bool` or `str`."""
+    out: Dict[str, object] = {}
+    for arg in argv:
+        if "=" not in arg:
+            raise EvaluationError(f"argument {arg!r} is not key=value; allowed keys: {', '.join(kinds)}")
+        key, value = arg.split("=", 1)
+        key = key.strip().lstrip("+")
+        if key not in kinds:
+            raise EvaluationError(f"unknown key {key!r}; allowed keys: {', '.join(kinds)}")
+        kind = kinds[key]
+        try:
+            if kind == "list":
+                out.setdefault(key, [])
+                out[key] += _split_list(value)
+            elif kind == "int":
+                out[key] = int(value)
+            elif kind == "float":
+                out[key] = float(value)
+            elif kind == "bool":
+                out[key] = _bool(key, value)
+            else:
+                out[key] = value
+        except ValueError as e:
+            if isinstance(e, EvaluationError):
+                raise
+            raise EvaluationError(f"{key}={value!r} is not allowed: it must be {'an' if kind == 'int' else 'a'} "
+                                  f"{kind}") from None
+    return out
+
+
+# -- finding runs -----------------------------------------------------------------------------
+def find_runs(sweep) -> List[pathlib.Path]:
+    """Every run directory (one holding run.json) at or below `sweep`, in path order."""
+    sweep = pathlib.Path(sweep)
+    if not sweep.is_dir():
+        raise EvaluationError(f"sweep directory {sweep} does not exist")
+    runs = sorted({p.parent for p in sweep.rglob("run.json")}, key=_natural_key)
+    if not runs:
+        raise EvaluationError(f"sweep directory {sweep} contains no runs (no run.json below it)")
+    return runs
+
+
+def _natural_key(path: pathlib.Path):
+    """Hydra job dirs `2_x` before `10_x`."""
+    import re
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", str(path))]
+
+
+def check_run(run_dir) -> ckpt.Controller:
+    """Load the run's controller, or raise EvaluationError naming what is missing."""
+    run_dir = pathlib.Path(run_dir)
+    if not run_dir.is_dir():
+        raise EvaluationError(f"run directory {run_dir} does not exist")
+    path = run_dir / "best.npz"
+    if not path.is_file():
+        raise EvaluationError(f"run directory {run_dir} has no best.npz (the controller mjvar.train "
+                              "saves after its first generation)")
+    try:
+        return ckpt.load_controller(path)
+    except Exception as e:  # a damaged file can fail anywhere inside numpy's reader
+        msg = " ".join(str(e).split())
+        if str(path) not in msg:  # numpy's own words about a non-archive would mislead
+            msg = (f"controller file {path} is unreadable or truncated (not a .npz archive); "
+                   "expected an mjvar .npz controller written by mjvar.train")
+        raise EvaluationError(msg) from None
+
+
+# -- the two tests ------------------------------------------------------------------------------
+def episode_seeds(seed: int, episodes: int = POSTEVAL_EPISODES) -> Tuple[np.ndarray, np.ndarray]:
+    """(post-evaluation seeds [episodes], robustness seeds [levels, ROBUSTNESS_EPISODES])."""
+    post = np.random.default_rng([seed, 0]).integers(0, SEED_HIGH, size=episodes)
+    robust = np.random.default_rng([seed, 1]).integers(
+        0, SEED_HIGH, size=(len(ROBUSTNESS_ACTION_NOISE), ROBUSTNESS_EPISODES))
+    return post, robust
+
+
+def _backend(controller: ckpt.Controller, workers: int, cache: Optional[dict]):
+    from mjvar.parallel import LocalBackend
+    key = (controller.task, controller.reward, controller.hidden, workers)
+    if cache is not None and key in cache:
+        return cache[key]
+    backend = LocalBackend(controller.task, controller.reward, controller.noise, controller.hidden,
+                           workers=workers)
+    if cache is not None:
+        cache[key] = backend
+    return backend
+
+
+def post_evaluate(backend, controller: ckpt.Controller, noise: NoiseConfig, seeds: np.ndarray):
+    """Returns, lengths and divergences [episodes] of the controller under `noise`."""
+    res = backend.evaluate(controller.params[None], controller.normalizer, np.asarray(seeds)[None],
+                           noise=noise)
+    return res.returns[0], res.lengths[0], res.diverged[0]
+
+
+def robustness_test(backend, controller: ckpt.Controller, seeds: np.ndarray):
+    """Returns, lengths and divergences [levels, episodes]: set i at ROBUSTNESS_ACTION_NOISE[i]."""
+    out = [post_evaluate(backend, controller, _test_noise(controller, ROBUSTNESS_INIT_NOISE, sigma), s)
+           for sigma, s in zip(ROBUSTNESS_ACTION_NOISE, seeds)]
+    return tuple(np.stack(a) for a in zip(*out))
+
+
+def _test_noise(controller: ckpt.Controller, init: float, action: float) -> NoiseConfig:
+    return NoiseConfig(init=float(init), init_dist=controller.noise.init_dist, action=float(action),
+                       schedule="fixed", action_max=None)
+
+
+# -- one run ------------------------------------------------------------------------------------
+def evaluate_run(run_dir, settings: EvalSettings = EvalSettings(), controller=None,
+                 backends: Optional[dict] = None) -> dict:
+    """Run both tests on `<run_dir>/best.npz`, write evaluation.json/.csv and TensorBoard
+    scalars, and return the evaluation.json dictionary."""
+    run_dir = pathlib.Path(run_dir)
+    t0 = time.perf_counter()
+    controller = controller if controller is not None else check_run(run_dir)
+    backend = _backend(controller, settings.workers, backends)
+    post_seeds, robust_seeds = episode_seeds(settings.seed, settings.episodes)
+    init = controller.noise.init if settings.init_noise is None else settings.init_noise
+    post_noise = _test_noise(controller, init, settings.action_noise)
+    p_ret, p_len, p_div = post_evaluate(backend, controller, post_noise, post_seeds)
+    r_ret, r_len, r_div = robustness_test(backend, controller, robust_seeds)
+    result = {
+        "run": str(run_dir),
+        "task": controller.task,
+        "reward": controller.reward,
+        "controller": dict(controller.meta),
+        "seed": settings.seed,
+        "post_evaluation": {
+            "init_noise": post_noise.init, "init_dist": post_noise.init_dist,
+            "action_noise": post_noise.action, "episodes": settings.episodes,
+            "returns": p_ret.tolist(), "lengths": p_len.tolist(), "seeds": post_seeds.tolist(),
+            "diverged": int(p_div.sum()), "mean": float(p_ret.mean()), "std": float(p_ret.std()),
+        },
+        "robustness": {
+            "init_noise": ROBUSTNESS_INIT_NOISE, "init_dist": post_noise.init_dist,
+            "episodes_per_level": ROBUSTNESS_EPISODES,
+            "action_noise_levels": ROBUSTNESS_ACTION_NOISE.tolist(),
+            "returns": r_ret.tolist(), "lengths": r_len.tolist(), "seeds": robust_seeds.tolist(),
+            "diverged": int(r_div.sum()),
+            "mean": r_ret.mean(axis=1).tolist(), "std": r_ret.std(axis=1).tolist(),
+            "overall_mean": float(r_ret.mean()),
+        },
+    }
+    result["wall_s"] = time.perf_counter() - t0
+    _write_json(run_dir / "evaluation.json", result)
+    _write_csv(run_dir / "evaluation.csv", result, p_div, r_div)
+    if settings.tensorboard:
+        _write_tensorboard(run_dir, result)
+    return result
+
+
+def _write_json(path: pathlib.Path, result: dict):
+    text = json.dumps(result, indent=2).encode()
+    ckpt.atomic_write(path, lambda f: f.write(text))
+
+
+def _write_csv(path: pathlib.Path, result: dict, post_div: np.ndarray, robust_div: np.ndarray):
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CSV_COLUMNS)
+    p = result["post_evaluation"]
+    for i, (s, r, n, d) in enumerate(zip(p["seeds"], p["returns"], p["lengths"], post_div)):
+        w.writerow(["post_evaluation", p["init_noise"], p["action_noise"], i, s, repr(r), n, int(d)])
+    rb = result["robustness"]
+    for level, seeds, rets, lens, divs in zip(rb["action_noise_levels"], rb["seeds"], rb["returns"],
+                                              rb["lengths"], robust_div):
+        for i, (s, r, n, d) in enumerate(zip(seeds, rets, lens, divs)):
+            w.writerow(["robustness", rb["init_noise"], level, i, s, repr(r), n, int(d)])
+    data = buf.getvalue().encode()
+    ckpt.atomic_write(path, lambda f: f.write(data))
+
+
+def _run_steps(run_dir: pathlib.Path, result: dict) -> int:
+    """The run's environment steps at its last logged generation (the x axis of its TB)."""
+    progress = run_dir / "progress.jsonl"
+    if progress.is_file():
+        lines = [ln for ln in progress.read_text().splitlines() if ln.strip()]
+        for line in reversed(lines):
+            try:
+                return int(json.loads(line)["steps"])
+            except (ValueError, KeyError):
+                continue
+    return int(result["controller"].get("steps", 0))
+
+
+def _write_tensorboard(run_dir: pathlib.Path, result: dict):
+    from torch.utils.tensorboard import SummaryWriter
+    step = _run_steps(run_dir, result)
+    rb = result["robustness"]
+    writer = SummaryWriter(log_dir=str(run_dir / "tb"), filename_suffix=".eval")
+    try:
+        writer.add_scalar("eval/posteval_mean", result["post_evaluation"]["mean"], step)
+        writer.add_scalar("eval/posteval_std", result["post_evaluation"]["std"], step)
+        writer.add_scalar("eval/robustness_mean", rb["overall_mean"], step)
+        for i, (level, mean) in enumerate(zip(rb["action_noise_levels"], rb["mean"])):
+            writer.add_scalar(f"eval/robustness/sigma_{level:.2f}", mean, step)
+            writer.add_scalar("eval/robustness_curve", mean, i)
+    finally:
+        writer.close()
+
+
+def summary_line(result: dict) -> str:
+    p, rb = result["post_evaluation"], result["robustness"]
+    return (f"{result['run']}: {result['task']}/{result['reward']} | post-evaluation "
+            f"{p['mean']:.1f} ± {p['std']:.1f} ({p['episodes']} episodes, posture {p['init_noise']:g} rad, "
+            f"action σ {p['action_noise']:g}) | robustness {rb['overall_mean']:.1f} "
+            f"(σ {rb['action_noise_levels'][0]:g}: {rb['mean'][0]:.1f} … σ {rb['action_noise_levels'][-1]:g}: "
+            f"{rb['mean'][-1]:.1f}) | {result['wall_s']:.1f} s")
+
+
+def resolve_runs(runs: Iterable = (), sweeps: Iterable = ()) -> List[pathlib.Path]:
+    """The run directories named directly and found in sweeps, without duplicates."""
+    out: List[pathlib.Path] = []
+    for r in runs:
+        out.append(pathlib.Path(r))
+    for s in sweeps:
+        out.extend(find_runs(s))
+    seen, unique = set(), []
+    for r in out:
+        key = r.resolve()
+        if key not in seen:
+            seen.add(key)
+            unique.append(r)
+    return unique
+
+
+CLI_KEYS = {"run": "list", "sweep": "list", "episodes": "int", "init_noise": "float",
+            "action_noise": "float", "seed": "int", "workers": "int", "tensorboard": "bool"}
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if any(a in ("-h", "--help", "help") for a in argv):
+        print(__doc__)
+        return 0
+    try:
+        args = parse_cli(argv, CLI_KEYS, "mjvar.evaluate")
+        if not args.get("run") and not args.get("sweep"):
+            raise EvaluationError("nothing to evaluate: give run=<run dir> and/or sweep=<multirun dir>")
+        settings = EvalSettings(**{k: v for k, v in args.items() if k not in ("run", "sweep")})
+        runs = resolve_runs(args.get("run", []), args.get("sweep", []))
+        controllers = [check_run(r) for r in runs]   # every input is checked before any compute
+    except EvaluationError as e:
+        print(f"mjvar.evaluate: error: {e}", file=sys.stderr)
+        return 2
+    t0, backends = time.perf_counter(), {}
+    for run, controller in zip(runs, controllers):
+        result = evaluate_run(run, settings, controller=controller, backends=backends)
+        print(summary_line(result), flush=True)
+    for b in backends.values():
+        b.close()
+    print(f"evaluated {len(runs)} run{'s' if len(runs) != 1 else ''} in {time.perf_counter() - t0:.1f} s "
+          f"(seed {settings.seed}); results in <run>/evaluation.json and evaluation.csv")
+    return 0
+
+
+if __name__ == "__main__":
+    import os
+    # nothing here renders: without a display, letting dm_control probe GLFW only prints a warning
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    sys.exit(main())

@@ -1,0 +1,275 @@
+"""The sweep report (`python -m mjvar.report`): figures, tables and statistical tests.
+
+The module's sweep is real and tiny: `python -m mjvar.train -m` over Hopper, both reward
+sets, two action-noise conditions (0.01, 0.3) and two seeds (8 runs of 3000 steps, 6
+individuals, 8 hidden units) into pytest's tmp dir, then `mjvar.evaluate sweep=...`.
+"""
+import csv
+import itertools
+import json
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.stats
+
+from mjvar import evaluate as E
+from mjvar import report as R
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+TINY = ["es.max_steps=3000", "es.pop_size=6", "task.hidden=8", "log.console=false", "parallel.workers=1"]
+
+
+def run_module(module, *args, timeout=300):
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    return subprocess.run([sys.executable, "-m", module, *args], cwd=REPO, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    sweep_dir = tmp_path_factory.mktemp("report") / "multirun"
+    proc = run_module("mjvar.train", "-m", "task=hopper", "reward=ea,rl", "noise.action=0.01,0.3",
+                      "es.seed=0,1", *TINY, f"hydra.sweep.dir={sweep_dir}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert len(E.find_runs(sweep_dir)) == 8
+    assert E.main([f"sweep={sweep_dir}", "tensorboard=false"]) == 0
+    return sweep_dir
+
+
+@pytest.fixture(scope="module")
+def report(sweep):
+    return R.make_report([sweep])
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+# ---- outputs ---------------------------------------------------------------------------------------
+
+def test_report_writes_every_figure_as_png_and_pdf_and_every_table(sweep, report):
+    out = sweep / "report"                       # the default out=
+    assert report["out"] == out
+    for name in R.FIGURES:
+        png, pdf = out / f"{name}.png", out / f"{name}.pdf"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
+        assert pdf.read_bytes()[:5] == b"%PDF-", pdf
+        assert png.stat().st_size < 400_000
+    for table in R.TABLES:
+        assert (out / table).is_file(), table
+    md = (out / "report.md").read_text()
+    for name in R.FIGURES:
+        assert f"]({name}.png)" in md
+    assert "Kruskal-Wallis" in md and "| task | reward | measure |" in md
+    assert report["warnings"] == []
+
+
+def test_conditions_are_the_overrides_other_than_task_reward_and_seed(sweep, report):
+    assert report["conditions"] == ["noise.action=0.01", "noise.action=0.3"]
+    perf = read_csv(sweep / "report" / "performance.csv")
+    assert len(perf) == 8
+    groups = {}
+    for r in perf:
+        groups.setdefault((r["task"], r["reward"], r["condition"]), []).append(int(r["seed"]))
+    assert groups == {(t, w, c): [0, 1] for t, w, c in itertools.product(
+        ["hopper"], ["ea", "rl"], ["noise.action=0.01", "noise.action=0.3"])}
+    for r in perf:                                # each row is its run's evaluation.json
+        ev = json.loads((pathlib.Path(r["run"]) / "evaluation.json").read_text())
+        assert float(r["posteval_mean"]) == ev["post_evaluation"]["mean"]
+        assert float(r["robustness_mean"]) == ev["robustness"]["overall_mean"]
+        assert float(r["robustness_0.55"]) == ev["robustness"]["mean"][-1]
+
+
+def test_equal_condition_values_written_differently_are_one_condition():
+    runs = [R.Run(path=pathlib.Path(f"r{i}"), config={"task": "hopper", "reward": "ea", "seed": i,
+                                                      "noise": {"action": 0.3}, "max_steps": 3000},
+                  overrides=[f"noise.action={spelled}", "es.max_steps=3000", f"es.seed={i}", "log.console=false"])
+            for i, spelled in enumerate(["0.3", "0.30", "3e-1"])]
+    common = R.assign_conditions(runs)
+    assert {r.condition for r in runs} == {()}
+    assert common == [("es.max_steps", "3000"), ("noise.action", "0.3")]
+
+
+def test_iv_summary_is_the_mean_over_generations_then_over_replications(sweep, report):
+    rows = read_csv(sweep / "report" / "iv_summary.csv")
+    assert len(rows) == 4
+    perf = read_csv(sweep / "report" / "performance.csv")
+    for row in rows:
+        runs = [pathlib.Path(p["run"]) for p in perf
+                if (p["task"], p["reward"], p["condition"]) == (row["task"], row["reward"], row["condition"])]
+        per_run = [np.mean([json.loads(line)["iv"] for line in (r / "progress.jsonl").read_text().splitlines()])
+                   for r in runs]
+        assert int(row["replications"]) == 2
+        assert float(row["iv_mean"]) == pytest.approx(np.mean(per_run))
+        assert float(row["iv_std"]) == pytest.approx(np.std(per_run, ddof=1))
+        assert 0 < float(row["iv_mean"]) < 1
+
+
+# ---- statistics -----------------------------------------------------------------------------------
+
+def test_kruskal_wallis_table_equals_scipy_on_the_same_data(sweep, report):
+    perf = read_csv(sweep / "report" / "performance.csv")
+    kw = read_csv(sweep / "report" / "kruskal_wallis.csv")
+    assert {(r["reward"], r["measure"]) for r in kw} == {("ea", "posteval"), ("ea", "robustness"),
+                                                         ("rl", "posteval"), ("rl", "robustness")}
+    column = {"posteval": "posteval_mean", "robustness": "robustness_mean"}
+    for row in kw:
+        groups = {}
+        for p in perf:
+            if (p["task"], p["reward"]) == (row["task"], row["reward"]):
+                groups.setdefault(p["condition"], []).append(float(p[column[row["measure"]]]))
+        expected = scipy.stats.kruskal(*groups.values())
+        assert int(row["df"]) == len(groups) - 1 == 1
+        assert int(row["n"]) == 4
+        assert float(row["H"]) == pytest.approx(expected.statistic, rel=1e-12)
+        assert float(row["p"]) == pytest.approx(expected.pvalue, rel=1e-12)
+    # two conditions: no pairwise tests, but the table exists with its header
+    assert read_csv(sweep / "report" / "pairwise.csv") == []
+    assert (sweep / "report" / "pairwise.csv").read_text().startswith("task,reward,measure,condition_a")
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_kruskal_wallis_equals_scipy_with_and_without_ties(seed):
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(2, 6))
+    groups = [rng.normal(rng.normal(), 1.0, int(rng.integers(1, 12))) for _ in range(k)]
+    if seed % 2:      # many ties
+        groups = [np.round(g) for g in groups]
+    if sum(len(g) for g in groups) < 3 or np.ptp(np.concatenate(groups)) == 0:
+        groups[0] = np.append(groups[0], [10.0, -10.0])
+    h, df, p = R.kruskal_wallis(groups)
+    expected = scipy.stats.kruskal(*groups)
+    assert df == k - 1
+    assert h == pytest.approx(expected.statistic, rel=1e-10, abs=1e-12)
+    assert p == pytest.approx(expected.pvalue, rel=1e-10, abs=1e-12)
+
+
+def test_kruskal_wallis_edge_cases():
+    h, df, p = R.kruskal_wallis([[1.0, 1.0], [1.0]])
+    assert np.isnan(h) and np.isnan(p) and df == 1
+    with pytest.raises(ValueError, match="two non-empty groups"):
+        R.kruskal_wallis([[1.0, 2.0], []])
+    np.testing.assert_array_equal(R.average_ranks([3, 1, 3, 2]), [3.5, 1, 3.5, 2])
+
+
+def _synthetic_sweep(n_conditions=3, reps=5):
+    """Runs with made-up evaluations: condition i scores around 10 i."""
+    rng = np.random.default_rng(0)
+    runs = []
+    for c, seed in itertools.product(range(n_conditions), range(reps)):
+        score = 10.0 * c + rng.normal()
+        ev = {"post_evaluation": {"mean": score, "std": 1.0, "episodes": 10, "init_noise": 0.1,
+                                  "action_noise": 0.01},
+              "robustness": {"action_noise_levels": E.ROBUSTNESS_ACTION_NOISE.tolist(),
+                             "mean": (score - np.arange(10)).tolist(), "overall_mean": score - 4.5}}
+        runs.append(R.Run(path=pathlib.Path(f"run{c}_{seed}"),
+                          config={"task": "hopper", "reward": "ea", "seed": seed, "noise": {"action": 0.1 * c}},
+                          overrides=[f"noise.action={0.1 * c:g}", f"es.seed={seed}"], evaluation=ev,
+                          steps=np.arange(1, 6) * 100.0, iv=np.full(5, 0.1 + 0.01 * c)))
+    common = R.assign_conditions(runs)
+    return R.Sweep(runs, common)
+
+
+def test_pairwise_mann_whitney_with_bonferroni_when_more_than_two_conditions():
+    sw = _synthetic_sweep()
+    kw, pairs = R.statistical_tests(sw)
+    assert len(kw) == 2 and all(r["df"] == 2 for r in kw)
+    assert len(pairs) == 2 * 3
+    for row in pairs:
+        assert row["comparisons"] == 3
+        a = sw.values("hopper", "ea", next(c for c in sw.conditions if sw.label(c) == row["condition_a"]),
+                      row["measure"])
+        b = sw.values("hopper", "ea", next(c for c in sw.conditions if sw.label(c) == row["condition_b"]),
+                      row["measure"])
+        expected = scipy.stats.mannwhitneyu(a, b, alternative="two-sided")
+        assert row["U"] == pytest.approx(expected.statistic)
+        assert row["p"] == pytest.approx(expected.pvalue)
+        assert row["p_bonferroni"] == pytest.approx(min(1.0, 3 * expected.pvalue))
+
+
+def test_spread_is_sample_std_or_t_confidence_interval():
+    v = [1.0, 2.0, 4.0, 7.0]
+    assert R.spread_of(v, "std") == pytest.approx(np.std(v, ddof=1))
+    lo, hi = scipy.stats.t.interval(0.95, len(v) - 1, loc=np.mean(v), scale=scipy.stats.sem(v))
+    assert R.spread_of(v, "ci95") == pytest.approx((hi - lo) / 2)
+    assert R.spread_of([3.0], "std") == 0.0
+
+
+def test_synthetic_report_with_three_conditions_and_ci95(tmp_path):
+    """The figures also draw from any number of conditions and the other spread."""
+    sw = _synthetic_sweep()
+    files = []
+    kw, _ = R.statistical_tests(sw)
+    R.fig_iv_bars(sw, "ci95", tmp_path, files)
+    R.fig_iv_curves(sw, "ci95", 3, tmp_path, files)
+    R.fig_box(sw, "posteval", kw, tmp_path, files)
+    R.fig_robustness_curves(sw, "ci95", tmp_path, files)
+    assert len(files) == 8 and all(f.stat().st_size > 1000 for f in files)
+
+
+# ---- runs without evaluation, bad input -----------------------------------------------------------
+
+def test_a_run_without_evaluation_is_a_warning_or_evaluated_on_request(sweep, tmp_path, capsys):
+    copy = tmp_path / "sweep"
+    shutil.copytree(sweep, copy, ignore=shutil.ignore_patterns("report", "tb", "checkpoint.pt"))
+    lacking = E.find_runs(copy)[3]
+    (lacking / "evaluation.json").unlink()
+    res = R.make_report([copy], out=tmp_path / "out1")
+    assert len(res["warnings"]) == 1 and str(lacking) in res["warnings"][0]
+    assert "evaluation.json" in capsys.readouterr().err
+    assert len(read_csv(tmp_path / "out1" / "performance.csv")) == 7
+    assert str(lacking) in (tmp_path / "out1" / "report.md").read_text()
+
+    assert R.main([f"sweep={copy}", f"out={tmp_path / 'out2'}", "evaluate=true"]) == 0
+    assert (lacking / "evaluation.json").is_file()
+    assert len(read_csv(tmp_path / "out2" / "performance.csv")) == 8
+    # evaluated with the same default seed: identical to the original evaluation
+    original = json.loads((sweep / lacking.name / "evaluation.json").read_text())
+    redone = json.loads((lacking / "evaluation.json").read_text())
+    assert redone["post_evaluation"]["returns"] == original["post_evaluation"]["returns"]
+
+
+def test_several_sweeps_make_one_report(sweep, tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    runs = E.find_runs(sweep)
+    for dst, part in ((a, runs[:4]), (b, runs[4:])):
+        for r in part:
+            shutil.copytree(r, dst / r.name, ignore=shutil.ignore_patterns("tb", "checkpoint.pt"))
+    res = R.make_report([a, b], out=tmp_path / "out")
+    assert res["runs"] == 8 and res["conditions"] == ["noise.action=0.01", "noise.action=0.3"]
+    assert (tmp_path / "out" / "kruskal_wallis.csv").is_file()
+
+
+def _one_error_line(capsys):
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1, err
+    assert err[0].startswith("mjvar.report: error: ")
+    return err[0]
+
+
+@pytest.mark.parametrize("args,match", [
+    ([], "no sweep given"),
+    (["sweep=/nonexistent/sweep"], "/nonexistent/sweep does not exist"),
+    (["sweep=.", "spread=iqr"], "spread='iqr'"),
+    (["sweep=.", "smooth=0"], "smooth=0"),
+    (["sweep=.", "colour=red"], "unknown key 'colour'"),
+])
+def test_bad_arguments_are_one_line_errors(args, match, capsys):
+    assert R.main(args) == 2
+    assert match in _one_error_line(capsys)
+
+
+def test_a_sweep_with_no_runs_exits_2_without_traceback(tmp_path):
+    (tmp_path / "empty" / "0_hopper_ea").mkdir(parents=True)
+    proc = run_module("mjvar.report", f"sweep={tmp_path / 'empty'}")
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(tmp_path / "empty") in lines[0] and "no runs" in lines[0]
+    assert not (tmp_path / "empty" / "report").exists()
