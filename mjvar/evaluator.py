@@ -184,10 +184,10 @@ class _Group:
 
         # the controller rows of this group's individuals, as views while they stay few
         self.params = params
-        self.wparam = owner[lo:hi]                 # params row of each weights row
         self.weights = ev.policy.unflatten(params)
-        self.wrow = self.wparam.copy()             # weights row of each live simulation
-        self.runs = runs_of(self.wrow, params.shape[0])
+        self.wparam = np.arange(params.shape[0])   # params row of each weights row
+        self.wrow = owner[lo:hi].copy()            # weights row of each live simulation
+        self.runs = runs_of(self.wrow, self.weights.pop_size)
         if len(self.runs[0]) > _MAX_RUNS:
             self._regather()
 
@@ -206,7 +206,7 @@ class _Group:
         self.wparam = self.wparam[self.wrow]
         self.weights = self.ev.policy.unflatten(self.params[self.wparam])
         self.wrow = np.arange(self.wparam.size)
-        self.runs = runs_of(self.wrow, self.wparam.size)
+        self.runs = runs_of(self.wrow, self.weights.pop_size)
 
     def pre_step(self) -> bool:
         """Observe, act and write the controls; False when the group has finished."""
@@ -281,7 +281,7 @@ class _Group:
             self.dist, self.angle, self.q = new_dist[keep], angle[keep], _take(q, keep)
             if self.alive.size:
                 self.wrow = self.wrow[keep]
-                self.runs = runs_of(self.wrow, self.wparam.size)
+                self.runs = runs_of(self.wrow, self.weights.pop_size)
                 if len(self.runs[0]) > _MAX_RUNS:
                     self._regather()
         else:

@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 VENV=${VENV:-.venv}
 PYTHON=${PYTHON:-python3}
 
-debs="libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 ffmpeg"
+debs="libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6 ffmpeg"
 missing=""
 for p in $debs; do dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"; done
 if [ -n "$missing" ]; then

@@ -281,3 +281,18 @@ def test_a_divergence_leaves_the_other_episodes_of_the_batch_untouched():
     keep = [0, 2, 3]
     np.testing.assert_array_equal(res.returns[keep], clean.returns[keep])
     np.testing.assert_array_equal(res.lengths[keep], clean.lengths[keep])
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_episodes_split_over_the_overlapping_groups_equal_each_individual_alone(k):
+    """Large batches run as two alternating groups: each individual's episodes must not
+    depend on that (nor on which episodes end first)."""
+    spec, policy, params, normalizer = controllers("hopper", 20, seed=21)
+    seeds = np.random.default_rng(22).integers(0, 2**31 - 1, size=(20, k))
+    ev = PopulationEvaluator(spec, "rl", NOISE, policy, workers=2, max_steps=MAX_STEPS)
+    together = ev.evaluate(params, normalizer, seeds, record_obs=True)
+    for i in range(20):
+        alone = ev.evaluate(params[i:i + 1], normalizer, seeds[i:i + 1])
+        np.testing.assert_array_equal(together.returns[i], alone.returns[0])
+        np.testing.assert_array_equal(together.lengths[i], alone.lengths[0])
+    assert together.observations.shape[0] == together.steps
