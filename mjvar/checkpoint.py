@@ -96,14 +96,16 @@ def load_controller(path) -> Controller:
         with np.load(path, allow_pickle=False) as z:
             files = set(z.files)
             missing = {"header", "params"} - files
-            if missing:
-                raise ValueError(f"controller file {path} is missing {sorted(missing)}")
-            header = json.loads(str(z["header"]))
-            params = z["params"].copy()
-            norm = {k.split(".", 1)[1]: z[k].copy() for k in files if k.startswith("normalizer.")}
-    except (zipfile.BadZipFile, EOFError, OSError, KeyError) as e:
+            if not missing:
+                header = json.loads(str(z["header"]))
+                params = z["params"].copy()
+                norm = {k.split(".", 1)[1]: z[k].copy() for k in files if k.startswith("normalizer.")}
+    # numpy raises ValueError for a file that is not an .npz; json for a damaged header
+    except (zipfile.BadZipFile, EOFError, OSError, KeyError, ValueError) as e:
         raise ValueError(f"controller file {path} is unreadable or truncated ({e}); "
                          "expected an mjvar .npz controller written by mjvar.train") from e
+    if missing:
+        raise ValueError(f"controller file {path} is missing {sorted(missing)}")
     if header.get("format") != CONTROLLER_FORMAT:
         raise ValueError(f"controller file {path} has format {header.get('format')!r}, "
                          f"expected {CONTROLLER_FORMAT!r}")
