@@ -97,7 +97,13 @@ class PopulationEvaluator:
     def evaluate(self, params: np.ndarray, normalizer: Normalizer, seeds: np.ndarray,
                  progress: float = 0.0, noise: Optional[NoiseConfig] = None,
                  record_obs: bool = False, record_controls: bool = False) -> EvalResult:
-        """Run episode e of individual i from seed seeds[i, e]; returns [P, k] results."""
+        """Run episode e of individual i from seed seeds[i, e]; returns [P, k] results.
+
+        A negative seed means "no episode" (length 0, return 0): rows of different
+        episode counts can share one call. `record_obs` is a bool (all episodes) or a
+        boolean mask over the P rows whose observations to return, ordered by (step,
+        simulation).
+        """
         params = np.atleast_2d(np.asarray(params, dtype=np.float64))
         seeds = np.asarray(seeds, dtype=np.int64)
         if seeds.ndim == 1:
@@ -111,12 +117,19 @@ class PopulationEvaluator:
         # episode-major layout: simulation e*P + i is episode e of individual i, so the
         # controller sees k runs of consecutive individuals and needs no weight gather
         owner = np.tile(np.arange(P), k)
+        if isinstance(record_obs, (bool, np.bool_)):
+            record_rows = np.full(P, bool(record_obs))
+        else:
+            record_rows = np.asarray(record_obs, dtype=bool)
+            if record_rows.shape != (P,):
+                raise ValueError(f"record_obs must be a bool or a mask of {P} rows, got shape {record_rows.shape}")
+        record_sims = record_rows[owner]
         episode_seeds = seeds.T.reshape(-1)
         sigma = action_sigma(noise, np.arange(T), progress)
         bounds = [0, n] if n < _MIN_SPLIT else [0, n // 2, n]
         groups = [_Group(self, self._get_batch(g, hi - lo), lo, hi, owner, params,
                          EpisodeNoiseStream(episode_seeds[lo:hi], self.spec.act_size, noise.init_dist), noise,
-                         sigma, normalizer, record_obs, record_controls)
+                         sigma, normalizer, record_sims[lo:hi], record_controls)
                   for g, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:]))]
 
         if len(groups) == 1:
@@ -142,10 +155,11 @@ class PopulationEvaluator:
         def cat(name):
             return np.concatenate([getattr(g, name) for g in groups])
         returns, lengths, diverged = cat("returns"), cat("lengths"), cat("diverged")
-        obs = None
-        if record_obs:  # ordered by (step, simulation) whatever the grouping
+        obs = None if not record_sims.any() else np.zeros((0, self.spec.obs_size))
+        if record_sims.any():  # ordered by (step, simulation) whatever the grouping
             steps = max(len(g.obs_log) for g in groups)
-            obs = np.concatenate([g.obs_log[t] for t in range(steps) for g in groups if t < len(g.obs_log)])
+            obs = np.concatenate([g.obs_log[t] for t in range(steps) for g in groups if t < len(g.obs_log)]
+                                 + [obs])
         init = ctrls = None
         if record_controls:
             init, ctrls = _to_individual(cat("initial_state"), P, k), _to_individual(cat("controls"), P, k)
@@ -175,7 +189,7 @@ class _Group:
         self.sensordata, self.xpos, self.warning = batch.bind("sensordata"), batch.bind("xpos"), batch.warning
         self.xmat = batch.bind("xmat")
 
-        self.record_obs, self.record_controls = record_obs, record_controls
+        self.record, self.record_controls = record_obs, record_controls   # record: [n] mask
         self.obs_log = []
         if record_controls:
             spec_full = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
@@ -194,9 +208,16 @@ class _Group:
         self.returns = np.zeros(n)
         self.lengths = np.zeros(n, dtype=np.int64)
         self.diverged = np.zeros(n, dtype=bool)
-        self.alive = np.arange(n, dtype=np.int32)
-        self.ret = np.zeros(n)
+        self.alive = np.flatnonzero(draws.seeds >= 0).astype(np.int32)   # negative seed: no episode
+        self.record_any = bool(self.record[self.alive].any())
+        self.ret = np.zeros(self.alive.size)
         self.q = robots.measure(lay, self.qpos[:n], self.qvel[:n], self.sensordata[:n], self.xpos[:n], self.xmat[:n])
+        if self.alive.size != n:
+            self.q = _take(self.q, self.alive)
+            self.wrow = self.wrow[self.alive]
+            self.runs = runs_of(self.wrow, self.weights.pop_size)
+            if len(self.runs[0]) > _MAX_RUNS:
+                self._regather()
         self.z0 = self.q.torso_z.copy()
         self.dist = robots.target_distance(self.q)
         self.angle = robots.angle_to_target(self.q)
@@ -218,8 +239,9 @@ class _Group:
             return False
         t, n, alive = self.t, self.n, self.alive
         obs = robots.observe(self.q, self.z0, self.angle)
-        if self.record_obs:
-            self.obs_log.append(obs)
+        if self.record_any:
+            rec = self.record[alive]
+            self.obs_log.append(obs if rec.all() else obs[rec])
         act = self.ev.policy.act(self.weights, self.normalizer(obs), runs=self.runs)
         b = t % _NOISE_BLOCK
         if b == 0:

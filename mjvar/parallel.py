@@ -57,19 +57,32 @@ class RayBackend:
         self.actors = [remote.remote(task, reward, noise, hidden, workers_per_actor) for _ in range(n)]
 
     def evaluate(self, params, normalizer: Normalizer, seeds, progress: float = 0.0,
-                 noise: Optional[NoiseConfig] = None, record_obs: bool = False) -> EvalResult:
+                 noise: Optional[NoiseConfig] = None, record_obs=False) -> EvalResult:
         params = np.atleast_2d(params)
         seeds = np.asarray(seeds)
-        chunks = np.array_split(np.arange(len(params)), min(len(self.actors), len(params)))
+        if seeds.ndim == 1:
+            seeds = seeds[:, None]
+        P = len(params)
+        record = np.full(P, bool(record_obs)) if np.ndim(record_obs) == 0 else np.asarray(record_obs, bool)
+        # rows whose observations are wanted go to one actor together, so the
+        # observations come back in the order the local backend gives them
+        rec_rows, other = np.flatnonzero(record), np.flatnonzero(~record)
+        chunks = [c for c in np.array_split(other, min(len(self.actors), max(len(other), 1))) if len(c)]
+        jobs = [(c, False) for c in chunks] + ([(rec_rows, True)] if len(rec_rows) else [])
         norm_state = normalizer.state_dict()
-        futures = [a.evaluate.remote(params[c], norm_state, seeds[c], progress, noise, record_obs)
-                   for a, c in zip(self.actors, chunks) if len(c)]
+        futures = [self.actors[j % len(self.actors)].evaluate.remote(
+                       params[c], norm_state, seeds[c], progress, noise, rec)
+                   for j, (c, rec) in enumerate(jobs)]
         parts = self.ray.get(futures)
-        obs = [p.observations for p in parts] if record_obs else None
-        return EvalResult(np.concatenate([p.returns for p in parts]),
-                          np.concatenate([p.lengths for p in parts]),
-                          np.concatenate([p.diverged for p in parts]),
-                          np.concatenate(obs) if record_obs else None)
+        k = seeds.shape[1]
+        returns, lengths = np.zeros((P, k)), np.zeros((P, k), dtype=np.int64)
+        diverged = np.zeros((P, k), dtype=bool)
+        obs = None
+        for (c, rec), part in zip(jobs, parts):
+            returns[c], lengths[c], diverged[c] = part.returns, part.lengths, part.diverged
+            if rec:
+                obs = part.observations
+        return EvalResult(returns, lengths, diverged, obs)
 
     def close(self):
         for a in self.actors:

@@ -100,31 +100,36 @@ class Trainer:
         cfg, t0 = self.cfg, time.perf_counter()
         progress = self.steps / cfg.step_budget
         population = self.es.ask()
-        k = cfg.episodes
-        seeds = _pair_seeds(self.rng, cfg.es.pop_size, k)
-        if cfg.iv_enabled:
-            # the IV re-evaluation under fresh variations rides in the same batch (more
-            # episodes per control step amortise the per-step overhead); its steps do not
-            # count against the budget
-            seeds = np.concatenate([seeds, _pair_seeds(self.rng, cfg.es.pop_size, k)], axis=1)
+        P, k = cfg.es.pop_size, cfg.episodes
+        seeds = _pair_seeds(self.rng, P, k)
+        iv_seeds = _pair_seeds(self.rng, P, k) if cfg.iv_enabled else np.zeros((0, k), np.int64)
         res = self.backend.evaluate(population, self.normalizer, seeds, progress)
-        fitness = res.returns[:, :k].mean(axis=1)
-        counted = int(res.lengths[:, :k].sum())
-        self.steps += counted
+        fitness = res.fitness
+        self.steps += res.steps
         self.diverged += int(res.diverged.sum())
         es_info = self.es.tell(fitness)
 
+        # The IV re-evaluation (fresh variations, same population and normaliser, steps
+        # not counted) and the post-evaluation of the generation's best share one batch:
+        # the post-evaluation's few episodes then ride along instead of running alone.
+        best = int(np.argmax(fitness))
+        post_rows = -(-cfg.postevals // k)
+        post_seeds = np.full(post_rows * k, -1, dtype=np.int64)
+        post_seeds[:cfg.postevals] = self.rng.integers(0, SEED_HIGH, size=cfg.postevals)
+        post_seeds = post_seeds.reshape(k, post_rows).T     # episode-major order = draw order
+        params = np.concatenate([population[:len(iv_seeds)], np.repeat(population[best:best + 1], post_rows, 0)])
+        record = np.arange(len(params)) >= len(iv_seeds)
+        both = self.backend.evaluate(params, self.normalizer, np.concatenate([iv_seeds, post_seeds]),
+                                     progress, record_obs=record)
+        self.diverged += int(both.diverged.sum())
+        post_steps = int(both.lengths[record].sum())
+        self.steps += post_steps
+        posteval = float(both.returns[record][post_seeds >= 0].mean())
         iv = float("nan")
         if cfg.iv_enabled:
-            self.iv_steps += res.steps - counted
-            iv = impact_of_variations(fitness, res.returns[:, k:].mean(axis=1))
+            self.iv_steps += both.steps - post_steps
+            iv = impact_of_variations(fitness, both.returns[~record].mean(axis=1))
 
-        best = int(np.argmax(fitness))
-        post = self.backend.evaluate(population[best:best + 1], self.normalizer,
-                                     self.rng.integers(0, SEED_HIGH, size=(1, cfg.postevals)),
-                                     progress, record_obs=True)
-        self.steps += post.steps
-        posteval = float(post.fitness[0])
         if posteval > self.best_posteval:
             self.best_posteval = posteval
             ckpt.save_controller(self.dir / "best.npz", ckpt.Controller(
@@ -132,7 +137,7 @@ class Trainer:
                 normalizer=self.normalizer.copy(), noise=cfg.noise,
                 meta={"posteval": posteval, "generation": self.generation, "steps": self.steps,
                       "fitness": float(fitness[best]), "seed": cfg.seed}))
-        self.normalizer.update(post.observations)
+        self.normalizer.update(both.observations)
 
         self.generation += 1
         dt = time.perf_counter() - t0
@@ -145,8 +150,8 @@ class Trainer:
                "posteval": posteval, "best_posteval": self.best_posteval,
                "iv": iv, "snr": snr(iv) if cfg.iv_enabled else float("nan"),
                "action_sigma": float(sig.mean()), "init_noise": cfg.noise.init,
-               "mean_length": float(res.lengths[:, :k].mean()), "diverged": self.diverged,
-               "steps_per_s": (res.steps + post.steps) / dt,
+               "mean_length": float(res.lengths.mean()), "diverged": self.diverged,
+               "steps_per_s": (res.steps + both.steps) / dt,
                "grad_norm": float(es_info["grad_norm"]), "update_norm": float(es_info["update_norm"])}
         self.log.log(row)
         return row

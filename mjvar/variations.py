@@ -93,10 +93,15 @@ class EpisodeNoiseStream:
 
     def __init__(self, seeds, n_act: int, init_dist: str):
         seeds = np.atleast_1d(np.asarray(seeds, dtype=np.int64))
+        self.seeds = seeds
         self.n_act = n_act
-        self.generators = [np.random.default_rng(int(s)) for s in seeds]
+        # a negative seed marks a slot without an episode: it draws nothing
+        self.generators = [np.random.default_rng(int(s)) if s >= 0 else None for s in seeds]
         self.init_unit = np.empty((len(seeds), n_act))
         for i, g in enumerate(self.generators):
+            if g is None:
+                self.init_unit[i] = 0.0
+                continue
             self.init_unit[i] = g.uniform(-1.0, 1.0, n_act) if init_dist == "uniform" else g.standard_normal(n_act)
 
     def block(self, ids, steps: int) -> np.ndarray:

@@ -85,15 +85,15 @@ def test_trainer_evaluates_mirrored_pairs_theta_plus_minus_sigma_eps_on_shared_s
             theta = trainer.es.center
             backend.calls.clear()
             trainer.generation_step()
-            # the population's evaluations (selection, and IV's re-evaluation, whether in
-            # the same batch or a second call) and the post-evaluation of the best
-            whole = [c for c in backend.calls if c[0].shape[0] == pop]
-            post = [c for c in backend.calls if c[0].shape[0] == 1]
-            assert len(whole) + len(post) == len(backend.calls) and len(post) == 1
-            p1 = whole[0][0]
-            assert p1.shape == (pop, theta.size)
-            for params, _, _ in whole:
-                np.testing.assert_array_equal(params, p1)  # IV re-evaluates the same population
+            # two calls: the population's evaluation, then IV's re-evaluation of the same
+            # population together with the post-evaluation of the best (record = its rows)
+            assert len(backend.calls) == 2
+            (p1, s1, rec1), (p2, s2, rec2) = backend.calls
+            assert p1.shape == (pop, theta.size) and s1.shape == (pop, k) and rec1 is False
+            post_rows = -(-cfg.postevals // k)
+            assert p2.shape == (pop + post_rows, theta.size) and s2.shape == (pop + post_rows, k)
+            np.testing.assert_array_equal(p2[:pop], p1)               # IV: the same population
+            np.testing.assert_array_equal(np.asarray(rec2), np.arange(pop + post_rows) >= pop)
             # rows 2i, 2i+1 are theta + sigma*eps_i and theta - sigma*eps_i
             np.testing.assert_allclose((p1[0::2] + p1[1::2]) / 2,
                                        np.broadcast_to(theta, (pop // 2, theta.size)), rtol=0, atol=1e-12)
@@ -101,14 +101,16 @@ def test_trainer_evaluates_mirrored_pairs_theta_plus_minus_sigma_eps_on_shared_s
             assert abs(eps.std() - 1.0) < 0.1 and abs(eps.mean()) < 0.1  # eps ~ N(0, I)
             assert len(np.unique(eps.round(12), axis=0)) == pop // 2
             # both members of a pair meet the same variations, in every evaluation
-            seeds = np.concatenate([s for _, s, _ in whole], axis=1)
+            seeds = np.concatenate([s1, s2[:pop]], axis=1)
             assert seeds.shape == (pop, 2 * k)                        # k episodes, twice (IV)
             np.testing.assert_array_equal(seeds[0::2], seeds[1::2])
             assert len(np.unique(seeds[0::2])) == seeds[0::2].size    # IV's variations are fresh
-            # post-evaluation: the generation's best, postevals episodes, observations kept
-            p3, s3, rec = post[0]
-            assert s3.shape == (1, cfg.postevals) and rec
-            assert any(np.array_equal(p3[0], row) for row in p1)
+            # post-evaluation: the generation's best, exactly postevals fresh episodes
+            post = s2[pop:]
+            assert (post >= 0).sum() == cfg.postevals and len(np.unique(post[post >= 0])) == cfg.postevals
+            assert not np.intersect1d(post[post >= 0], seeds).size
+            assert all(np.array_equal(row, p2[pop]) for row in p2[pop:])
+            assert any(np.array_equal(p2[pop], row) for row in p1)
             # new seeds every generation
             assert not seen & set(seeds.ravel().tolist())
             seen |= set(seeds.ravel().tolist())
