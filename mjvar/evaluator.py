@@ -6,22 +6,20 @@ control step there is one batched observation, one batched controller forward, o
 batched reward computation — the same functions the dm_control tasks call with a batch
 of one — and one `Batch.step` over the live episodes. Finished episodes leave the batch.
 
-The episodes are split into two groups that take turns: while one group's physics runs
-(GIL released), the Python/numpy work of the other group proceeds, so the cores are not
-idle while numpy computes observations, actions and rewards.
+One batch on MuJoCo's thread pool beats splitting the episodes into groups whose numpy
+work overlaps the other group's physics: measured on 2 cores, the overlap lost 20-35%
+to oversubscription (see README, Performance).
 
 Exactness: `Batch.step(nstep=4, stage=VEL)` on a persistent batch performs exactly the
 calls of dm_control's legacy `Physics.step` (mj_step2, mj_step x3, mj_step1), and every
 per-row computation here is independent of the other rows, so for the same controller,
 seed and variations an episode's return and length equal the dm_control environment's,
-whatever the grouping, the batch composition or the number of threads.
+whatever the batch composition or the number of threads.
 """
 from __future__ import annotations
 
-import collections
-import concurrent.futures
 import dataclasses
-from typing import List, Optional
+from typing import Optional
 
 import mujoco
 import mujoco.batch
@@ -36,8 +34,6 @@ from mjvar.variations import EPISODE_STEPS, EpisodeNoiseStream, NoiseConfig, act
 _VEL = mujoco.mjtStage.mjSTAGE_VEL.value
 _ACC = mujoco.mjtStage.mjSTAGE_ACC.value
 _NONE = mujoco.mjtStage.mjSTAGE_NONE.value
-# below this many episodes a single group (no overlap) is cheaper
-_MIN_SPLIT = 16
 # control steps of action noise drawn at a time
 _NOISE_BLOCK = 50
 # re-gather the live rows' weights when finished episodes have cut them into more runs
@@ -79,20 +75,15 @@ class PopulationEvaluator:
         self.max_steps = int(max_steps)
         self.model = mujoco.MjModel.from_xml_path(str(spec.xml_path))
         self.layout = robots.RobotLayout(spec, self.model)
-        self._batches: List[Optional[mujoco.batch.Batch]] = [None, None]
-        self._pool: Optional[concurrent.futures.ThreadPoolExecutor] = None
+        self._batch: Optional[mujoco.batch.Batch] = None
 
-    def _get_batch(self, slot: int, n: int) -> mujoco.batch.Batch:
-        b = self._batches[slot]
-        if b is None or b.nsim < n:
-            b = self._batches[slot] = mujoco.batch.Batch(self.model, n, self.workers, persistent=True)
-        return b
+    def _get_batch(self, n: int) -> mujoco.batch.Batch:
+        if self._batch is None or self._batch.nsim < n:
+            self._batch = mujoco.batch.Batch(self.model, n, self.workers, persistent=True)
+        return self._batch
 
     def close(self):
-        self._batches = [None, None]
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+        self._batch = None
 
     def evaluate(self, params: np.ndarray, normalizer: Normalizer, seeds: np.ndarray,
                  progress: float = 0.0, noise: Optional[NoiseConfig] = None,
@@ -126,53 +117,30 @@ class PopulationEvaluator:
         record_sims = record_rows[owner]
         episode_seeds = seeds.T.reshape(-1)
         sigma = action_sigma(noise, np.arange(T), progress)
-        bounds = [0, n] if n < _MIN_SPLIT else [0, n // 2, n]
-        groups = [_Group(self, self._get_batch(g, hi - lo), lo, hi, owner, params,
-                         EpisodeNoiseStream(episode_seeds[lo:hi], self.spec.act_size, noise.init_dist), noise,
-                         sigma, normalizer, record_sims[lo:hi], record_controls)
-                  for g, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:]))]
+        g = _Group(self, self._get_batch(n), owner, params,
+                   EpisodeNoiseStream(episode_seeds, self.spec.act_size, noise.init_dist), noise,
+                   sigma, normalizer, record_sims, record_controls)
+        while g.pre_step():
+            g.step()
+            g.post_step()
 
-        if len(groups) == 1:
-            g = groups[0]
-            while g.pre_step():
-                g.step()
-                g.post_step()
-        else:
-            # two groups take turns: a group's numpy work overlaps the other's physics
-            if self._pool is None:
-                self._pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="mjvar-physics")
-            pending = collections.deque()
-            for g in groups:
-                if g.pre_step():
-                    pending.append((g, self._pool.submit(g.step)))
-            while pending:
-                g, fut = pending.popleft()
-                fut.result()
-                g.post_step()
-                if g.pre_step():
-                    pending.append((g, self._pool.submit(g.step)))
-
-        def cat(name):
-            return np.concatenate([getattr(g, name) for g in groups])
-        returns, lengths, diverged = cat("returns"), cat("lengths"), cat("diverged")
-        obs = None if not record_sims.any() else np.zeros((0, self.spec.obs_size))
-        if record_sims.any():  # ordered by (step, simulation) whatever the grouping
-            steps = max(len(g.obs_log) for g in groups)
-            obs = np.concatenate([g.obs_log[t] for t in range(steps) for g in groups if t < len(g.obs_log)]
-                                 + [obs])
+        returns, lengths, diverged = g.returns, g.lengths, g.diverged
+        obs = None
+        if record_sims.any():  # ordered by (step, simulation)
+            obs = np.concatenate(g.obs_log + [np.zeros((0, self.spec.obs_size))])
         init = ctrls = None
         if record_controls:
-            init, ctrls = _to_individual(cat("initial_state"), P, k), _to_individual(cat("controls"), P, k)
+            init, ctrls = _to_individual(g.initial_state, P, k), _to_individual(g.controls, P, k)
         return EvalResult(returns.reshape(k, P).T.copy(), lengths.reshape(k, P).T.copy(),
                           diverged.reshape(k, P).T.copy(), obs, init, ctrls)
 
 
 class _Group:
-    """Simulations [lo, hi) of one evaluation, on their own Batch."""
+    """The simulations of one evaluation and their per-step work."""
 
-    def __init__(self, ev: PopulationEvaluator, batch, lo, hi, owner, params, draws, noise, sigma,
+    def __init__(self, ev: PopulationEvaluator, batch, owner, params, draws, noise, sigma,
                  normalizer, record_obs, record_controls):
-        n = hi - lo
+        n = len(owner)
         self.ev, self.batch, self.n, self.t = ev, batch, n, 0
         self.T = ev.max_steps
         self.normalizer, self.sigma = normalizer, sigma
@@ -200,7 +168,7 @@ class _Group:
         self.params = params
         self.weights = ev.policy.unflatten(params)
         self.wparam = np.arange(params.shape[0])   # params row of each weights row
-        self.wrow = owner[lo:hi].copy()            # weights row of each live simulation
+        self.wrow = owner.copy()                   # weights row of each live simulation
         self.runs = runs_of(self.wrow, self.weights.pop_size)
         if len(self.runs[0]) > _MAX_RUNS:
             self._regather()

@@ -33,12 +33,13 @@ TAGS = {
 # columns that are not plotted (the x-axis and bookkeeping)
 INDEX_KEYS = ("generation", "steps", "iv_steps", "wall_s")
 CSV_KEYS = list(INDEX_KEYS) + list(TAGS)
+TB_SUFFIX = ".train"
 HPARAM_METRIC = "fitness/best_posteval"
 
 
 class RunLog:
     def __init__(self, run_dir, hparams: Dict[str, object], tensorboard: bool = True,
-                 resume_generation: Optional[int] = None, resume_step: Optional[int] = None):
+                 resume_generation: Optional[int] = None):
         self.dir = pathlib.Path(run_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         self.jsonl = self.dir / "progress.jsonl"
@@ -59,10 +60,16 @@ class RunLog:
         self.writer = None
         if tensorboard:
             from torch.utils.tensorboard import SummaryWriter
-            self.writer = SummaryWriter(log_dir=str(self.dir / "tb"),
-                                        purge_step=resume_step if resume_step else None)
-            if resume_generation is None:
-                self._write_hparams(hparams)
+            tb = self.dir / "tb"
+            # the training's own events file is rebuilt from the kept rows on resume (the
+            # dropped generations vanish, whatever order TensorBoard reads files in);
+            # other tools' event files in tb/ (evaluation, videos) are left alone
+            for old in tb.glob("events.out.tfevents.*" + TB_SUFFIX):
+                old.unlink()
+            self.writer = SummaryWriter(log_dir=str(tb), filename_suffix=TB_SUFFIX)
+            self._write_hparams(hparams)
+            for row in self.rows:
+                self._write_scalars(row)
 
     def _write_hparams(self, hparams):
         from torch.utils.tensorboard.summary import hparams as hp_summary
@@ -84,12 +91,15 @@ class RunLog:
                 w.writeheader()
             w.writerow(row)
         if self.writer is not None:
-            step = int(row["steps"])
-            for key, tag in TAGS.items():
-                v = row.get(key)
-                if v is not None and math.isfinite(v):
-                    self.writer.add_scalar(tag, v, step)
+            self._write_scalars(row)
             self.writer.flush()
+
+    def _write_scalars(self, row):
+        step = int(row["steps"])
+        for key, tag in TAGS.items():
+            v = row.get(key)
+            if v is not None and math.isfinite(v):
+                self.writer.add_scalar(tag, v, step)
 
     def _rewrite(self):
         with self.jsonl.open("w") as f:

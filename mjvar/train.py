@@ -58,8 +58,7 @@ class Trainer:
         self.wall_s = 0.0
         resumed = self._maybe_resume()
         self.log = RunLog(self.dir, self._hparams(), tensorboard=cfg.tensorboard,
-                          resume_generation=self.generation if resumed else None,
-                          resume_step=self.steps + 1 if resumed else None)
+                          resume_generation=self.generation if resumed else None)
 
     # -- state ----------------------------------------------------------------------------
     def _hparams(self):
