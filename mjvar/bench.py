@@ -3,7 +3,8 @@ against dm_control, per robot, measured side by side in one run.
 
 For each robot, in a fresh process (so peak memory is the robot's own), at its paper
 population size and in the training configuration (controller, normaliser, action noise,
-rewards, early termination, and the IV re-evaluation merged into the same batch):
+rewards, early termination; each generation = the trainer's two evaluator calls: the
+population, then IV's re-evaluation together with the post-evaluation of the best):
   a. `steps_per_s`: the evaluator on `workers` threads (default: all cores);
   b. `ceiling_steps_per_s`: the very same trajectories (initial states and applied
      controls recorded from a), replayed open-loop with `mujoco.rollout` on the same
@@ -53,9 +54,21 @@ def _seeds(rng, pop: int, columns: int):
     return np.concatenate([_pair_seeds(rng, pop, 1) for _ in range(columns)], axis=1)
 
 
-def _time_evaluator(ev, params, norm, seed_sets):
+def _generation_calls(rng, params, iv: bool, postevals: int = 3):
+    """The evaluator calls of one training generation, as `mjvar.train` makes them: the
+    population, then IV's re-evaluation together with the post-evaluation of the best
+    (the best is taken as individual 0: which one does not change the cost)."""
+    from mjvar.train import SEED_HIGH, iv_and_posteval_batch
+    P = len(params)
+    main = (params, _seeds(rng, P, 1))
+    iv_seeds = _seeds(rng, P, 1) if iv else np.zeros((0, 1), np.int64)
+    p2, s2, _ = iv_and_posteval_batch(params, 0, iv_seeds, rng.integers(0, SEED_HIGH, size=postevals), 1)
+    return [main, (p2, s2)]
+
+
+def _time_evaluator(ev, norm, calls):
     steps, t0 = 0, time.perf_counter()
-    for seeds in seed_sets:
+    for params, seeds in calls:
         steps += ev.evaluate(params, norm, seeds).steps
     return steps, time.perf_counter() - t0
 
@@ -109,41 +122,40 @@ def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int
     spec, policy, params, norm = _population(task, seed)
     nthread = workers or os.cpu_count() or 1
     noise = NoiseConfig(init=0.1, action=0.01)
-    columns = 2 if iv else 1
     rng = np.random.default_rng([seed, 7])
     ev = PopulationEvaluator(spec, reward, noise, policy, workers=nthread)
 
-    ev.evaluate(params, norm, _seeds(rng, len(params), columns))       # warm-up
-    probe = ev.evaluate(params, norm, _seeds(rng, len(params), columns)).steps
-    reps = max(3, int(np.ceil(min_steps / max(probe, 1))))
-    seed_sets = [_seeds(rng, len(params), columns) for _ in range(reps)]
-    steps, t_eval = _time_evaluator(ev, params, norm, seed_sets)
+    _time_evaluator(ev, norm, _generation_calls(rng, params, iv))         # warm-up
+    probe, _ = _time_evaluator(ev, norm, _generation_calls(rng, params, iv))
+    gens = max(3, int(np.ceil(min_steps / max(probe, 1))))
+    calls = [c for _ in range(gens) for c in _generation_calls(rng, params, iv)]
+    steps, t_eval = _time_evaluator(ev, norm, calls)
     rate = steps / t_eval
     # the evaluation's own peak, before the replay's recording buffers exist
     peak_eval = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
     # the ceiling replays exactly these trajectories (the evaluator is deterministic)
     t_roll = 0.0
-    for seeds in seed_sets:
-        rec = ev.evaluate(params, norm, seeds, record_controls=True)
+    for p, seeds in calls:
+        rec = ev.evaluate(p, norm, seeds, record_controls=True)
         t_roll += _replay_ceiling(ev.model, rec, nthread, robots.N_SUBSTEPS)
     ceiling = steps / t_roll
 
     one = PopulationEvaluator(spec, reward, noise, policy, workers=1)
-    one.evaluate(params, norm, seed_sets[0])
-    s1, t1 = _time_evaluator(one, params, norm, seed_sets)
+    _time_evaluator(one, norm, calls[:2])
+    s1, t1 = _time_evaluator(one, norm, calls)
     two = PopulationEvaluator(spec, reward, noise, policy, workers=2)
-    two.evaluate(params, norm, seed_sets[0])
-    s2, t2 = _time_evaluator(two, params, norm, seed_sets)
+    _time_evaluator(two, norm, calls[:2])
+    s2, t2 = _time_evaluator(two, norm, calls)
 
     dm_rate = _dm_control_rate(task, reward, policy, params, norm, dm_steps, seed)
     return {
-        "task": task, "pop_size": len(params), "episodes_per_step_batch": len(params) * columns,
+        "task": task, "pop_size": len(params), "generations": gens, "iv": iv,
         "threads": nthread, "steps": steps,
         "steps_per_s": rate, "ceiling_steps_per_s": ceiling, "dm_control_steps_per_s": dm_rate,
         "ratio_to_ceiling": rate / ceiling, "speedup_vs_dm_control": rate / nthread / dm_rate,
         "scaling_2_workers": (s2 / t2) / (s1 / t1),
-        "mean_episode_length": steps / (reps * len(params) * columns),
+        "mean_episode_length": steps / sum(int((sd >= 0).sum()) for _, sd in calls),
         "peak_rss_mb": peak_eval,
         "peak_rss_bench_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
@@ -162,12 +174,12 @@ def cost_curves(task: str, workers: int = 0, seed: int = 0, reward: str = "ea") 
     for pop in (10, 20, 40, 80, 160, 320):
         params = init + 0.02 * rng.standard_normal((pop, policy.num_params))
         ev.evaluate(params, norm, _seeds(rng, pop, 1))
-        steps, t = _time_evaluator(ev, params, norm, [_seeds(rng, pop, 1) for _ in range(3)])
+        steps, t = _time_evaluator(ev, norm, [(params, _seeds(rng, pop, 1)) for _ in range(3)])
         out["population"].append({"pop_size": pop, "s_per_generation": t / 3, "steps_per_s": steps / t})
     pop = spec.pop_size
     params = init + 0.02 * rng.standard_normal((pop, policy.num_params))
     for k in (1, 2, 3, 5, 10):
-        steps, t = _time_evaluator(ev, params, norm, [_seeds(rng, pop, k) for _ in range(3)])
+        steps, t = _time_evaluator(ev, norm, [(params, _seeds(rng, pop, k)) for _ in range(3)])
         out["episodes"].append({"episodes": k, "s_per_generation": t / 3, "steps_per_s": steps / t})
     return out
 

@@ -37,7 +37,10 @@ _NONE = mujoco.mjtStage.mjSTAGE_NONE.value
 # control steps of action noise drawn at a time
 _NOISE_BLOCK = 50
 # re-gather the live rows' weights when finished episodes have cut them into more runs
+# than this; for large controllers a gather costs more than many short runs (a Humanoid
+# population's weights are 62 MB), so the threshold grows with their size
 _MAX_RUNS = 4
+_RUN_COST_ELEMENTS = 200_000   # weight elements a gather may copy per extra run it saves
 
 
 @dataclasses.dataclass
@@ -170,7 +173,8 @@ class _Group:
         self.wparam = np.arange(params.shape[0])   # params row of each weights row
         self.wrow = owner.copy()                   # weights row of each live simulation
         self.runs = runs_of(self.wrow, self.weights.pop_size)
-        if len(self.runs[0]) > _MAX_RUNS:
+        self.max_runs = max(_MAX_RUNS, n * ev.policy.num_params // _RUN_COST_ELEMENTS)
+        if len(self.runs[0]) > self.max_runs:
             self._regather()
 
         self.returns = np.zeros(n)
@@ -184,7 +188,7 @@ class _Group:
             self.q = _take(self.q, self.alive)
             self.wrow = self.wrow[self.alive]
             self.runs = runs_of(self.wrow, self.weights.pop_size)
-            if len(self.runs[0]) > _MAX_RUNS:
+            if len(self.runs[0]) > self.max_runs:
                 self._regather()
         self.z0 = self.q.torso_z.copy()
         self.dist = robots.target_distance(self.q)
@@ -272,7 +276,7 @@ class _Group:
             if self.alive.size:
                 self.wrow = self.wrow[keep]
                 self.runs = runs_of(self.wrow, self.weights.pop_size)
-                if len(self.runs[0]) > _MAX_RUNS:
+                if len(self.runs[0]) > self.max_runs:
                     self._regather()
         else:
             self.dist, self.angle, self.q = new_dist, angle, q

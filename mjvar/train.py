@@ -35,6 +35,24 @@ def _pair_seeds(rng: np.random.Generator, pop_size: int, episodes: int) -> np.nd
     return np.repeat(rng.integers(0, SEED_HIGH, size=(pop_size // 2, episodes)), 2, axis=0)
 
 
+def iv_and_posteval_batch(population: np.ndarray, best: int, iv_seeds: np.ndarray,
+                          post_seeds: np.ndarray, episodes: int):
+    """One batch for IV's re-evaluation of the population (rows of `iv_seeds`, possibly
+    none) and the post-evaluation of individual `best` on `post_seeds` (1-D).
+
+    The post-evaluation's episodes fill ceil(n/k) rows of k episodes, padded with -1
+    ("no episode"), in episode-major order so they run in the order they were drawn.
+    Returns (params, seeds, record mask of the post-evaluation rows)."""
+    k = episodes
+    rows = -(-len(post_seeds) // k)
+    block = np.full(rows * k, -1, dtype=np.int64)
+    block[:len(post_seeds)] = post_seeds
+    block = block.reshape(k, rows).T
+    params = np.concatenate([population[:len(iv_seeds)], np.repeat(population[best:best + 1], rows, 0)])
+    record = np.arange(len(params)) >= len(iv_seeds)
+    return params, np.concatenate([iv_seeds, block]), record
+
+
 class Trainer:
     def __init__(self, cfg: TrainConfig, run_dir, backend=None):
         self.cfg = cfg
@@ -112,18 +130,13 @@ class Trainer:
         # not counted) and the post-evaluation of the generation's best share one batch:
         # the post-evaluation's few episodes then ride along instead of running alone.
         best = int(np.argmax(fitness))
-        post_rows = -(-cfg.postevals // k)
-        post_seeds = np.full(post_rows * k, -1, dtype=np.int64)
-        post_seeds[:cfg.postevals] = self.rng.integers(0, SEED_HIGH, size=cfg.postevals)
-        post_seeds = post_seeds.reshape(k, post_rows).T     # episode-major order = draw order
-        params = np.concatenate([population[:len(iv_seeds)], np.repeat(population[best:best + 1], post_rows, 0)])
-        record = np.arange(len(params)) >= len(iv_seeds)
-        both = self.backend.evaluate(params, self.normalizer, np.concatenate([iv_seeds, post_seeds]),
-                                     progress, record_obs=record)
+        post_seeds = self.rng.integers(0, SEED_HIGH, size=cfg.postevals)
+        params, seeds2, record = iv_and_posteval_batch(population, best, iv_seeds, post_seeds, k)
+        both = self.backend.evaluate(params, self.normalizer, seeds2, progress, record_obs=record)
         self.diverged += int(both.diverged.sum())
         post_steps = int(both.lengths[record].sum())
         self.steps += post_steps
-        posteval = float(both.returns[record][post_seeds >= 0].mean())
+        posteval = float(both.returns[record][seeds2[record] >= 0].mean())
         iv = float("nan")
         if cfg.iv_enabled:
             self.iv_steps += both.steps - post_steps
