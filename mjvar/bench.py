@@ -19,6 +19,7 @@ peak resident memory through the evaluator measurement: the memory training need
     python -m mjvar.bench                       # all five robots
     python -m mjvar.bench task=hopper,ant out=bench.json
     python -m mjvar.bench task=hopper curves=true   # cost vs population size and episodes
+    python -m mjvar.bench task=hopper controller=outputs/runs/.../best.npz   # around an evolved controller
 """
 from __future__ import annotations
 
@@ -35,18 +36,27 @@ ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
 KEYS = ("steps_per_s", "ceiling_steps_per_s", "dm_control_steps_per_s", "ratio_to_ceiling",
         "speedup_vs_dm_control", "scaling_2_workers", "peak_rss_mb")
 DEFAULTS = dict(task=",".join(ROBOTS), out=None, workers=0, min_steps=40000, dm_steps=4000,
-                curves=False, seed=0, reward="ea", iv=True)
+                curves=False, seed=0, reward="ea", iv=True, controller=None)
 
 
-def _population(task: str, seed: int):
+def _population(task: str, seed: int, controller=None):
+    """A generation-0 population (or, with a controller file, the population the ES
+    would draw around that evolved controller, with its normaliser)."""
     from mjvar.es import ESConfig, OpenAIES
     from mjvar.policy import MLPPolicy, Normalizer
     from mjvar.tasks import get_spec
     spec = get_spec(task)
-    policy = MLPPolicy(spec.obs_size, spec.act_size, spec.hidden)
-    es = OpenAIES(policy.num_params, ESConfig(pop_size=spec.pop_size), seed=seed,
-                  init_params=policy.init_params(np.random.default_rng(seed)))
-    return spec, policy, es.ask(), Normalizer(spec.obs_size)
+    if controller:
+        from mjvar.checkpoint import load_controller
+        c = load_controller(controller)
+        if c.task != task:
+            raise ValueError(f"controller={controller} is a {c.task} controller, not {task}")
+        policy, center, norm = c.policy, c.params, c.normalizer
+    else:
+        policy = MLPPolicy(spec.obs_size, spec.act_size, spec.hidden)
+        center, norm = policy.init_params(np.random.default_rng(seed)), Normalizer(spec.obs_size)
+    es = OpenAIES(policy.num_params, ESConfig(pop_size=spec.pop_size), seed=seed, init_params=center)
+    return spec, policy, es.ask(), norm
 
 
 def _seeds(rng, pop: int, columns: int):
@@ -115,11 +125,11 @@ def _dm_control_rate(task, reward, policy, params, norm, steps: int, seed: int) 
 
 
 def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int = 4000,
-              seed: int = 0, reward: str = "ea", iv: bool = True) -> dict:
+              seed: int = 0, reward: str = "ea", iv: bool = True, controller=None) -> dict:
     from mjvar.evaluator import PopulationEvaluator
     from mjvar.tasks import robots
     from mjvar.variations import NoiseConfig
-    spec, policy, params, norm = _population(task, seed)
+    spec, policy, params, norm = _population(task, seed, controller)
     nthread = workers or os.cpu_count() or 1
     noise = NoiseConfig(init=0.1, action=0.01)
     rng = np.random.default_rng([seed, 7])
@@ -150,7 +160,7 @@ def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int
 
     dm_rate = _dm_control_rate(task, reward, policy, params, norm, dm_steps, seed)
     return {
-        "task": task, "pop_size": len(params), "generations": gens, "iv": iv,
+        "task": task, "controller": controller, "pop_size": len(params), "generations": gens, "iv": iv,
         "threads": nthread, "steps": steps,
         "steps_per_s": rate, "ceiling_steps_per_s": ceiling, "dm_control_steps_per_s": dm_rate,
         "ratio_to_ceiling": rate / ceiling, "speedup_vs_dm_control": rate / nthread / dm_rate,
@@ -232,7 +242,8 @@ def main(argv=None):
     results, curves = [], {}
     for task in opts["task"]:
         kw = dict(task=task, workers=opts["workers"], seed=opts["seed"], reward=opts["reward"],
-                  curves=False, min_steps=opts["min_steps"], dm_steps=opts["dm_steps"], iv=opts["iv"])
+                  curves=False, min_steps=opts["min_steps"], dm_steps=opts["dm_steps"], iv=opts["iv"],
+                  controller=opts["controller"])
         if opts["curves"]:
             kw = dict(task=task, workers=opts["workers"], seed=opts["seed"], reward=opts["reward"], curves=True)
         out = subprocess.run([sys.executable, "-m", "mjvar.bench", "--one", json.dumps(kw)],
