@@ -120,7 +120,7 @@ class PopulationEvaluator:
         record_sims = record_rows[owner]
         episode_seeds = seeds.T.reshape(-1)
         sigma = action_sigma(noise, np.arange(T), progress)
-        g = _Group(self, self._get_batch(n), owner, params,
+        g = _Episodes(self, self._get_batch(n), owner, params,
                    EpisodeNoiseStream(episode_seeds, self.spec.act_size, noise.init_dist), noise,
                    sigma, normalizer, record_sims, record_controls)
         while g.pre_step():
@@ -138,7 +138,7 @@ class PopulationEvaluator:
                           diverged.reshape(k, P).T.copy(), obs, init, ctrls)
 
 
-class _Group:
+class _Episodes:
     """The simulations of one evaluation and their per-step work."""
 
     def __init__(self, ev: PopulationEvaluator, batch, owner, params, draws, noise, sigma,
