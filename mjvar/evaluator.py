@@ -39,7 +39,7 @@ _NOISE_BLOCK = 50
 # re-gather the live rows' weights when finished episodes have cut them into more runs
 # than this; for large controllers a gather costs more than many short runs (a Humanoid
 # population's weights are 62 MB), so the threshold grows with their size
-_MAX_RUNS = 4
+_MAX_RUNS = 2
 _RUN_COST_ELEMENTS = 200_000   # weight elements a gather may copy per extra run it saves
 
 
@@ -223,7 +223,7 @@ class _Episodes:
         if self.unit_rows.size != alive.size:   # episodes ended within this block
             live = live[np.searchsorted(self.unit_rows, alive)]
         act += self.sigma[t] * live
-        u = np.clip(act, -1.0, 1.0)
+        u = _clip(act, 1.0)
         if alive.size == n:
             self.ctrl[:n] = u
         else:
@@ -280,6 +280,11 @@ class _Episodes:
                     self._regather()
         else:
             self.dist, self.angle, self.q = new_dist, angle, q
+
+
+def _clip(x: np.ndarray, bound: float) -> np.ndarray:
+    """np.clip(x, -bound, bound) as two ufunc calls (np.clip's wrapper costs more here)."""
+    return np.minimum(np.maximum(x, -bound), bound)
 
 
 def _to_individual(x: np.ndarray, P: int, k: int) -> np.ndarray:

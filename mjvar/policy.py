@@ -239,7 +239,9 @@ class Normalizer:
         if obs.ndim != 2 or obs.shape[1] != self.size:
             raise ValueError(f"obs must have shape [B, {self.size}], got {obs.shape}")
         z = (obs - self.mean) / self.std
-        return np.clip(z, -self.clip, self.clip, out=z)
+        # np.clip as two ufunc calls: the same values, less overhead per control step
+        np.maximum(z, -self.clip, out=z)
+        return np.minimum(z, self.clip, out=z)
 
     def update(self, batch: np.ndarray) -> None:
         """Add the observations ``batch`` [M, size] to the statistics (between generations)."""

@@ -121,7 +121,7 @@ def measure(layout: RobotLayout, qpos, qvel, sensordata, xpos, xmat) -> Quantiti
     # roll/pitch/yaw as PyBullet's getEulerFromQuaternion (pitch through asin), read off
     # the torso's rotation matrix: the same angles in fewer operations
     roll = np.arctan2(R[:, 7], R[:, 8])
-    pitch = np.arcsin(np.clip(-R[:, 6], -1.0, 1.0))
+    pitch = np.arcsin(np.minimum(np.maximum(-R[:, 6], -1.0), 1.0))
     yaw = np.arctan2(R[:, 3], R[:, 0])
     parts = xpos[:, layout.parts, :2]
     return Quantities(
@@ -200,7 +200,9 @@ def observe_groups(q: Quantities, z0: np.ndarray, angle: np.ndarray):
 def observe(q: Quantities, z0: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """The flat observation [B, obs_size], clipped to [-5, 5]."""
     raw = observe_raw(q, z0, angle)
-    return np.clip(raw, -OBS_CLIP, OBS_CLIP, out=raw)
+    # np.clip(raw, -5, 5) as two ufunc calls (np.clip's wrapper costs more per step)
+    np.maximum(raw, -OBS_CLIP, out=raw)
+    return np.minimum(raw, OBS_CLIP, out=raw)
 
 
 def observation_names(spec: RobotSpec, layout: RobotLayout | None = None, model=None) -> list[str]:
