@@ -273,7 +273,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    import os
     # nothing here renders: without a display, letting dm_control probe GLFW only prints a warning
     os.environ.setdefault("MUJOCO_GL", "disable")
     main()
