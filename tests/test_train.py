@@ -218,13 +218,7 @@ def test_a_resumed_run_is_identical_to_an_uninterrupted_one(tmp_path):
 
     # run B is killed after generation 3: its last checkpoint is generation 2's
     b_dir = tmp_path / "B"
-    killed = Trainer(cfg, b_dir)
-    for _ in range(3):
-        killed.generation_step()
-        if killed.generation % cfg.checkpoint_every == 0:
-            killed.save_checkpoint()
-    killed.log.close()
-    killed.backend.close()
+    run_then_kill(cfg, b_dir, generations=3)
     assert ckpt.load_checkpoint(b_dir / "checkpoint.pt")["generation"] == 2
     assert len(read_jsonl(b_dir / "progress.jsonl")) == 3
 
@@ -247,16 +241,22 @@ def test_a_resumed_run_is_identical_to_an_uninterrupted_one(tmp_path):
         np.testing.assert_array_equal(best_b.normalizer.state_dict()[key], value)
 
 
-def test_a_resumed_run_leaves_one_tensorboard_point_per_generation(tmp_path):
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-    cfg = make_cfg("es.max_steps=1000000", "log.checkpoint_every=2")
-    killed = Trainer(cfg, tmp_path)
-    for _ in range(3):
+def run_then_kill(cfg, run_dir, generations):
+    """Train as `run` does (checkpoints at the interval), then stop dead: no final
+    checkpoint, as when the process is killed."""
+    killed = Trainer(cfg, run_dir)
+    for _ in range(generations):
         killed.generation_step()
         if killed.generation % cfg.checkpoint_every == 0:
             killed.save_checkpoint()
     killed.log.close()
     killed.backend.close()
+
+
+def test_a_resumed_run_leaves_one_tensorboard_point_per_generation(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    cfg = make_cfg("es.max_steps=1000000", "log.checkpoint_every=2")
+    run_then_kill(cfg, tmp_path, generations=3)
     resumed = Trainer(cfg, tmp_path)
     try:
         resumed.run(stop_after=2)
