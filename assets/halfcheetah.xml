@@ -62,7 +62,6 @@
   </actuator>
   <sensor>
     <framepos name="torso_pos" objtype="xbody" objname="torso"/>
-    <framequat name="torso_quat" objtype="xbody" objname="torso"/>
     <framelinvel name="torso_linvel" objtype="xbody" objname="torso"/>
     <contact name="contact_ffoot" body1="ffoot" geom2="floor" data="found" num="1" reduce="mindist"/>
     <contact name="contact_fshin" body1="fshin" geom2="floor" data="found" num="1" reduce="mindist"/>

@@ -45,7 +45,6 @@
   </actuator>
   <sensor>
     <framepos name="torso_pos" objtype="xbody" objname="torso"/>
-    <framequat name="torso_quat" objtype="xbody" objname="torso"/>
     <framelinvel name="torso_linvel" objtype="xbody" objname="torso"/>
     <contact name="contact_foot" body1="foot" geom2="floor" data="found" num="1" reduce="mindist"/>
   </sensor>

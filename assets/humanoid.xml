@@ -103,7 +103,6 @@
   </actuator>
   <sensor>
     <framepos name="torso_pos" objtype="xbody" objname="torso"/>
-    <framequat name="torso_quat" objtype="xbody" objname="torso"/>
     <framelinvel name="torso_linvel" objtype="xbody" objname="torso"/>
     <contact name="contact_right_foot" body1="right_foot" geom2="floor" data="found" num="1" reduce="mindist"/>
     <contact name="contact_left_foot" body1="left_foot" geom2="floor" data="found" num="1" reduce="mindist"/>

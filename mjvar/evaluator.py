@@ -167,33 +167,42 @@ class _Episodes:
             self.initial_state = np.stack([_sim_state(batch, i, ev.model, spec_full) for i in range(n)])
             self.controls = np.zeros((n, self.T, ev.model.nu))
 
-        # the controller rows of this group's individuals, as views while they stay few
-        self.params = params
-        self.weights = ev.policy.unflatten(params)
-        self.wparam = np.arange(params.shape[0])   # params row of each weights row
-        self.wrow = owner.copy()                   # weights row of each live simulation
-        self.runs = runs_of(self.wrow, self.weights.pop_size)
-        self.max_runs = max(_MAX_RUNS, n * ev.policy.num_params // _RUN_COST_ELEMENTS)
-        if len(self.runs[0]) > self.max_runs:
-            self._regather()
-
         self.returns = np.zeros(n)
         self.lengths = np.zeros(n, dtype=np.int64)
         self.diverged = np.zeros(n, dtype=bool)
         self.alive = np.flatnonzero(draws.seeds >= 0).astype(np.int32)   # negative seed: no episode
         self.record_any = bool(self.record[self.alive].any())
         self.ret = np.zeros(self.alive.size)
-        self.q = robots.measure(lay, self.qpos[:n], self.qvel[:n], self.sensordata[:n], self.xpos[:n], self.xmat[:n])
-        if self.alive.size != n:
-            self.q = _take(self.q, self.alive)
-            self.wrow = self.wrow[self.alive]
-            self.runs = runs_of(self.wrow, self.weights.pop_size)
-            if len(self.runs[0]) > self.max_runs:
-                self._regather()
+
+        # the live episodes' controller rows, as views of `params` while they stay few runs
+        self.params = params
+        self.weights = ev.policy.unflatten(params)
+        self.wparam = np.arange(params.shape[0])   # params row of each weights row
+        self.wrow = owner                          # weights row of each simulation
+        self.max_runs = max(_MAX_RUNS, n * ev.policy.num_params // _RUN_COST_ELEMENTS)
+        self._keep_rows(self.alive)
+
+        self.q = self._measure()
         self.z0 = self.q.torso_z.copy()
         self.dist = robots.target_distance(self.q)
         self.angle = robots.angle_to_target(self.q)
         self.warn_total = int(self.warning[:n, :, 1].sum())
+
+    def _measure(self) -> robots.Quantities:
+        """The live episodes' quantities (views while every episode is live)."""
+        n, a, lay = self.n, self.alive, self.ev.layout
+        if a.size == n:
+            return robots.measure(lay, self.qpos[:n], self.qvel[:n], self.sensordata[:n], self.xpos[:n],
+                                  self.xmat[:n])
+        return robots.measure(lay, self.qpos[a], self.qvel[a], self.sensordata[a], self.xpos[a], self.xmat[a])
+
+    def _keep_rows(self, keep):
+        """Keep the controller rows of the episodes selected by `keep` (a mask or indices
+        over the current rows); re-gather the weights when the rows fall into too many runs."""
+        self.wrow = self.wrow[keep]
+        self.runs = runs_of(self.wrow, self.weights.pop_size)
+        if len(self.runs[0]) > self.max_runs:
+            self._regather()
 
     def _regather(self):
         self.wparam = self.wparam[self.wrow]
@@ -202,7 +211,7 @@ class _Episodes:
         self.runs = runs_of(self.wrow, self.weights.pop_size)
 
     def pre_step(self) -> bool:
-        """Observe, act and write the controls; False when the group has finished."""
+        """Observe, act and write the controls; False when every episode has finished."""
         if self.alive.size == 0 or self.t >= self.T:
             if self.alive.size:   # reached the episode length
                 self.returns[self.alive] = self.ret
@@ -240,11 +249,7 @@ class _Episodes:
     def post_step(self):
         ev, lay, spec, rw = self.ev, self.ev.layout, self.ev.spec, self.ev.spec.rewards
         n, alive = self.n, self.alive
-        if alive.size == n:
-            q = robots.measure(lay, self.qpos[:n], self.qvel[:n], self.sensordata[:n], self.xpos[:n], self.xmat[:n])
-        else:
-            q = robots.measure(lay, self.qpos[alive], self.qvel[alive], self.sensordata[alive], self.xpos[alive],
-                                self.xmat[alive])
+        q = self._measure()
         new_dist = robots.target_distance(q)
         angle = robots.angle_to_target(q)
         up = robots.upright(spec, lay, q)
@@ -274,10 +279,7 @@ class _Episodes:
             self.alive, self.ret, self.z0 = alive[keep], self.ret[keep], self.z0[keep]
             self.dist, self.angle, self.q = new_dist[keep], angle[keep], _take(q, keep)
             if self.alive.size:
-                self.wrow = self.wrow[keep]
-                self.runs = runs_of(self.wrow, self.weights.pop_size)
-                if len(self.runs[0]) > self.max_runs:
-                    self._regather()
+                self._keep_rows(keep)
         else:
             self.dist, self.angle, self.q = new_dist, angle, q
 

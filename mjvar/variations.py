@@ -72,14 +72,9 @@ class EpisodeNoise:
 
 def draw_episode_noise(seeds, n_act: int, init_dist: str, steps: int = EPISODE_STEPS) -> EpisodeNoise:
     """One generator per episode seed: the draws of an episode do not depend on the batch."""
-    seeds = np.atleast_1d(np.asarray(seeds, dtype=np.int64))
-    init = np.empty((len(seeds), n_act))
-    action = np.empty((len(seeds), steps, n_act))
-    for i, seed in enumerate(seeds):
-        rng = np.random.default_rng(int(seed))
-        init[i] = rng.uniform(-1.0, 1.0, n_act) if init_dist == "uniform" else rng.standard_normal(n_act)
-        action[i] = rng.standard_normal((steps, n_act))
-    return EpisodeNoise(init, action)
+    stream = EpisodeNoiseStream(seeds, n_act, init_dist)
+    action = stream.block(range(len(stream.seeds)), steps).transpose(1, 0, 2)
+    return EpisodeNoise(stream.init_unit, np.ascontiguousarray(action))
 
 
 class EpisodeNoiseStream:

@@ -58,7 +58,6 @@ class RobotLayout:
         lo, hi = model.jnt_range[joints].T
         self.joint_mid = 0.5 * (lo + hi)
         self.joint_half_range = 0.5 * (hi - lo)
-        self.joint_lo, self.joint_hi = lo.copy(), hi.copy()
 
         def sensor(name):
             sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
@@ -68,7 +67,6 @@ class RobotLayout:
             return slice(int(adr), int(adr + dim))
 
         self.s_pos = sensor("torso_pos")
-        self.s_quat = sensor("torso_quat")
         self.s_linvel = sensor("torso_linvel")
         self.s_contacts = np.array([sensor(f"contact_{p}").start for p in spec.contact_parts])
         self.bad_contact_idx = np.array([spec.contact_parts.index(p) for p in spec.bad_contacts], dtype=int)
@@ -77,11 +75,8 @@ class RobotLayout:
         self.qpos_idx = _as_slice(self.joint_qpos)
         self.qvel_idx = _as_slice(self.joint_qvel)
         # "the robot's floor position": the mean of its body parts' positions (world excluded)
-        self.part_ids = np.arange(1, model.nbody)
         self.parts = slice(1, model.nbody)
         self.torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
-        self.n_act = spec.act_size
-        self.n_contacts = len(spec.contact_parts)
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         if key < 0:
             raise ValueError(f"{spec.xml} has no 'home' keyframe")
