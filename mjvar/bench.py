@@ -59,19 +59,14 @@ def _population(task: str, seed: int, controller=None):
     return spec, policy, es.ask(), norm
 
 
-def _seeds(rng, pop: int, columns: int):
-    from mjvar.train import _pair_seeds
-    return np.concatenate([_pair_seeds(rng, pop, 1) for _ in range(columns)], axis=1)
-
-
 def _generation_calls(rng, params, iv: bool, postevals: int = 3):
     """The evaluator calls of one training generation, as `mjvar.train` makes them: the
     population, then IV's re-evaluation together with the post-evaluation of the best
     (the best is taken as individual 0: which one does not change the cost)."""
-    from mjvar.train import SEED_HIGH, iv_and_posteval_batch
+    from mjvar.train import SEED_HIGH, _pair_seeds, iv_and_posteval_batch
     P = len(params)
-    main = (params, _seeds(rng, P, 1))
-    iv_seeds = _seeds(rng, P, 1) if iv else np.zeros((0, 1), np.int64)
+    main = (params, _pair_seeds(rng, P, 1))
+    iv_seeds = _pair_seeds(rng, P, 1) if iv else np.zeros((0, 1), np.int64)
     p2, s2, _ = iv_and_posteval_batch(params, 0, iv_seeds, rng.integers(0, SEED_HIGH, size=postevals), 1)
     return [main, (p2, s2)]
 
@@ -174,6 +169,7 @@ def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int
 def cost_curves(task: str, workers: int = 0, seed: int = 0, reward: str = "ea") -> dict:
     """Wall time of one generation's evaluation vs population size and vs episodes."""
     from mjvar.evaluator import PopulationEvaluator
+    from mjvar.train import _pair_seeds
     from mjvar.variations import NoiseConfig
     spec, policy, _, norm = _population(task, seed)
     rng = np.random.default_rng([seed, 11])
@@ -183,13 +179,13 @@ def cost_curves(task: str, workers: int = 0, seed: int = 0, reward: str = "ea") 
     init = policy.init_params(np.random.default_rng(seed))
     for pop in (10, 20, 40, 80, 160, 320):
         params = init + 0.02 * rng.standard_normal((pop, policy.num_params))
-        ev.evaluate(params, norm, _seeds(rng, pop, 1))
-        steps, t = _time_evaluator(ev, norm, [(params, _seeds(rng, pop, 1)) for _ in range(3)])
+        ev.evaluate(params, norm, _pair_seeds(rng, pop, 1))
+        steps, t = _time_evaluator(ev, norm, [(params, _pair_seeds(rng, pop, 1)) for _ in range(3)])
         out["population"].append({"pop_size": pop, "s_per_generation": t / 3, "steps_per_s": steps / t})
     pop = spec.pop_size
     params = init + 0.02 * rng.standard_normal((pop, policy.num_params))
     for k in (1, 2, 3, 5, 10):
-        steps, t = _time_evaluator(ev, norm, [(params, _seeds(rng, pop, k)) for _ in range(3)])
+        steps, t = _time_evaluator(ev, norm, [(params, _pair_seeds(rng, pop, k)) for _ in range(3)])
         out["episodes"].append({"episodes": k, "s_per_generation": t / 3, "steps_per_s": steps / t})
     return out
 

@@ -28,6 +28,8 @@ from mjvar.tasks import get_spec
 from mjvar.variations import EPISODE_STEPS, action_sigma
 
 SEED_HIGH = 2**31 - 1
+# the trainer's scalar state, saved in and restored from checkpoints
+_COUNTERS = ("generation", "steps", "iv_steps", "diverged", "best_posteval", "wall_s")
 
 
 def _pair_seeds(rng: np.random.Generator, pop_size: int, episodes: int) -> np.ndarray:
@@ -91,8 +93,7 @@ class Trainer:
     def state_dict(self):
         return {"config": self.cfg.to_dict(), "es": self.es.state_dict(),
                 "normalizer": self.normalizer.state_dict(), "rng": self.rng.bit_generator.state,
-                "generation": self.generation, "steps": self.steps, "iv_steps": self.iv_steps,
-                "diverged": self.diverged, "best_posteval": self.best_posteval, "wall_s": self.wall_s}
+                **{key: getattr(self, key) for key in _COUNTERS}}
 
     def _maybe_resume(self) -> bool:
         state = ckpt.load_checkpoint(self.dir / "checkpoint.pt")
@@ -105,7 +106,7 @@ class Trainer:
         self.es.load_state_dict(state["es"])
         self.normalizer.load_state_dict(state["normalizer"])
         self.rng.bit_generator.state = state["rng"]
-        for key in ("generation", "steps", "iv_steps", "diverged", "best_posteval", "wall_s"):
+        for key in _COUNTERS:
             setattr(self, key, state[key])
         return True
 
