@@ -1,7 +1,7 @@
 """The evolved controller: a one-hidden-layer tanh network and its observation normaliser.
 
-Pure numpy. The network maps already-normalised observations to actions; the
-:class:`Normalizer` turns raw observations into network inputs. Both are needed to run
+Numpy, with the forward pass in the compiled kernel. The network maps already-normalised
+observations to actions; the :class:`Normalizer` turns raw observations into network inputs. Both are needed to run
 a saved controller, so a checkpoint stores the parameters *and* ``Normalizer.state_dict()``.
 
 Flat parameter layout (one individual, float64, ``num_params`` entries, in this order)::
@@ -19,6 +19,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+
+from mjvar import _native
 
 __all__ = ["normc", "Weights", "MLPPolicy", "Normalizer"]
 
@@ -113,25 +115,18 @@ class MLPPolicy:
         w1, b1, w2, b2, _ = np.split(params, self._splits, axis=1)
         return Weights(W1=w1.reshape(p, o, h), b1=b1, W2=w2.reshape(p, h, a), b2=b2)
 
-    def act(self, weights: Weights, obs: np.ndarray, rows: np.ndarray | None = None,
-            runs=None) -> np.ndarray:
+    def act(self, weights: Weights, obs: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
         """Actions [B, act_size] for normalised observations ``obs`` [B, obs_size].
 
         Batch entry ``b`` is driven by individual ``rows[b]`` of ``weights``; ``rows=None``
         means ``arange(B)`` and then requires ``B == P``.
 
         Promise: the action of (individual i, observation x) is bit-identical whatever the
-        batch size and whatever other entries share the batch. The fast evaluator drops
-        finished episodes from its batch and is checked *exactly* against batch-of-1
-        dm_control rollouts, so row independence must hold to the last bit. Two choices
-        give it: (1) the products are ``np.einsum`` loops, which run one fixed
-        per-element summation order and never touch BLAS, whose kernels and thread
-        splits may vary with operand size and thread settings; (2) ``rows`` is cut into
-        runs of consecutive individuals, each run computed on views of the weights, so
-        no gathered copy of the weights is made (a gather of a Humanoid population's W1
-        is 44 MB per call). Cost therefore grows with the number of runs: lay batches
-        out with consecutive individuals side by side (e.g. ``np.tile(arange(P), k)`` for
-        k episodes each) and drop finished entries without reordering.
+        batch size and whatever other entries share the batch, and identical to the
+        population evaluator's: the forward pass is the compiled kernel's
+        (`mjvar/_kernel.c`, the one the evaluator runs), one fixed summation order per
+        output, never BLAS (whose kernels and thread splits vary with operand size).
+        Each row reads its individual's parameters in place: no gathered copy is made.
         """
         obs = np.ascontiguousarray(obs, dtype=np.float64)
         if obs.ndim != 2 or obs.shape[1] != self.obs_size:
@@ -141,58 +136,47 @@ class MLPPolicy:
             raise ValueError(
                 f"weights do not match {self!r}: W1 {weights.W1.shape}, W2 {weights.W2.shape}")
         batch, pop = obs.shape[0], weights.pop_size
-        if runs is not None:   # precomputed by the caller with runs_of(rows)
-            starts, firsts, lengths = runs
-        elif rows is None:
+        if rows is None:
             if batch != pop:
                 raise ValueError(
                     f"rows=None needs one observation per individual: got B={batch} "
                     f"observations for P={pop} individuals; pass rows to select individuals")
-            starts, firsts, lengths = [0], [0], [batch]
+            rows = np.arange(batch, dtype=np.int64)
         else:
-            starts, firsts, lengths = _consecutive_runs(rows, batch, pop)
-
-        if len(starts) == 1:   # the common case: one run, no copy into `out`
-            r = firsts[0]
-            h = np.einsum("bi,bih->bh", obs, weights.W1[r:r + batch])
-            h += weights.b1[r:r + batch]
-            np.tanh(h, out=h)
-            a = np.einsum("bh,bha->ba", h, weights.W2[r:r + batch])
-            a += weights.b2[r:r + batch]
-            return a
+            rows = np.asarray(rows)
+            if rows.ndim != 1 or rows.shape[0] != batch:
+                raise ValueError(f"rows must be a 1-D index array of length B={batch}, got shape "
+                                 f"{rows.shape}")
+            if batch and not np.issubdtype(rows.dtype, np.integer):
+                raise ValueError(f"rows must be integers, got dtype {rows.dtype}")
+            if batch and (rows.min() < 0 or rows.max() >= pop):
+                raise ValueError(f"rows must lie in [0, {pop - 1}] (P={pop}), got values in "
+                                 f"[{rows.min()}, {rows.max()}]")
+            rows = np.ascontiguousarray(rows, dtype=np.int64)
+        start, stride, _keep = self._flat(weights)
         out = np.empty((batch, self.act_size))
-        for s, r, n in zip(starts, firsts, lengths):
-            h = np.einsum("bi,bih->bh", obs[s:s + n], weights.W1[r:r + n])
-            h += weights.b1[r:r + n]
-            np.tanh(h, out=h)
-            a = np.einsum("bh,bha->ba", h, weights.W2[r:r + n])
-            a += weights.b2[r:r + n]
-            out[s:s + n] = a
+        hid = np.empty(self.hidden)
+        _native.lib().mjv_policy(batch, self.obs_size, self.hidden, self.act_size, obs.ctypes.data,
+                                 start, stride, rows.ctypes.data, hid.ctypes.data, out.ctypes.data)
         return out
 
-
-def runs_of(rows, pop: int):
-    """Precompute `act`'s runs for `rows` once, for as long as the rows stay the same."""
-    return _consecutive_runs(rows, len(rows), pop)
-
-
-def _consecutive_runs(rows, batch: int, pop: int):
-    """Split ``rows`` into maximal runs r, r+1, r+2, ...: (batch starts, first rows, lengths)."""
-    rows = np.asarray(rows)
-    if rows.ndim != 1 or rows.shape[0] != batch:
-        raise ValueError(f"rows must be a 1-D index array of length B={batch}, got shape "
-                         f"{rows.shape}")
-    if batch == 0:
-        return [], [], []
-    if not np.issubdtype(rows.dtype, np.integer):
-        raise ValueError(f"rows must be integers, got dtype {rows.dtype}")
-    lo, hi = int(rows.min()), int(rows.max())
-    if lo < 0 or hi >= pop:
-        raise ValueError(f"rows must lie in [0, {pop - 1}] (P={pop}), got values in "
-                         f"[{lo}, {hi}]")
-    starts = np.concatenate(([0], np.flatnonzero(np.diff(rows) != 1) + 1))
-    lengths = np.diff(np.append(starts, batch))
-    return starts.tolist(), rows[starts].tolist(), lengths.tolist()
+    def _flat(self, weights: Weights):
+        """(address, row stride in elements, owner) of the flat [P, num_params] layout the
+        weights lie in: their own memory when they are `unflatten`'s views, else a copy."""
+        o, h, a = self.obs_size, self.hidden, self.act_size
+        arrays = (weights.W1, weights.b1, weights.W2, weights.b2)
+        inner = ((h * 8, 8), (8,), (a * 8, 8), (8,))
+        row = weights.W1.strides[0]
+        start = weights.W1.ctypes.data
+        if (all(x.dtype == np.float64 and x.strides[0] == row and x.strides[1:] == st
+                for x, st in zip(arrays, inner))
+                and row % 8 == 0 and row >= self.num_params * 8
+                and all(x.ctypes.data == start + off * 8 for x, off in zip(arrays[1:], self._splits[:3]))):
+            return start, row // 8, weights
+        p = weights.pop_size
+        flat = np.ascontiguousarray(np.concatenate([x.reshape(p, -1) for x in arrays], axis=1),
+                                    dtype=np.float64)
+        return flat.ctypes.data, flat.shape[1], flat
 
 
 class Normalizer:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import collections
+import ctypes
 from typing import Optional
 
 import numpy as np
@@ -10,6 +11,7 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
+from mjvar import _native
 from mjvar import rewards as R
 from mjvar.tasks import robots
 from mjvar.variations import (EPISODE_STEPS, NoiseConfig, action_noise, draw_episode_noise,
@@ -27,6 +29,10 @@ class RobotPhysics(dm_mujoco.Physics):
         return robots.measure(self.layout, d.qpos[None].copy(), d.qvel[None].copy(),
                               d.sensordata[None].copy(), d.xpos[None].copy(),
                               d.xmat[None].copy())
+
+    def kernel_sim(self) -> _native.Sim:
+        """The compiled kernel's view of this Physics' MjData."""
+        return _native.make_sim(self.data.ptr)
 
     def torso_height(self) -> float:
         return float(self.data.sensordata[self.layout.s_pos.start + 2])
@@ -81,9 +87,16 @@ class LocomotionTask(base.Task):
         physics.data.qvel[:] = 0.0
         physics.forward()  # reset_context forwards again afterwards; mj_forward is idempotent
         self.step_count = 0
-        self._q = physics.quantities()
-        self._z0 = self._q.torso_z.copy()
-        self._dist = robots.target_distance(self._q)
+        # observations and rewards come from the compiled kernel, the very functions the
+        # population evaluator runs (mjvar/_kernel.c)
+        self._robot = _native.make_robot(self.spec, lay, physics.model.ptr, self.reward)
+        self._obs = np.empty(self.spec.obs_size)
+        self._terms = np.empty(8)
+        z, dist, self._nterms, self._done = ctypes.c_double(), ctypes.c_double(), ctypes.c_int(), ctypes.c_int()
+        self._out = (z, dist)
+        _native.lib().mjv_observe(ctypes.byref(self._robot), ctypes.byref(physics.kernel_sim()), 0.0,
+                                  self._obs.ctypes.data, ctypes.byref(z), ctypes.byref(dist))
+        self._z0, self._dist = z.value, dist.value
         self._terminated = False
         self._reward = 0.0
         self.reward_terms = {}
@@ -115,22 +128,23 @@ class LocomotionTask(base.Task):
         physics.set_control(np.clip(self._action[0], -1.0, 1.0))
 
     def after_step(self, physics: RobotPhysics):
-        q = physics.quantities()
-        dist = robots.target_distance(q)
-        up = robots.upright(self.spec, physics.layout, q)
-        terms = R.reward_terms(
-            self.reward, self.spec.rewards, progress=R.progress(self._dist, dist, robots.CONTROL_DT),
-            upright=up, action=self._action, joint_speed=q.joint_speed, joint_pos_norm=q.joint_pos,
-            angle_to_target=robots.angle_to_target(q))
-        self._reward = float(R.total(terms)[0])
-        self.reward_terms = {k: float(v[0]) for k, v in terms.items()}
-        self._terminated = bool(R.terminated(self.reward, self.spec.rewards, up)[0])
-        self._q, self._dist = q, dist
+        action = np.ascontiguousarray(self._action[0])
+        dist = self._out[1]
+        self._reward = float(_native.lib().mjv_reward(
+            ctypes.byref(self._robot), ctypes.byref(physics.kernel_sim()), self._dist, action.ctypes.data,
+            self._terms.ctypes.data, ctypes.byref(self._nterms), ctypes.byref(dist), ctypes.byref(self._done)))
+        names = _native.TERM_NAMES[self._robot.reward_kind]
+        self.reward_terms = {k: float(v) for k, v in zip(names, self._terms[:self._nterms.value])}
+        self._terminated = bool(self._done.value)
+        self._dist = dist.value
         self.step_count += 1
 
     # -- outputs -------------------------------------------------------------------------
     def get_observation(self, physics):
-        flat = robots.observe(self._q, self._z0, robots.angle_to_target(self._q))[0]
+        z, dist = self._out
+        _native.lib().mjv_observe(ctypes.byref(self._robot), ctypes.byref(physics.kernel_sim()), self._z0,
+                                  self._obs.ctypes.data, ctypes.byref(z), ctypes.byref(dist))
+        flat = self._obs.copy()
         if self.flat_observation:
             return collections.OrderedDict(observations=flat)
         slices = robots.group_slices(self.spec.act_size, len(self.spec.contact_parts))

@@ -1,0 +1,203 @@
+"""The compiled kernel (`_kernel.c`): built on first use with the system's C compiler.
+
+The library is compiled once per source version into a cache folder (`$MJVAR_CACHE`,
+default `~/.cache/mjvar`) and loaded with ctypes; ctypes releases the GIL during every
+call, so several Python threads run episodes at once. MuJoCo's functions are passed in as
+the addresses of the `libmujoco` that the `mujoco` package loaded, so the kernel steps
+the very MjData objects the bindings created.
+
+Flags: `-O2 -ffp-contract=off` and no `-ffast-math`/`-march`: the kernel's floating point
+is a fixed sequence of IEEE operations, the same on every x86-64 or arm64 machine.
+"""
+from __future__ import annotations
+
+import ctypes
+import glob
+import hashlib
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+
+import mujoco
+import numpy as np
+
+SOURCE = pathlib.Path(__file__).with_name("_kernel.c")
+CFLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared", "-std=c99"]
+MAXJ, MAXC, NWARN = 32, 8, 7
+KINDS = {"rl": 0, "progress": 1, "halfcheetah": 2, "ant": 3, "humanoid": 4}
+# the names of the reward terms the kernel fills, in its order (mjvar.rewards' order)
+TERM_NAMES = {
+    0: ("progress", "alive", "electricity", "stall", "joints_at_limit"),
+    1: ("progress",),
+    2: ("progress", "joints_at_limit"),
+    3: ("progress", "alive", "stall", "joints_at_limit"),
+    4: ("progress", "alive", "stall", "joints_at_limit", "joint_excess", "heading"),
+}
+
+_lock = threading.Lock()
+_lib = None
+
+P = ctypes.POINTER
+c_double_p = P(ctypes.c_double)
+
+
+class Robot(ctypes.Structure):
+    _fields_ = [("nq", ctypes.c_int), ("nbody", ctypes.c_int), ("nu", ctypes.c_int),
+                ("obs_size", ctypes.c_int), ("torso", ctypes.c_int), ("s_z", ctypes.c_int),
+                ("s_linvel", ctypes.c_int), ("ncontact", ctypes.c_int), ("nbad", ctypes.c_int),
+                ("s_contact", ctypes.c_int * MAXC), ("bad", ctypes.c_int * MAXC),
+                ("jq", ctypes.c_int * MAXJ), ("jv", ctypes.c_int * MAXJ),
+                ("jmid", ctypes.c_double * MAXJ), ("jhalf", ctypes.c_double * MAXJ),
+                ("has_z", ctypes.c_int), ("has_pitch", ctypes.c_int),
+                ("upright_z", ctypes.c_double), ("pitch_limit", ctypes.c_double),
+                ("reward_kind", ctypes.c_int), ("rl_ends_early", ctypes.c_int),
+                ("alive_bonus", ctypes.c_double), ("electricity_cost", ctypes.c_double),
+                ("stall_cost", ctypes.c_double), ("dt", ctypes.c_double),
+                ("target_x", ctypes.c_double), ("target_y", ctypes.c_double),
+                ("obs_clip", ctypes.c_double), ("joint_limit", ctypes.c_double)]
+
+
+class Sim(ctypes.Structure):
+    _fields_ = [("data", ctypes.c_void_p), ("qpos", ctypes.c_void_p), ("qvel", ctypes.c_void_p),
+                ("ctrl", ctypes.c_void_p), ("sensordata", ctypes.c_void_p), ("xpos", ctypes.c_void_p),
+                ("xmat", ctypes.c_void_p), ("warning", ctypes.c_void_p)]
+
+
+MJFUN = ctypes.c_void_p
+
+
+class Ctx(ctypes.Structure):
+    _fields_ = [("model", ctypes.c_void_p), ("reset", MJFUN), ("forward", MJFUN), ("step", MJFUN),
+                ("step1", MJFUN), ("step2", MJFUN), ("nsub", ctypes.c_int), ("hidden", ctypes.c_int),
+                ("norm_mean", ctypes.c_void_p), ("norm_std", ctypes.c_void_p),
+                ("norm_clip", ctypes.c_double), ("sigma", ctypes.c_void_p)]
+
+
+class Episode(ctypes.Structure):
+    _fields_ = [("W1", ctypes.c_void_p), ("b1", ctypes.c_void_p), ("W2", ctypes.c_void_p),
+                ("b2", ctypes.c_void_p), ("obs_log", ctypes.c_void_p), ("ctrl_log", ctypes.c_void_p),
+                ("z0", ctypes.c_double), ("dist", ctypes.c_double), ("angle", ctypes.c_double),
+                ("ret", ctypes.c_double), ("t", ctypes.c_int), ("done", ctypes.c_int),
+                ("diverged", ctypes.c_int)]
+
+
+def _cache_dir() -> pathlib.Path:
+    return pathlib.Path(os.environ.get("MJVAR_CACHE") or pathlib.Path.home() / ".cache" / "mjvar")
+
+
+def _compiler() -> str:
+    for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if cc and shutil.which(cc):
+            return cc
+    raise RuntimeError("mjvar compiles its evaluation kernel (mjvar/_kernel.c) on first use and "
+                       "found no C compiler: install one (Debian: apt-get install gcc) or set CC")
+
+
+def library_path() -> pathlib.Path:
+    """The compiled kernel for this source and these flags, built if missing."""
+    digest = hashlib.sha256(SOURCE.read_bytes() + " ".join(CFLAGS).encode()).hexdigest()[:16]
+    out = _cache_dir() / f"mjvar_kernel_{digest}_{sys.implementation.cache_tag}_{os.uname().machine}.so"
+    if out.exists():
+        return out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cc = _compiler()
+    # build beside the target and rename: concurrent processes never load a partial file
+    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".so.tmp")
+    os.close(fd)
+    try:
+        res = subprocess.run([cc, *CFLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True)
+        if res.returncode != 0:
+            raise RuntimeError(f"compiling {SOURCE} with {cc} failed:\n{res.stderr}")
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return out
+
+
+def lib() -> ctypes.CDLL:
+    global _lib
+    with _lock:
+        if _lib is None:
+            so = ctypes.CDLL(str(library_path()))
+            vp, ip, dp = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
+            so.mjv_observe.argtypes = [vp, vp, dp, vp, vp, vp]
+            so.mjv_observe.restype = None
+            so.mjv_reward.argtypes = [vp, vp, dp, vp, vp, vp, vp, vp]
+            so.mjv_reward.restype = dp
+            so.mjv_policy.argtypes = [ip, ip, ip, ip, vp, vp, ctypes.c_long, vp, vp, vp]
+            so.mjv_policy.restype = None
+            so.mjv_episode_begin.argtypes = [vp, vp, vp, vp, vp]
+            so.mjv_episode_begin.restype = None
+            so.mjv_episode_steps.argtypes = [vp, vp, vp, vp, ip, vp, vp]
+            so.mjv_episode_steps.restype = ip
+            _lib = so
+        return _lib
+
+
+def _libmujoco() -> ctypes.CDLL:
+    """The libmujoco shared library that the mujoco package itself loaded."""
+    here = pathlib.Path(mujoco.__file__).parent
+    found = sorted(glob.glob(str(here / "libmujoco.so*"))) or sorted(glob.glob(str(here / "libmujoco*.dylib")))
+    if not found:
+        raise RuntimeError(f"no libmujoco shared library next to {mujoco.__file__}")
+    return ctypes.CDLL(found[0])
+
+
+_mj = None
+
+
+def mujoco_functions() -> dict:
+    global _mj
+    if _mj is None:
+        so = _libmujoco()
+        _mj = {k: ctypes.cast(getattr(so, f), ctypes.c_void_p).value for k, f in
+               dict(reset="mj_resetData", forward="mj_forward", step="mj_step", step1="mj_step1",
+                    step2="mj_step2").items()}
+    return _mj
+
+
+def make_robot(spec, layout, model: mujoco.MjModel, reward: str) -> Robot:
+    from mjvar import rewards as R
+    from mjvar.tasks import robots
+    nu, nc = model.nu, len(spec.contact_parts)
+    if nu > MAXJ or nc > MAXC:
+        raise ValueError(f"{spec.name}: the kernel handles at most {MAXJ} actuators and {MAXC} contacts")
+    r = Robot()
+    r.nq, r.nbody, r.nu, r.obs_size = model.nq, model.nbody, nu, spec.obs_size
+    r.torso, r.s_z, r.s_linvel = layout.torso, layout.s_pos.start + 2, layout.s_linvel.start
+    r.ncontact, r.nbad = nc, len(layout.bad_contact_idx)
+    for i, v in enumerate(layout.s_contacts):
+        r.s_contact[i] = int(v)
+    for i, v in enumerate(layout.bad_contact_idx):
+        r.bad[i] = int(v)
+    for j in range(nu):
+        r.jq[j], r.jv[j] = int(layout.joint_qpos[j]), int(layout.joint_qvel[j])
+        r.jmid[j], r.jhalf[j] = float(layout.joint_mid[j]), float(layout.joint_half_range[j])
+    r.has_z, r.upright_z = spec.upright_z is not None, spec.upright_z or 0.0
+    r.has_pitch, r.pitch_limit = spec.pitch_limit is not None, spec.pitch_limit or 0.0
+    rw = spec.rewards
+    r.reward_kind = KINDS["rl"] if R.check_reward_set(reward) == "rl" else KINDS[rw.ea_kind]
+    r.rl_ends_early = rw.rl_ends_early
+    r.alive_bonus, r.electricity_cost, r.stall_cost = rw.alive_bonus, rw.electricity_cost, rw.stall_cost
+    r.dt, (r.target_x, r.target_y) = robots.CONTROL_DT, robots.TARGET
+    r.obs_clip, r.joint_limit = robots.OBS_CLIP, R.JOINT_LIMIT
+    return r
+
+
+def make_sim(data: mujoco.MjData) -> Sim:
+    """The addresses of an MjData's arrays (stable for the MjData's lifetime)."""
+    s = Sim()
+    s.data = data._address
+    for f in ("qpos", "qvel", "ctrl", "sensordata", "xpos", "xmat"):
+        setattr(s, f, getattr(data, f).ctypes.data)
+    s.warning = data.warning.lastinfo.ctypes.data
+    return s
+
+
+def addr(a: np.ndarray) -> int:
+    return a.ctypes.data
