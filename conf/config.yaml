@@ -20,7 +20,7 @@ iv:
   enabled: true         # re-evaluate the population under fresh variations every generation
 
 parallel:
-  workers: 0            # physics threads; 0 = all cores
+  workers: 0            # evaluation threads; 0 = all cores
   backend: local        # local | ray
   address: null         # ray: null starts a local Ray, "auto" joins a `ray start` cluster
   ray_tasks: 0          # ray: population chunks per generation; 0 = one per Ray CPU

@@ -14,7 +14,9 @@
  * the addresses of each MjData's arrays. Compiled without FMA contraction or fast-math,
  * every result is a fixed sequence of IEEE operations.
  */
+#define _POSIX_C_SOURCE 199309L
 #include <math.h>
+#include <time.h>
 #include <stdint.h>
 #include <string.h>
 
@@ -56,6 +58,7 @@ typedef struct {          /* what every episode of one evaluation shares */
   const double *norm_mean, *norm_std;
   double norm_clip;
   const double *sigma;    /* [T] action-noise sigma per control step */
+  int timing;             /* 1: add the time spent inside MuJoCo's step calls to physics_s */
 } Ctx;
 
 typedef struct {          /* one episode's running state */
@@ -64,6 +67,7 @@ typedef struct {          /* one episode's running state */
   double *ctrl_log;       /* [T, nu] applied controls, or NULL */
   double z0, dist, angle, ret;
   int t, done, diverged;
+  double physics_s;       /* seconds inside mj_step calls (with Ctx.timing) */
 } Episode;
 
 typedef struct {
@@ -264,6 +268,7 @@ void mjv_episode_begin(const Robot *r, const Ctx *c, const Sim *s, Episode *e, c
   e->t = 0;
   e->done = 0;
   e->diverged = 0;
+  e->physics_s = 0.0;
 }
 
 /* run e's control steps t .. t_end-1 (or until it ends); unit: [t_end - t, nu] N(0,1)
@@ -289,9 +294,15 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
     }
     if (e->ctrl_log) memcpy(e->ctrl_log + (size_t)t * nu, s->ctrl, sizeof(double) * nu);
     /* dm_control's legacy Physics.step */
+    struct timespec t_a, t_b;
+    if (c->timing) clock_gettime(CLOCK_MONOTONIC, &t_a);
     c->step2(c->model, s->data);
     for (int k = 1; k < c->nsub; k++) c->step(c->model, s->data);
     c->step1(c->model, s->data);
+    if (c->timing) {
+      clock_gettime(CLOCK_MONOTONIC, &t_b);
+      e->physics_s += (double)(t_b.tv_sec - t_a.tv_sec) + 1e-9 * (double)(t_b.tv_nsec - t_a.tv_nsec);
+    }
 
     measure(r, s, &q);
     double dist = target_distance(r, &q), angle = angle_to_target(r, &q);

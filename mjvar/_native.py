@@ -6,7 +6,7 @@ call, so several Python threads run episodes at once. MuJoCo's functions are pas
 the addresses of the `libmujoco` that the `mujoco` package loaded, so the kernel steps
 the very MjData objects the bindings created.
 
-Flags: `-O2 -ffp-contract=off` and no `-ffast-math`/`-march`: the kernel's floating point
+Flags: `-O3 -ffp-contract=off` and no `-ffast-math`/`-march`: the kernel's floating point
 is a fixed sequence of IEEE operations, the same on every x86-64 or arm64 machine.
 """
 from __future__ import annotations
@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 SOURCE = pathlib.Path(__file__).with_name("_kernel.c")
-CFLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared", "-std=c99"]
+CFLAGS = ["-O3", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared", "-std=c99"]
 MAXJ, MAXC, NWARN = 32, 8, 7
 KINDS = {"rl": 0, "progress": 1, "halfcheetah": 2, "ant": 3, "humanoid": 4}
 # the names of the reward terms the kernel fills, in its order (mjvar.rewards' order)
@@ -74,7 +74,7 @@ class Ctx(ctypes.Structure):
     _fields_ = [("model", ctypes.c_void_p), ("reset", MJFUN), ("forward", MJFUN), ("step", MJFUN),
                 ("step1", MJFUN), ("step2", MJFUN), ("nsub", ctypes.c_int), ("hidden", ctypes.c_int),
                 ("norm_mean", ctypes.c_void_p), ("norm_std", ctypes.c_void_p),
-                ("norm_clip", ctypes.c_double), ("sigma", ctypes.c_void_p)]
+                ("norm_clip", ctypes.c_double), ("sigma", ctypes.c_void_p), ("timing", ctypes.c_int)]
 
 
 class Episode(ctypes.Structure):
@@ -82,7 +82,7 @@ class Episode(ctypes.Structure):
                 ("b2", ctypes.c_void_p), ("obs_log", ctypes.c_void_p), ("ctrl_log", ctypes.c_void_p),
                 ("z0", ctypes.c_double), ("dist", ctypes.c_double), ("angle", ctypes.c_double),
                 ("ret", ctypes.c_double), ("t", ctypes.c_int), ("done", ctypes.c_int),
-                ("diverged", ctypes.c_int)]
+                ("diverged", ctypes.c_int), ("physics_s", ctypes.c_double)]
 
 
 def _cache_dir() -> pathlib.Path:

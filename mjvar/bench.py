@@ -11,7 +11,10 @@ population, then IV's re-evaluation together with the post-evaluation of the bes
      number of threads; episodes that end leave the replay where they left the batch;
   c. `dm_control_steps_per_s`: dm_control's `Environment.step` loop with the same
      controller, on one core;
-plus `scaling_2_workers` (evaluator on 2 threads vs 1) and `peak_rss_mb` (the process's
+plus `scaling_2_workers` (evaluator on 2 threads vs 1), `physics_share` (the share of
+the evaluator's thread time spent inside MuJoCo's mj_step calls), the bound that puts on
+a per core (`physics_bound_speedup_vs_dm_control`: steps per thread-second of mj_step
+calls alone, over c) and `peak_rss_mb` (the process's
 peak resident memory through the evaluator measurement: the memory training needs;
 `peak_rss_bench_mb` adds the replay's recording buffers). Ratios:
 `ratio_to_ceiling` = a/b, `speedup_vs_dm_control` = (a per core)/c.
@@ -140,9 +143,10 @@ def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int
     peak_eval = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
     # the ceiling replays exactly these trajectories (the evaluator is deterministic)
-    t_roll = 0.0
+    t_roll, physics_s = 0.0, 0.0
     for p, seeds in calls:
-        rec = ev.evaluate(p, norm, seeds, record_controls=True)
+        rec = ev.evaluate(p, norm, seeds, record_controls=True, timing=True)
+        physics_s += rec.physics_seconds
         t_roll += _replay_ceiling(ev.model, rec, nthread, robots.N_SUBSTEPS)
     ceiling = steps / t_roll
 
@@ -160,6 +164,11 @@ def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int
         "steps_per_s": rate, "ceiling_steps_per_s": ceiling, "dm_control_steps_per_s": dm_rate,
         "ratio_to_ceiling": rate / ceiling, "speedup_vs_dm_control": rate / nthread / dm_rate,
         "scaling_2_workers": (s2 / t2) / (s1 / t1),
+        # per core, the steps/s of MuJoCo's step calls alone inside the evaluator
+        # (thread-seconds in mj_step): the most a per core could be with no other work
+        "physics_steps_per_s_per_core": steps / physics_s,
+        "physics_bound_speedup_vs_dm_control": steps / physics_s / dm_rate,
+        "physics_share": physics_s / (nthread * t_eval),
         "mean_episode_length": steps / sum(int((sd >= 0).sum()) for _, sd in calls),
         "peak_rss_mb": peak_eval,
         "peak_rss_bench_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
@@ -213,13 +222,15 @@ def _parse(argv):
 
 def _table(results) -> str:
     head = (f"{'robot':12s} {'pop':>4s} {'a/b ceiling':>11s} {'a/c per core':>12s} {'2w/1w':>6s} "
-            f"{'a steps/s':>10s} {'b ceiling':>10s} {'c dm_control':>12s} {'peak MB':>8s}")
+            f"{'a steps/s':>10s} {'b ceiling':>10s} {'c dm_control':>12s} {'peak MB':>8s} "
+            f"{'physics share':>13s} {'bound a/c':>9s}")
     lines = [head, "-" * len(head)]
     for r in results:
         lines.append(f"{r['task']:12s} {r['pop_size']:4d} {r['ratio_to_ceiling']:11.2f} "
                      f"{r['speedup_vs_dm_control']:12.1f} {r['scaling_2_workers']:6.2f} "
                      f"{r['steps_per_s']:10.0f} {r['ceiling_steps_per_s']:10.0f} "
-                     f"{r['dm_control_steps_per_s']:12.0f} {r['peak_rss_mb']:8.0f}")
+                     f"{r['dm_control_steps_per_s']:12.0f} {r['peak_rss_mb']:8.0f} "
+                     f"{r['physics_share']:13.2f} {r['physics_bound_speedup_vs_dm_control']:9.1f}")
     return "\n".join(lines)
 
 

@@ -50,6 +50,8 @@ class EvalResult:
     # [P*k, nstate] (mjSTATE_FULLPHYSICS) and the applied controls [P*k, T, nu]
     initial_state: Optional[np.ndarray] = None
     controls: Optional[np.ndarray] = None
+    # with timing: thread-seconds spent inside MuJoCo's mj_step calls, all episodes
+    physics_seconds: Optional[float] = None
 
     @property
     def fitness(self) -> np.ndarray:
@@ -96,13 +98,15 @@ class PopulationEvaluator:
 
     def evaluate(self, params: np.ndarray, normalizer: Normalizer, seeds: np.ndarray,
                  progress: float = 0.0, noise: Optional[NoiseConfig] = None,
-                 record_obs: bool = False, record_controls: bool = False) -> EvalResult:
+                 record_obs: bool = False, record_controls: bool = False,
+                 timing: bool = False) -> EvalResult:
         """Run episode e of individual i from seed seeds[i, e]; returns [P, k] results.
 
         A negative seed means "no episode" (length 0, return 0): rows of different
         episode counts can share one call. `record_obs` is a bool (all episodes) or a
         boolean mask over the P rows whose observations to return, ordered by (step,
-        simulation), simulation e*P + i being episode e of individual i.
+        simulation), simulation e*P + i being episode e of individual i. `timing` adds
+        the time spent in MuJoCo's step calls (for the benchmark).
         """
         params = np.ascontiguousarray(np.atleast_2d(np.asarray(params, dtype=np.float64)))
         seeds = np.asarray(seeds, dtype=np.int64)
@@ -124,6 +128,7 @@ class PopulationEvaluator:
         episode_seeds = seeds.T.reshape(-1)
         run = _Run(self, params, owner, EpisodeNoiseStream(episode_seeds, self.spec.act_size, noise.init_dist),
                    noise, progress, normalizer, record_rows[owner], record_controls)
+        run.ctx.timing = bool(timing)
         live = [int(i) for i in np.flatnonzero(episode_seeds >= 0)]
         threads = min(self.workers, max(1, len(live)))
         if threads == 1:
@@ -149,8 +154,9 @@ class PopulationEvaluator:
         init = ctrls = None
         if record_controls:
             init, ctrls = _to_individual(run.initial_state, P, k), _to_individual(run.controls, P, k)
+        physics = float(sum(e.physics_s for e in ep)) if timing else None
         return EvalResult(returns.reshape(k, P).T.copy(), lengths.reshape(k, P).T.copy(),
-                          diverged.reshape(k, P).T.copy(), obs, init, ctrls)
+                          diverged.reshape(k, P).T.copy(), obs, init, ctrls, physics)
 
 
 class _Run:

@@ -17,7 +17,7 @@ from mjvar.variations import NoiseConfig
 
 
 class LocalBackend:
-    """One process; MuJoCo's batch thread pool over `workers` cores."""
+    """One process; the evaluator's thread pool over `workers` cores (0: all)."""
 
     def __init__(self, task: str, reward: str, noise: NoiseConfig, hidden: int, workers: int = 0):
         spec = get_spec(task)
@@ -37,7 +37,7 @@ class RayBackend:
     """Population chunks evaluated by Ray actors, one `PopulationEvaluator` each.
 
     address=None starts (or reuses) a local Ray instance; "auto" joins the cluster that
-    `ray start --head` started. Each actor uses `workers_per_actor` physics threads.
+    `ray start --head` started. Each actor uses `workers_per_actor` evaluation threads.
     """
 
     def __init__(self, task: str, reward: str, noise: NoiseConfig, hidden: int, address=None,

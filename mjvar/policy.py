@@ -1,8 +1,9 @@
 """The evolved controller: a one-hidden-layer tanh network and its observation normaliser.
 
 Numpy, with the forward pass in the compiled kernel. The network maps already-normalised
-observations to actions; the :class:`Normalizer` turns raw observations into network inputs. Both are needed to run
-a saved controller, so a checkpoint stores the parameters *and* ``Normalizer.state_dict()``.
+observations to actions; the :class:`Normalizer` turns raw observations into network
+inputs. Both are needed to run a saved controller, so a checkpoint stores the parameters
+*and* ``Normalizer.state_dict()``.
 
 Flat parameter layout (one individual, float64, ``num_params`` entries, in this order)::
 

@@ -1,9 +1,10 @@
 """The two reward sets, as pure functions of batched arrays.
 
 R-RL is PyBullet's locomotion reward (used by RL papers); R-EA is the reward of Pagliuca,
-Milano & Nolfi (2020) that the paper uses for evolution. The dm_control tasks call these
-with batch size 1 and the population evaluator with the whole population, so the two
-cannot drift apart. Every function takes arrays of shape [B, ...] and returns [B].
+Milano & Nolfi (2020) that the paper uses for evolution. Every function takes arrays of
+shape [B, ...] and returns [B]. These are the readable definitions; the control loop (the
+dm_control tasks and the population evaluator, which therefore cannot drift apart) runs
+the same formulas compiled in `mjvar/_kernel.c`, held to these by tests/test_kernel.py.
 """
 from __future__ import annotations
 

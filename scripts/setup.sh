@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Sets up what is missing on a fresh Debian machine: Mesa's EGL/OSMesa (off-screen
-# rendering without a GPU), ffmpeg, a virtual environment with the CPU build of PyTorch,
-# and mjvar with its extras. Safe to run again: each step is skipped when already done.
+# rendering without a GPU), ffmpeg, a C compiler (for the evaluation kernel), a virtual
+# environment with the CPU build of PyTorch, mjvar with its extras, and the compiled kernel. Safe to run again: each step is skipped when already done.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${VENV:-.venv}
 PYTHON=${PYTHON:-python3}
 
-debs="libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6 ffmpeg"
+debs="libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6 ffmpeg gcc libc6-dev"
 missing=""
 for p in $debs; do dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"; done
 if [ -n "$missing" ]; then
@@ -30,3 +30,5 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   "$VENV/bin/pip" install -q -e ".[ray,launchers,test]"
   touch "$stamp"
 fi
+# mjvar/_kernel.c is compiled on first use into $MJVAR_CACHE (~/.cache/mjvar); build it now
+"$VENV/bin/python" -c "from mjvar import _native; _native.library_path()"

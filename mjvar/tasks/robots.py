@@ -4,8 +4,12 @@ A `RobotSpec` says what is special about a robot (its model file, tracked parts,
 test, reward constants, paper population and budget). A `RobotLayout` resolves those
 names to indices in a compiled MjModel once. `measure` turns raw batched MuJoCo arrays
 (qpos, qvel, sensordata, xpos, xmat; shape [B, ...]) into named quantities, and `observe`,
-`upright` and `target_distance` compose them. The dm_control task calls these with B=1
-on its `Physics`; the population evaluator with B = the live episodes of a population.
+`upright` and `target_distance` compose them.
+
+These numpy functions are the readable definition. What runs in the control loop — in
+the dm_control task and in the population evaluator alike — is the compiled kernel
+(`mjvar/_kernel.c`), which computes the same formulas; tests/test_kernel.py holds the two
+together on random states. `RobotPhysics.quantities()` uses them to name a Physics' state.
 """
 from __future__ import annotations
 
