@@ -32,7 +32,7 @@ from mjvar import rewards as R
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.tasks import robots
 from mjvar.tasks.robots import RobotSpec
-from mjvar.variations import EPISODE_STEPS, EpisodeNoiseStream, NoiseConfig, action_sigma, init_noise
+from mjvar.variations import EPISODE_STEPS, EpisodeDraws, NoiseConfig, action_sigma, init_noise
 
 # control steps a thread runs of one episode before it takes the next from the queue
 _BLOCK = 50
@@ -126,8 +126,8 @@ class PopulationEvaluator:
         n, T = P * k, self.max_steps
         owner = np.tile(np.arange(P), k)          # simulation e*P + i: episode e of individual i
         episode_seeds = seeds.T.reshape(-1)
-        run = _Run(self, params, owner, EpisodeNoiseStream(episode_seeds, self.spec.act_size, noise.init_dist),
-                   noise, progress, normalizer, record_rows[owner], record_controls)
+        run = _Run(self, params, owner, episode_seeds, noise, progress, normalizer, record_rows[owner],
+                   record_controls)
         run.ctx.timing = bool(timing)
         live = [int(i) for i in np.flatnonzero(episode_seeds >= 0)]
         threads = min(self.workers, max(1, len(live)))
@@ -160,20 +160,21 @@ class PopulationEvaluator:
 
 
 class _Run:
-    """The episodes of one evaluation call, and a worker thread's loop over them."""
+    """The episodes of one evaluation call, and a worker thread's loop over them.
 
-    def __init__(self, ev: PopulationEvaluator, params, owner, draws, noise, progress, normalizer,
+    Everything per episode (its generator, posture, controller addresses, reset) is set
+    up by the worker thread that first takes it, so the calling thread does no per-episode
+    work while the others wait."""
+
+    def __init__(self, ev: PopulationEvaluator, params, owner, episode_seeds, noise, progress, normalizer,
                  record_sims, record_controls):
-        n, T, model, lay = len(owner), ev.max_steps, ev.model, ev.layout
-        self.ev, self.T, self.draws, self.n = ev, T, draws, n
+        n, T, model = len(owner), ev.max_steps, ev.model
+        self.ev, self.T, self.n, self.noise = ev, T, n, noise
+        self.owner, self.seeds = owner, episode_seeds
         o, h, a = ev.policy.obs_size, ev.policy.hidden, ev.policy.act_size
         self.nu = a
         self.scratch_size = o + h + 2 * a + 8
-        datas, sims = ev._slots(n)
-        self.datas, self.sims = datas, sims
-        qpos = np.tile(lay.home_qpos, (n, 1))
-        qpos[:, lay.joint_qpos] += init_noise(noise, draws.init_unit)
-        self.qpos = qpos
+        self.datas, self.sims = ev._slots(n)
         # arrays the kernel reads through raw addresses: kept alive by this object
         self.sigma = np.ascontiguousarray(action_sigma(noise, np.arange(T), progress), dtype=np.float64)
         self.mean = np.ascontiguousarray(normalizer.mean, dtype=np.float64)
@@ -185,37 +186,40 @@ class _Run:
                                nsub=robots.N_SUBSTEPS, hidden=h, norm_mean=self.mean.ctypes.data,
                                norm_std=self.std.ctypes.data, norm_clip=normalizer.clip,
                                sigma=self.sigma.ctypes.data)
-        base, row = params.ctypes.data, params.strides[0]
-        offs = [int(x) for x in np.cumsum([0, o * h, h, h * a]) * params.itemsize]
+        self.row_bytes = params.strides[0]
+        self.offsets = [int(x) for x in np.cumsum([0, o * h, h, h * a]) * params.itemsize]
         self.rec_sims = np.flatnonzero(record_sims)
         self.obs_log = np.zeros((self.rec_sims.size, T, o)) if self.rec_sims.size else None
+        self.rec_slot = {int(s): j for j, s in enumerate(self.rec_sims)}
         self.controls = np.zeros((n, T, a)) if record_controls else None
         self.initial_state = np.zeros((n, mujoco.mj_stateSize(model, _FULLPHYSICS))) if record_controls else None
-        rec_slot = {int(s): j for j, s in enumerate(self.rec_sims)}
-        self.episodes = []
-        for i in range(n):
-            p = base + int(owner[i]) * row
-            e = _native.Episode(W1=p + offs[0], b1=p + offs[1], W2=p + offs[2], b2=p + offs[3])
-            if i in rec_slot:
-                e.obs_log = self.obs_log[rec_slot[i]].ctypes.data
-            if record_controls:
-                e.ctrl_log = self.controls[i].ctypes.data
-            self.episodes.append(e)
-        self.started = np.zeros(n, dtype=bool)
+        self.episodes = [_native.Episode() for _ in range(n)]   # a negative seed's stays empty
+        self.draws = [None] * n
+
+    def _begin(self, i: int):
+        ev, e, lay = self.ev, self.episodes[i], self.ev.layout
+        d = self.draws[i] = EpisodeDraws(int(self.seeds[i]), self.nu, self.noise.init_dist)
+        p = self.params.ctypes.data + int(self.owner[i]) * self.row_bytes
+        e.W1, e.b1, e.W2, e.b2 = (p + off for off in self.offsets)
+        if i in self.rec_slot:
+            e.obs_log = self.obs_log[self.rec_slot[i]].ctypes.data
+        if self.controls is not None:
+            e.ctrl_log = self.controls[i].ctypes.data
+        qpos = lay.home_qpos.copy()
+        qpos[lay.joint_qpos] += init_noise(self.noise, d.init_unit)
+        ev._lib.mjv_episode_begin(_ref(ev._robot), _ref(self.ctx), _ref(self.sims[i]), _ref(e), qpos.ctypes.data)
+        if self.initial_state is not None:
+            mujoco.mj_getState(ev.model, self.datas[i], self.initial_state[i], _FULLPHYSICS)
 
     def _block(self, i: int, scratch) -> bool:
         """Run the next block of episode i; True while it has steps left."""
-        lib, ev, e, sim = self.ev._lib, self.ev, self.episodes[i], self.sims[i]
-        if not self.started[i]:
-            self.started[i] = True
-            lib.mjv_episode_begin(_ref(ev._robot), _ref(self.ctx), _ref(sim),
-                                  _ref(e), self.qpos[i].ctypes.data)
-            if self.initial_state is not None:
-                mujoco.mj_getState(ev.model, self.datas[i], self.initial_state[i], _FULLPHYSICS)
+        if self.draws[i] is None:
+            self._begin(i)
+        e = self.episodes[i]
         t_end = min(e.t + _BLOCK, self.T)
-        unit = self.draws.generators[i].standard_normal((t_end - e.t, self.nu))
-        done = lib.mjv_episode_steps(_ref(ev._robot), _ref(self.ctx), _ref(sim),
-                                     _ref(e), t_end, unit.ctypes.data, scratch.ctypes.data)
+        unit = self.draws[i].action(t_end - e.t)
+        done = self.ev._lib.mjv_episode_steps(_ref(self.ev._robot), _ref(self.ctx), _ref(self.sims[i]), _ref(e),
+                                              t_end, unit.ctypes.data, scratch.ctypes.data)
         return not done and e.t < self.T
 
     def work(self, ids):

@@ -72,39 +72,38 @@ class EpisodeNoise:
 
 def draw_episode_noise(seeds, n_act: int, init_dist: str, steps: int = EPISODE_STEPS) -> EpisodeNoise:
     """One generator per episode seed: the draws of an episode do not depend on the batch."""
-    stream = EpisodeNoiseStream(seeds, n_act, init_dist)
-    action = stream.block(range(len(stream.seeds)), steps).transpose(1, 0, 2)
-    return EpisodeNoise(stream.init_unit, np.ascontiguousarray(action))
+    seeds = np.atleast_1d(np.asarray(seeds, dtype=np.int64))
+    init = np.zeros((len(seeds), n_act))
+    action = np.zeros((len(seeds), steps, n_act))
+    for i, s in enumerate(seeds):
+        if s >= 0:   # a negative seed marks a slot without an episode: it draws nothing
+            d = EpisodeDraws(int(s), n_act, init_dist)
+            init[i], action[i] = d.init_unit, d.action(steps)
+    return EpisodeNoise(init, action)
 
 
-class EpisodeNoiseStream:
-    """The same draws as `draw_episode_noise`, produced block by block.
+class EpisodeDraws:
+    """The random draws of one episode, from its seed: first the posture noise, then the
+    action noise step after step.
 
-    A numpy Generator fills a (steps, n) block with the same numbers however the steps
-    are split across calls, so drawing the action noise of the live episodes a block at
-    a time gives each episode exactly its `draw_episode_noise` values, without holding
-    [episodes, 1000, n_act] in memory (136 MB for a Humanoid population with IV).
+    A numpy Generator fills a (steps, n) array with the same numbers however the steps
+    are split across calls, so the evaluator draws an episode's action noise a block of
+    steps at a time, only for the blocks the episode reaches, and gets exactly its
+    `draw_episode_noise` values without holding [episodes, 1000, n_act] in memory
+    (136 MB for a Humanoid population with IV).
     """
 
-    def __init__(self, seeds, n_act: int, init_dist: str):
-        seeds = np.atleast_1d(np.asarray(seeds, dtype=np.int64))
-        self.seeds = seeds
-        self.n_act = n_act
-        # a negative seed marks a slot without an episode: it draws nothing
-        self.generators = [np.random.default_rng(int(s)) if s >= 0 else None for s in seeds]
-        self.init_unit = np.empty((len(seeds), n_act))
-        for i, g in enumerate(self.generators):
-            if g is None:
-                self.init_unit[i] = 0.0
-                continue
-            self.init_unit[i] = g.uniform(-1.0, 1.0, n_act) if init_dist == "uniform" else g.standard_normal(n_act)
+    __slots__ = ("generator", "n_act", "init_unit")
 
-    def block(self, ids, steps: int) -> np.ndarray:
-        """The next `steps` steps of action noise of episodes `ids`: [steps, len(ids), n_act]."""
-        out = np.empty((steps, len(ids), self.n_act))
-        for j, i in enumerate(ids):
-            out[:, j] = self.generators[i].standard_normal((steps, self.n_act))
-        return out
+    def __init__(self, seed: int, n_act: int, init_dist: str):
+        self.generator = np.random.default_rng(int(seed))
+        self.n_act = n_act
+        self.init_unit = (self.generator.uniform(-1.0, 1.0, n_act) if init_dist == "uniform"
+                          else self.generator.standard_normal(n_act))
+
+    def action(self, steps: int) -> np.ndarray:
+        """The next `steps` steps of N(0, 1) action noise: [steps, n_act]."""
+        return self.generator.standard_normal((steps, self.n_act))
 
 
 def init_noise(cfg: NoiseConfig, unit: np.ndarray) -> np.ndarray:
