@@ -86,7 +86,17 @@ class Episode(ctypes.Structure):
 
 
 def _cache_dir() -> pathlib.Path:
-    return pathlib.Path(os.environ.get("MJVAR_CACHE") or pathlib.Path.home() / ".cache" / "mjvar")
+    """$MJVAR_CACHE, else ~/.cache/mjvar, else (no writable home) a folder in /tmp."""
+    if os.environ.get("MJVAR_CACHE"):
+        return pathlib.Path(os.environ["MJVAR_CACHE"])
+    home = pathlib.Path.home() / ".cache" / "mjvar"
+    try:
+        home.mkdir(parents=True, exist_ok=True)
+        if os.access(home, os.W_OK):
+            return home
+    except OSError:
+        pass
+    return pathlib.Path(tempfile.gettempdir()) / f"mjvar-{os.getuid()}"
 
 
 def _compiler() -> str:

@@ -4,9 +4,10 @@ Each episode (individual x episode seed) owns an MjData. A pool of `workers` thr
 takes episodes from a queue and runs a block of `_BLOCK` control steps of one of them in
 `mjvar/_kernel.c` (observation, normaliser, controller, action noise, MuJoCo's steps,
 reward, termination: no Python per control step, the GIL released), then puts it back
-if it is still running. Work is spread over the threads a block at a time, so no thread
-waits long at the end of an evaluation, and a block's action noise is drawn from the
-episode's generator only when the episode reaches it.
+if it is still running; the queue serves the episodes that have run longest first. Work
+is spread over the threads a block at a time, so no thread waits long at the end of an
+evaluation, and a block's action noise is drawn from the episode's generator only when
+the episode reaches it.
 
 Exactness: the kernel performs the calls of dm_control's reset and of its legacy
 `Physics.step` (mj_step2, mj_step x3, mj_step1), and the dm_control task computes its
@@ -21,7 +22,8 @@ import concurrent.futures
 import ctypes
 import dataclasses
 import os
-import queue
+import heapq
+import threading
 from typing import Optional
 
 import mujoco
@@ -136,9 +138,7 @@ class PopulationEvaluator:
         else:
             if self._pool is None or self._pool._max_workers != self.workers:
                 self._pool = concurrent.futures.ThreadPoolExecutor(self.workers, thread_name_prefix="mjvar-eval")
-            todo = queue.SimpleQueue()
-            for i in live:
-                todo.put(i)
+            todo = _Queue(live)
             for f in [self._pool.submit(run.work_queue, todo) for _ in range(threads)]:
                 f.result()
 
@@ -228,15 +228,34 @@ class _Run:
             while self._block(i, scratch):
                 pass
 
-    def work_queue(self, todo: queue.SimpleQueue):
+    def work_queue(self, todo: "_Queue"):
         scratch = np.empty(self.scratch_size)
         while True:
-            try:
-                i = todo.get(block=False)
-            except queue.Empty:
+            i = todo.get()
+            if i is None:
                 return
             if self._block(i, scratch):
-                todo.put(i)
+                todo.put(self.episodes[i].t, i)
+
+
+class _Queue:
+    """The episodes waiting for their next block, those that have run longest first.
+
+    An episode that has survived many steps is likely to run many more; serving those
+    first lets the long episodes finish early, so the end of a call is made of short
+    fresh episodes that both threads share, not of one long episode running alone."""
+
+    def __init__(self, ids):
+        self._heap = [(0, i) for i in ids]   # (-steps done, episode): a min-heap
+        self._lock = threading.Lock()
+
+    def get(self):
+        with self._lock:
+            return heapq.heappop(self._heap)[1] if self._heap else None
+
+    def put(self, steps: int, i: int):
+        with self._lock:
+            heapq.heappush(self._heap, (-steps, i))
 
 
 def _to_individual(x: np.ndarray, P: int, k: int) -> np.ndarray:

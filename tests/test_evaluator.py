@@ -1,4 +1,4 @@
-"""The population evaluator: the same episodes as the dm_control tasks, only batched.
+"""The population evaluator: the same episodes as the dm_control tasks, run many at once.
 
 Every promise here is checked against an independent reference: the dm_control
 environment of `mjvar.tasks`, driven one episode at a time with the episode seed forced
@@ -153,6 +153,22 @@ def test_results_do_not_depend_on_the_number_of_worker_threads():
     np.testing.assert_array_equal(one.lengths, two.lengths)
     np.testing.assert_array_equal(one.diverged, two.diverged)
     np.testing.assert_array_equal(one.observations, two.observations)
+
+
+@pytest.mark.parametrize("block", [1, 7, 1000])
+def test_results_do_not_depend_on_how_episodes_are_cut_into_blocks(monkeypatch, block):
+    import mjvar.evaluator as E
+    spec, policy, params, normalizer = controllers("ant", 5, seed=12)
+    seeds = np.random.default_rng(13).integers(0, 2**31 - 1, (5, 2))
+    ref = PopulationEvaluator(spec, "ea", NOISE, policy, workers=2, max_steps=MAX_STEPS).evaluate(
+        params, normalizer, seeds, record_obs=True)
+    assert len(np.unique(ref.lengths)) > 1 and ref.lengths.max() > 50
+    monkeypatch.setattr(E, "_BLOCK", block)
+    res = PopulationEvaluator(spec, "ea", NOISE, policy, workers=2, max_steps=MAX_STEPS).evaluate(
+        params, normalizer, seeds, record_obs=True)
+    np.testing.assert_array_equal(res.returns, ref.returns)
+    np.testing.assert_array_equal(res.lengths, ref.lengths)
+    np.testing.assert_array_equal(res.observations, ref.observations)
 
 
 @pytest.mark.parametrize("name", ["hopper", "ant"])
