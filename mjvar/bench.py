@@ -12,7 +12,7 @@ population, then IV's re-evaluation together with the post-evaluation of the bes
   c. `dm_control_steps_per_s`: dm_control's `Environment.step` loop with the same
      controller, on one core;
 plus `scaling_2_workers` (evaluator on 2 threads vs 1), `physics_share` (the share of
-the evaluator's thread time spent inside MuJoCo's mj_step calls), the bound that puts on
+the evaluator's thread time in a) spent inside MuJoCo's mj_step calls), the bound that puts on
 a per core (`physics_bound_speedup_vs_dm_control`: steps per thread-second of mj_step
 calls alone, over c) and `peak_rss_mb` (the process's
 peak resident memory through the evaluator measurement: the memory training needs;
@@ -74,10 +74,16 @@ def _generation_calls(rng, params, iv: bool, postevals: int = 3):
     return [main, (p2, s2)]
 
 
-def _time_evaluator(ev, norm, calls):
-    steps, t0 = 0, time.perf_counter()
+def _time_evaluator(ev, norm, calls, physics=None):
+    """(steps, wall seconds) of the calls; with a list `physics`, appends the
+    thread-seconds the same calls spent inside mj_step."""
+    steps, t0, phys = 0, time.perf_counter(), 0.0
     for params, seeds in calls:
-        steps += ev.evaluate(params, norm, seeds).steps
+        res = ev.evaluate(params, norm, seeds, timing=physics is not None)
+        steps += res.steps
+        phys += res.physics_seconds or 0.0
+    if physics is not None:
+        physics.append(phys)
     return steps, time.perf_counter() - t0
 
 
@@ -137,16 +143,17 @@ def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int
     probe, _ = _time_evaluator(ev, norm, _generation_calls(rng, params, iv))
     gens = max(3, int(np.ceil(min_steps / max(probe, 1))))
     calls = [c for _ in range(gens) for c in _generation_calls(rng, params, iv)]
-    steps, t_eval = _time_evaluator(ev, norm, calls)
+    phys = []
+    steps, t_eval = _time_evaluator(ev, norm, calls, physics=phys)
+    physics_s = phys[0]
     rate = steps / t_eval
     # the evaluation's own peak, before the replay's recording buffers exist
     peak_eval = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
     # the ceiling replays exactly these trajectories (the evaluator is deterministic)
-    t_roll, physics_s = 0.0, 0.0
+    t_roll = 0.0
     for p, seeds in calls:
-        rec = ev.evaluate(p, norm, seeds, record_controls=True, timing=True)
-        physics_s += rec.physics_seconds
+        rec = ev.evaluate(p, norm, seeds, record_controls=True)
         t_roll += _replay_ceiling(ev.model, rec, nthread, robots.N_SUBSTEPS)
     ceiling = steps / t_roll
 
