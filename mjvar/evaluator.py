@@ -21,8 +21,8 @@ from __future__ import annotations
 import concurrent.futures
 import ctypes
 import dataclasses
-import os
 import heapq
+import os
 import threading
 from typing import Optional
 
@@ -125,7 +125,7 @@ class PopulationEvaluator:
             if record_rows.shape != (P,):
                 raise ValueError(f"record_obs must be a bool or a mask of {P} rows, got shape {record_rows.shape}")
         noise = self.noise if noise is None else noise
-        n, T = P * k, self.max_steps
+        T = self.max_steps
         owner = np.tile(np.arange(P), k)          # simulation e*P + i: episode e of individual i
         episode_seeds = seeds.T.reshape(-1)
         run = _Run(self, params, owner, episode_seeds, noise, progress, normalizer, record_rows[owner],

@@ -164,7 +164,7 @@ class MLPPolicy:
     def _flat(self, weights: Weights):
         """(address, row stride in elements, owner) of the flat [P, num_params] layout the
         weights lie in: their own memory when they are `unflatten`'s views, else a copy."""
-        o, h, a = self.obs_size, self.hidden, self.act_size
+        h, a = self.hidden, self.act_size
         arrays = (weights.W1, weights.b1, weights.W2, weights.b2)
         inner = ((h * 8, 8), (8,), (a * 8, 8), (8,))
         row = weights.W1.strides[0]
