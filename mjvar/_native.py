@@ -209,5 +209,21 @@ def make_sim(data: mujoco.MjData) -> Sim:
     return s
 
 
-def addr(a: np.ndarray) -> int:
-    return a.ctypes.data
+def observe(robot: Robot, sim: Sim, z0: float, obs: np.ndarray):
+    """The raw observation of `sim`'s current state into `obs` [obs_size]; returns
+    (torso height, distance to the target)."""
+    z, dist = ctypes.c_double(), ctypes.c_double()
+    lib().mjv_observe(ctypes.byref(robot), ctypes.byref(sim), z0, obs.ctypes.data, ctypes.byref(z),
+                      ctypes.byref(dist))
+    return z.value, dist.value
+
+
+def reward(robot: Robot, sim: Sim, dist_prev: float, action: np.ndarray):
+    """The step's reward after a physics step, for the noisy unclipped `action` [nu]:
+    (total, {term name: weighted value}, distance to the target, terminated)."""
+    action = np.ascontiguousarray(action, dtype=np.float64)
+    terms, n, dist, done = np.empty(8), ctypes.c_int(), ctypes.c_double(), ctypes.c_int()
+    total = lib().mjv_reward(ctypes.byref(robot), ctypes.byref(sim), dist_prev, action.ctypes.data,
+                             terms.ctypes.data, ctypes.byref(n), ctypes.byref(dist), ctypes.byref(done))
+    names = TERM_NAMES[robot.reward_kind]
+    return total, dict(zip(names, terms[:n.value].tolist())), dist.value, bool(done.value)

@@ -132,14 +132,14 @@ class PopulationEvaluator:
                    record_controls)
         run.ctx.timing = bool(timing)
         live = [int(i) for i in np.flatnonzero(episode_seeds >= 0)]
+        todo = _Queue(live)
         threads = min(self.workers, max(1, len(live)))
         if threads == 1:
-            run.work(live)
+            run.work(todo)
         else:
-            if self._pool is None or self._pool._max_workers != self.workers:
+            if self._pool is None:
                 self._pool = concurrent.futures.ThreadPoolExecutor(self.workers, thread_name_prefix="mjvar-eval")
-            todo = _Queue(live)
-            for f in [self._pool.submit(run.work_queue, todo) for _ in range(threads)]:
+            for f in [self._pool.submit(run.work, todo) for _ in range(threads)]:
                 f.result()
 
         ep = run.episodes
@@ -169,7 +169,7 @@ class _Run:
     def __init__(self, ev: PopulationEvaluator, params, owner, episode_seeds, noise, progress, normalizer,
                  record_sims, record_controls):
         n, T, model = len(owner), ev.max_steps, ev.model
-        self.ev, self.T, self.n, self.noise = ev, T, n, noise
+        self.ev, self.T, self.noise = ev, T, noise
         self.owner, self.seeds = owner, episode_seeds
         o, h, a = ev.policy.obs_size, ev.policy.hidden, ev.policy.act_size
         self.nu = a
@@ -180,9 +180,7 @@ class _Run:
         self.mean = np.ascontiguousarray(normalizer.mean, dtype=np.float64)
         self.std = np.ascontiguousarray(normalizer.std, dtype=np.float64)
         self.params = params
-        fn = _native.mujoco_functions()
-        self.ctx = _native.Ctx(model=model._address, reset=fn["reset"], forward=fn["forward"],
-                               step=fn["step"], step1=fn["step1"], step2=fn["step2"],
+        self.ctx = _native.Ctx(model=model._address, **_native.mujoco_functions(),
                                nsub=robots.N_SUBSTEPS, hidden=h, norm_mean=self.mean.ctypes.data,
                                norm_std=self.std.ctypes.data, norm_clip=normalizer.clip,
                                sigma=self.sigma.ctypes.data)
@@ -222,13 +220,8 @@ class _Run:
                                               t_end, unit.ctypes.data, scratch.ctypes.data)
         return not done and e.t < self.T
 
-    def work(self, ids):
-        scratch = np.empty(self.scratch_size)
-        for i in ids:
-            while self._block(i, scratch):
-                pass
-
-    def work_queue(self, todo: "_Queue"):
+    def work(self, todo: "_Queue"):
+        """A worker's loop: blocks of queued episodes until the queue is empty."""
         scratch = np.empty(self.scratch_size)
         while True:
             i = todo.get()

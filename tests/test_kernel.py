@@ -5,7 +5,6 @@ their mutual exactness is by construction (tests/test_evaluator.py checks it end
 Here the kernel is held to the readable numpy definitions in mjvar.tasks.robots and
 mjvar.rewards on many random states, and its build is checked.
 """
-import ctypes
 import os
 import subprocess
 import sys
@@ -49,21 +48,6 @@ def random_states(name, n, seed):
         yield physics
 
 
-def kernel_observe(robot, physics, z0):
-    obs, z, dist = np.empty(robot.obs_size), ctypes.c_double(), ctypes.c_double()
-    _native.lib().mjv_observe(ctypes.byref(robot), ctypes.byref(physics.kernel_sim()), z0, obs.ctypes.data,
-                              ctypes.byref(z), ctypes.byref(dist))
-    return obs, z.value, dist.value
-
-
-def kernel_reward(robot, physics, dist_prev, action):
-    terms, n, dist, done = np.empty(8), ctypes.c_int(), ctypes.c_double(), ctypes.c_int()
-    total = _native.lib().mjv_reward(ctypes.byref(robot), ctypes.byref(physics.kernel_sim()), dist_prev,
-                                     np.ascontiguousarray(action).ctypes.data, terms.ctypes.data,
-                                     ctypes.byref(n), ctypes.byref(dist), ctypes.byref(done))
-    return total, dict(zip(_native.TERM_NAMES[robot.reward_kind], terms[:n.value])), dist.value, bool(done.value)
-
-
 @pytest.mark.parametrize("name", ROBOTS)
 def test_kernel_observation_equals_the_numpy_reference(name):
     spec = T.get_spec(name)
@@ -72,7 +56,8 @@ def test_kernel_observation_equals_the_numpy_reference(name):
         q = physics.quantities()
         z0 = 0.3 * i / 40
         ref = robots.observe(q, np.array([z0]), robots.angle_to_target(q))[0]
-        obs, z, dist = kernel_observe(robot, physics, z0)
+        obs = np.empty(spec.obs_size)
+        z, dist = _native.observe(robot, physics.kernel_sim(), z0, obs)
         np.testing.assert_allclose(obs, ref, **TOL)
         assert z == q.torso_z[0]
         np.testing.assert_allclose(dist, robots.target_distance(q)[0], **TOL)
@@ -94,7 +79,7 @@ def test_kernel_reward_terms_and_termination_equal_the_numpy_reference(name, rew
                              progress=R.progress(np.array([dist_prev]), robots.target_distance(q), robots.CONTROL_DT),
                              upright=up, action=action[None], joint_speed=q.joint_speed,
                              joint_pos_norm=q.joint_pos, angle_to_target=robots.angle_to_target(q))
-        total, terms, dist, done = kernel_reward(robot, physics, dist_prev, action)
+        total, terms, dist, done = _native.reward(robot, physics.kernel_sim(), dist_prev, action)
         assert list(terms) == list(ref)
         for k in ref:
             np.testing.assert_allclose(terms[k], ref[k][0], **TOL, err_msg=k)

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import collections
-import ctypes
 from typing import Optional
 
 import numpy as np
@@ -31,8 +30,12 @@ class RobotPhysics(dm_mujoco.Physics):
                               d.xmat[None].copy())
 
     def kernel_sim(self) -> _native.Sim:
-        """The compiled kernel's view of this Physics' MjData."""
-        return _native.make_sim(self.data.ptr)
+        """The compiled kernel's view of this Physics' MjData (made once per MjData)."""
+        data = self.data.ptr
+        cached = getattr(self, "_kernel_sim", None)
+        if cached is None or cached[0] is not data:
+            cached = self._kernel_sim = (data, _native.make_sim(data))
+        return cached[1]
 
     def torso_height(self) -> float:
         return float(self.data.sensordata[self.layout.s_pos.start + 2])
@@ -91,12 +94,7 @@ class LocomotionTask(base.Task):
         # population evaluator runs (mjvar/_kernel.c)
         self._robot = _native.make_robot(self.spec, lay, physics.model.ptr, self.reward)
         self._obs = np.empty(self.spec.obs_size)
-        self._terms = np.empty(8)
-        z, dist, self._nterms, self._done = ctypes.c_double(), ctypes.c_double(), ctypes.c_int(), ctypes.c_int()
-        self._out = (z, dist)
-        _native.lib().mjv_observe(ctypes.byref(self._robot), ctypes.byref(physics.kernel_sim()), 0.0,
-                                  self._obs.ctypes.data, ctypes.byref(z), ctypes.byref(dist))
-        self._z0, self._dist = z.value, dist.value
+        self._z0, self._dist = _native.observe(self._robot, physics.kernel_sim(), 0.0, self._obs)
         self._terminated = False
         self._reward = 0.0
         self.reward_terms = {}
@@ -128,22 +126,13 @@ class LocomotionTask(base.Task):
         physics.set_control(np.clip(self._action[0], -1.0, 1.0))
 
     def after_step(self, physics: RobotPhysics):
-        action = np.ascontiguousarray(self._action[0])
-        dist = self._out[1]
-        self._reward = float(_native.lib().mjv_reward(
-            ctypes.byref(self._robot), ctypes.byref(physics.kernel_sim()), self._dist, action.ctypes.data,
-            self._terms.ctypes.data, ctypes.byref(self._nterms), ctypes.byref(dist), ctypes.byref(self._done)))
-        names = _native.TERM_NAMES[self._robot.reward_kind]
-        self.reward_terms = {k: float(v) for k, v in zip(names, self._terms[:self._nterms.value])}
-        self._terminated = bool(self._done.value)
-        self._dist = dist.value
+        self._reward, self.reward_terms, self._dist, self._terminated = _native.reward(
+            self._robot, physics.kernel_sim(), self._dist, self._action[0])
         self.step_count += 1
 
     # -- outputs -------------------------------------------------------------------------
     def get_observation(self, physics):
-        z, dist = self._out
-        _native.lib().mjv_observe(ctypes.byref(self._robot), ctypes.byref(physics.kernel_sim()), self._z0,
-                                  self._obs.ctypes.data, ctypes.byref(z), ctypes.byref(dist))
+        _native.observe(self._robot, physics.kernel_sim(), self._z0, self._obs)
         flat = self._obs.copy()
         if self.flat_observation:
             return collections.OrderedDict(observations=flat)
