@@ -1,13 +1,14 @@
 """Population evaluator: every episode of a population run by the compiled kernel.
 
-Each episode (individual x episode seed) owns an MjData. A pool of `workers` threads
+Each running episode holds a simulation slot (an MjData). A pool of `workers` threads
 takes episodes from a queue and runs a block of `_BLOCK` control steps of one of them in
 `mjvar/_kernel.c` (observation, normaliser, controller, action noise, MuJoCo's steps,
 reward, termination: no Python per control step, the GIL released), then puts it back
-if it is still running; the queue serves the episodes that have run longest first. Work
-is spread over the threads a block at a time, so no thread waits long at the end of an
-evaluation, and a block's action noise is drawn from the episode's generator only when
-the episode reaches it.
+if it is still running; the queue serves the episodes that have run longest first, so
+about one episode per thread runs at a time and a finished episode's slot, still in
+cache, goes to the next one to start. Work is spread over the threads a block at a time,
+so no thread waits long at the end of an evaluation, and a block's action noise is drawn
+from the episode's generator only when the episode reaches it.
 
 Exactness: the kernel performs the calls of dm_control's reset and of its legacy
 `Physics.step` (mj_step2, mj_step x3, mj_step1), and the dm_control task computes its
@@ -81,22 +82,33 @@ class PopulationEvaluator:
         self.layout = robots.RobotLayout(spec, self.model)
         self._lib = _native.lib()
         self._robot = _native.make_robot(spec, self.layout, self.model, self.reward)
-        self._datas: list = []      # one MjData per episode slot, reused across calls
+        # simulation slots (an MjData and the kernel's view of it), reused by one episode
+        # after another and across calls; `_free` lists the idle ones
+        self._datas: list = []
         self._sims: list = []
+        self._free: list = []
+        self._slot_lock = threading.Lock()
         self._pool: Optional[concurrent.futures.ThreadPoolExecutor] = None
 
-    def _slots(self, n: int):
-        while len(self._datas) < n:
+    def _take_slot(self) -> int:
+        """An idle simulation slot (the most recently freed: its memory is still in cache)."""
+        with self._slot_lock:
+            if self._free:
+                return self._free.pop()
             d = mujoco.MjData(self.model)
             self._datas.append(d)
             self._sims.append(_native.make_sim(d))
-        return self._datas, self._sims
+            return len(self._datas) - 1
+
+    def _release_slot(self, slot: int):
+        with self._slot_lock:
+            self._free.append(slot)
 
     def close(self):
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
-        self._datas, self._sims = [], []
+        self._datas, self._sims, self._free = [], [], []
 
     def evaluate(self, params: np.ndarray, normalizer: Normalizer, seeds: np.ndarray,
                  progress: float = 0.0, noise: Optional[NoiseConfig] = None,
@@ -174,7 +186,7 @@ class _Run:
         o, h, a = ev.policy.obs_size, ev.policy.hidden, ev.policy.act_size
         self.nu = a
         self.scratch_size = o + h + 2 * a + 8
-        self.datas, self.sims = ev._slots(n)
+        self.slot = [-1] * n        # each running episode's simulation slot
         # arrays the kernel reads through raw addresses: kept alive by this object
         self.sigma = np.ascontiguousarray(action_sigma(noise, np.arange(T), progress), dtype=np.float64)
         self.mean = np.ascontiguousarray(normalizer.mean, dtype=np.float64)
@@ -205,20 +217,24 @@ class _Run:
             e.ctrl_log = self.controls[i].ctypes.data
         qpos = lay.home_qpos.copy()
         qpos[lay.joint_qpos] += init_noise(self.noise, d.init_unit)
-        ev._lib.mjv_episode_begin(_ref(ev._robot), _ref(self.ctx), _ref(self.sims[i]), _ref(e), qpos.ctypes.data)
+        s = self.slot[i] = ev._take_slot()
+        ev._lib.mjv_episode_begin(_ref(ev._robot), _ref(self.ctx), _ref(ev._sims[s]), _ref(e), qpos.ctypes.data)
         if self.initial_state is not None:
-            mujoco.mj_getState(ev.model, self.datas[i], self.initial_state[i], _FULLPHYSICS)
+            mujoco.mj_getState(ev.model, ev._datas[s], self.initial_state[i], _FULLPHYSICS)
 
     def _block(self, i: int, scratch) -> bool:
         """Run the next block of episode i; True while it has steps left."""
         if self.draws[i] is None:
             self._begin(i)
-        e = self.episodes[i]
+        ev, e = self.ev, self.episodes[i]
         t_end = min(e.t + _BLOCK, self.T)
         unit = self.draws[i].action(t_end - e.t)
-        done = self.ev._lib.mjv_episode_steps(_ref(self.ev._robot), _ref(self.ctx), _ref(self.sims[i]), _ref(e),
-                                              t_end, unit.ctypes.data, scratch.ctypes.data)
-        return not done and e.t < self.T
+        done = ev._lib.mjv_episode_steps(_ref(ev._robot), _ref(self.ctx), _ref(ev._sims[self.slot[i]]), _ref(e),
+                                         t_end, unit.ctypes.data, scratch.ctypes.data)
+        if done or e.t >= self.T:
+            ev._release_slot(self.slot[i])
+            return False
+        return True
 
     def work(self, todo: "_Queue"):
         """A worker's loop: blocks of queued episodes until the queue is empty."""
