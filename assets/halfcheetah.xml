@@ -1,14 +1,25 @@
-<!-- mjvar HalfCheetah: the Roboschool/PyBullet planar cheetah, written for mjvar.
-     Segment sizes, joint ranges, stiffness and damping follow PyBullet's half_cheetah;
-     gear = power 0.90 x coefficient (bthigh 120, bshin 90, bfoot 60, fthigh 140, fshin 60,
-     ffoot 30). One control step = 4 substeps. -->
+<!-- mjvar HalfCheetah: the planar cheetah as PyBullet simulates it for the paper, written for
+     mjvar. Segment sizes and placements follow PyBullet's half_cheetah.xml, with the joint
+     ranges PyBullet uses (fthigh -1.5..0.8, fshin -1.2..1.1, ffoot -3.1..-0.3: the foot
+     starts at 0, outside its range, and the limit pushes it back, as in PyBullet); torque =
+     power 0.90 x coefficient (bthigh 120, bshin 90, bfoot 60, fthigh 140, fshin 60, ffoot
+     30). PyBullet's physics, as measured (mjvar/data/pybullet_locomotion.json): link masses
+     of density 1000 except the two feet, whose inertial mass 10 kg PyBullet honours (38.19 kg
+     in all); every link's centre of mass at its joint (the body origin), with Bullet's
+     inertias about it; no joint armature, damping or stiffness (the file's springs are not
+     simulated); friction 0.8 x 0.8 (Bullet multiplies; MuJoCo takes the larger, so both
+     are 0.64). Reset as PyBullet's: joints at 0, torso at its file height 0.7 m. One
+     control step = 4 substeps. -->
 <mujoco model="halfcheetah">
-  <compiler angle="radian" inertiafromgeom="true"/>
+  <compiler angle="radian" inertiafromgeom="false"/>
   <option timestep="0.004125" integrator="implicitfast"/>
   <default>
-    <joint armature="0.1" damping="0.01" limited="true" solimplimit="0 0.8 0.03" solreflimit="0.02 1" stiffness="8"/>
-    <geom contype="1" conaffinity="0" condim="3" friction="0.4 0.1 0.1" density="1000" solimp="0.9 0.95 0.001" solref="0.02 1" rgba="0.8 0.6 0.4 1"/>
+    <joint armature="0" damping="0" stiffness="0" limited="true"/>
+    <geom contype="1" conaffinity="0" condim="3" friction="0.64 0.1 0.1" solimp="0.9 0.95 0.001" solref="0.02 1" rgba="0.8 0.6 0.4 1"/>
     <motor ctrllimited="true" ctrlrange="-1 1"/>
+    <!-- PyBullet's `parts` but the floor: every link's centre of mass and a massless link at every
+         joint; their mean with the floor (x = 0) is the robot's floor position for progress -->
+    <default class="part"><site size="0.01" group="5" rgba="0 0 0 0"/></default>
   </default>
   <visual><headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/><global offwidth="1280" offheight="720"/><map znear="0.0001" zfar="0.5"/></visual>
   <asset>
@@ -18,34 +29,57 @@
   </asset>
   <worldbody>
     <light name="sun" pos="0 0 5" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" conaffinity="1" size="2000 20 0.1" material="grid" friction="0.8 0.1 0.1"/>
+    <geom name="floor" type="plane" conaffinity="1" size="2000 20 0.1" material="grid" friction="0.64 0.1 0.1"/>
     <body name="torso" pos="0 0 0.7">
       <camera name="track" mode="trackcom" pos="0 -3 0.3" xyaxes="1 0 0 0 0 1"/>
-      <joint name="rootx" type="slide" axis="1 0 0" limited="false" armature="0" damping="0" stiffness="0"/>
-      <joint name="rootz" type="slide" axis="0 0 1" limited="false" armature="0" damping="0" stiffness="0"/>
-      <joint name="rooty" type="hinge" axis="0 1 0" limited="false" armature="0" damping="0" stiffness="0"/>
+      <joint name="rootx" type="slide" axis="1 0 0" limited="false"/>
+      <joint name="rootz" type="slide" axis="0 0 1" limited="false"/>
+      <joint name="rooty" type="hinge" axis="0 1 0" limited="false"/>
+      <inertial pos="0 0 0" mass="9.457300" diaginertia="0.118510 1.564635 1.492756"/>
+      <site name="part_0" class="part" pos="0 0 0"/>
+      <site name="part_1" class="part" pos="0 0 0"/>
+      <site name="part_2" class="part" pos="0 0 0"/>
+      <site name="part_3" class="part" pos="0 0 0"/>
       <geom name="torso" type="capsule" fromto="-0.5 0 0 0.5 0 0" size="0.046"/>
       <geom name="head" type="capsule" pos="0.6 0 0.1" axisangle="0 1 0 0.87" size="0.046 0.15"/>
       <body name="bthigh" pos="-0.5 0 0">
-        <joint name="bthigh" axis="0 1 0" range="-0.52 1.05" stiffness="240" damping="6"/>
+        <joint name="bthigh" axis="0 1 0" range="-0.52 1.05"/>
+        <inertial pos="0 0 0" mass="2.335500" diaginertia="0.026653 0.043289 0.019931"/>
+        <site name="part_4" class="part" pos="0 0 0"/>
+        <site name="part_5" class="part" pos="0 0 0"/>
         <geom name="bthigh" type="capsule" pos="0.1 0 -0.13" axisangle="0 1 0 -3.8" size="0.046 0.145"/>
         <body name="bshin" pos="0.16 0 -0.25">
-          <joint name="bshin" axis="0 1 0" range="-0.785 0.785" stiffness="180" damping="4.5"/>
+          <joint name="bshin" axis="0 1 0" range="-0.785 0.785"/>
+          <inertial pos="0 0 0" mass="2.402000" diaginertia="0.014835 0.043925 0.032479"/>
+          <site name="part_6" class="part" pos="0 0 0"/>
+          <site name="part_7" class="part" pos="0 0 0"/>
           <geom name="bshin" type="capsule" pos="-0.14 0 -0.07" axisangle="0 1 0 -2.03" size="0.046 0.15" rgba="0.9 0.6 0.6 1"/>
           <body name="bfoot" pos="-0.28 0 -0.14">
-            <joint name="bfoot" axis="0 1 0" range="-0.4 0.785" stiffness="120" damping="3"/>
+            <joint name="bfoot" axis="0 1 0" range="-0.4 0.785"/>
+            <inertial pos="0 0 0" mass="10" diaginertia="0.079277 0.094460 0.029290"/>
+            <site name="part_8" class="part" pos="0 0 0"/>
+            <site name="part_9" class="part" pos="0 0 0"/>
             <geom name="bfoot" type="capsule" pos="0.03 0 -0.097" axisangle="0 1 0 -0.27" size="0.046 0.094" rgba="0.9 0.6 0.6 1"/>
           </body>
         </body>
       </body>
       <body name="fthigh" pos="0.5 0 0">
-        <joint name="fthigh" axis="0 1 0" range="-1 0.7" stiffness="180" damping="4.5"/>
+        <joint name="fthigh" axis="0 1 0" range="-1.5 0.8"/>
+        <inertial pos="0 0 0" mass="2.176000" diaginertia="0.024567 0.035076 0.013579"/>
+        <site name="part_10" class="part" pos="0 0 0"/>
+        <site name="part_11" class="part" pos="0 0 0"/>
         <geom name="fthigh" type="capsule" pos="-0.07 0 -0.12" axisangle="0 1 0 0.52" size="0.046 0.133"/>
         <body name="fshin" pos="-0.14 0 -0.24">
-          <joint name="fshin" axis="0 1 0" range="-1.2 0.87" stiffness="120" damping="3"/>
+          <joint name="fshin" axis="0 1 0" range="-1.2 1.1"/>
+          <inertial pos="0 0 0" mass="1.817000" diaginertia="0.015169 0.023169 0.010563"/>
+          <site name="part_12" class="part" pos="0 0 0"/>
+          <site name="part_13" class="part" pos="0 0 0"/>
           <geom name="fshin" type="capsule" pos="0.065 0 -0.09" axisangle="0 1 0 -0.6" size="0.046 0.106" rgba="0.9 0.6 0.6 1"/>
           <body name="ffoot" pos="0.13 0 -0.18">
-            <joint name="ffoot" axis="0 1 0" range="-0.5 0.5" stiffness="60" damping="1.5"/>
+            <joint name="ffoot" axis="0 1 0" range="-3.1 -0.3"/>
+            <inertial pos="0 0 0" mass="10" diaginertia="0.056433 0.085062 0.042736"/>
+            <site name="part_14" class="part" pos="0 0 0"/>
+            <site name="part_15" class="part" pos="0 0 0"/>
             <geom name="ffoot" type="capsule" pos="0.045 0 -0.07" axisangle="0 1 0 -0.6" size="0.046 0.07" rgba="0.9 0.6 0.6 1"/>
           </body>
         </body>
@@ -71,7 +105,7 @@
     <contact name="contact_bthigh" body1="bthigh" geom2="floor" data="found" num="1" reduce="mindist"/>
   </sensor>
   <keyframe>
-    <!-- home posture: actuated joints at 0 clipped into their range, lowest geom 0.5 mm above the floor -->
-    <key name="home" qpos="0 -0.0759055 0 0 0 0 0 0 0"/>
+    <!-- home posture = PyBullet's reset: every joint at 0 (ffoot outside its range), torso at its file height -->
+    <key name="home" qpos="0 0 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

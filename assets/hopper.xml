@@ -1,13 +1,22 @@
-<!-- mjvar Hopper: the Roboschool/PyBullet one-legged hopper, written for mjvar.
-     Limb lengths, radii and joint ranges follow PyBullet's hopper; motor gear 200 with
-     power 0.75 gives the original 150 N·m peak torque. One control step = 4 substeps. -->
+<!-- mjvar Hopper: the one-legged hopper as PyBullet simulates it for the paper, written for
+     mjvar. Limb lengths, radii and joint ranges follow PyBullet's hopper.xml; the torque is
+     PyBullet's power 0.75 x coefficient 100 = 75 N·m per unit of action (the file's gear 200
+     is never used). PyBullet's physics, as measured (mjvar/data/pybullet_locomotion.json): link masses of
+     density 1000, Bullet's inertias (the box around each capsule, grown by Bullet's 0.04 m
+     collision margin), no joint armature, damping or stiffness, friction 0.8 x 0.8 (Bullet
+     multiplies the two materials' coefficients; MuJoCo takes the larger, so both are 0.64).
+     Centres of mass at the capsules' centres. Reset as PyBullet's: joints at 0, torso at its
+     file height 1.25 m (the foot 4 cm above the floor). One control step = 4 substeps. -->
 <mujoco model="hopper">
-  <compiler angle="degree" inertiafromgeom="true"/>
+  <compiler angle="degree" inertiafromgeom="false"/>
   <option timestep="0.004125" integrator="implicitfast"/>
   <default>
-    <joint armature="1" damping="1" limited="true"/>
-    <geom contype="1" conaffinity="0" condim="3" friction="0.8 0.1 0.1" density="1000" solimp="0.9 0.95 0.001" solref="0.02 1" rgba="0.8 0.6 0.4 1"/>
+    <joint armature="0" damping="0" limited="true"/>
+    <geom contype="1" conaffinity="0" condim="3" friction="0.64 0.1 0.1" solimp="0.9 0.95 0.001" solref="0.02 1" rgba="0.8 0.6 0.4 1"/>
     <motor ctrllimited="true" ctrlrange="-1 1"/>
+    <!-- PyBullet's `parts` but the floor: every link's centre of mass and a massless link at every
+         joint; their mean with the floor (x = 0) is the robot's floor position for progress -->
+    <default class="part"><site size="0.01" group="5" rgba="0 0 0 0"/></default>
   </default>
   <visual><headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/><global offwidth="1280" offheight="720"/><map znear="0.0001" zfar="0.5"/></visual>
   <asset>
@@ -17,31 +26,45 @@
   </asset>
   <worldbody>
     <light name="sun" pos="0 0 5" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" conaffinity="1" size="2000 20 0.1" material="grid" friction="0.8 0.1 0.1"/>
+    <geom name="floor" type="plane" conaffinity="1" size="2000 20 0.1" material="grid" friction="0.64 0.1 0.1"/>
     <body name="torso" pos="0 0 1.25">
       <camera name="track" mode="trackcom" pos="0 -3.5 -0.25" xyaxes="1 0 0 0 0 1"/>
-      <joint name="rootx" type="slide" axis="1 0 0" limited="false" armature="0" damping="0"/>
-      <joint name="rootz" type="slide" axis="0 0 1" limited="false" armature="0" damping="0"/>
-      <joint name="rooty" type="hinge" axis="0 1 0" limited="false" armature="0" damping="0"/>
+      <joint name="rootx" type="slide" axis="1 0 0" limited="false"/>
+      <joint name="rootz" type="slide" axis="0 0 1" limited="false"/>
+      <joint name="rooty" type="hinge" axis="0 1 0" limited="false"/>
+      <inertial pos="0 0 0" mass="3.665192" diaginertia="0.112644 0.112644 0.019792"/>
+      <site name="part_0" class="part" pos="0 0 -1.25"/>
+      <site name="part_1" class="part" pos="0 0 -1.25"/>
+      <site name="part_2" class="part" pos="0 0 -1.25"/>
+      <site name="part_3" class="part" pos="0 0 0"/>
       <geom name="torso" type="capsule" fromto="0 0 0.2 0 0 -0.2" size="0.05"/>
       <body name="thigh" pos="0 0 -0.2">
         <joint name="thigh_joint" axis="0 -1 0" range="-150 0"/>
+        <inertial pos="0 0 -0.225" mass="4.057890" diaginertia="0.145171 0.145171 0.021913"/>
+        <site name="part_4" class="part" pos="0 0 0"/>
+        <site name="part_5" class="part" pos="0 0 -0.225"/>
         <geom name="thigh" type="capsule" fromto="0 0 0 0 0 -0.45" size="0.05"/>
         <body name="leg" pos="0 0 -0.45">
           <joint name="leg_joint" axis="0 -1 0" range="-150 0"/>
+          <inertial pos="0 0 -0.25" mass="2.781357" diaginertia="0.106897 0.106897 0.011867"/>
+          <site name="part_6" class="part" pos="0 0 0"/>
+          <site name="part_7" class="part" pos="0 0 -0.25"/>
           <geom name="leg" type="capsule" fromto="0 0 0 0 0 -0.5" size="0.04"/>
           <body name="foot" pos="0 0 -0.5">
             <joint name="foot_joint" axis="0 -1 0" range="-45 45"/>
-            <geom name="foot" type="capsule" fromto="-0.13 0 0 0.26 0 0" size="0.06" friction="2.0 0.1 0.1"/>
+            <inertial pos="0.065 0 0" mass="5.315574" diaginertia="0.035437 0.171915 0.171915"/>
+            <site name="part_8" class="part" pos="0 0 0"/>
+            <site name="part_9" class="part" pos="0.065 0 0"/>
+            <geom name="foot" type="capsule" fromto="-0.13 0 0 0.26 0 0" size="0.06"/>
           </body>
         </body>
       </body>
     </body>
   </worldbody>
   <actuator>
-    <motor name="thigh" joint="thigh_joint" gear="150"/>
-    <motor name="leg" joint="leg_joint" gear="150"/>
-    <motor name="foot" joint="foot_joint" gear="150"/>
+    <motor name="thigh" joint="thigh_joint" gear="75"/>
+    <motor name="leg" joint="leg_joint" gear="75"/>
+    <motor name="foot" joint="foot_joint" gear="75"/>
   </actuator>
   <sensor>
     <framepos name="torso_pos" objtype="xbody" objname="torso"/>
@@ -49,7 +72,7 @@
     <contact name="contact_foot" body1="foot" geom2="floor" data="found" num="1" reduce="mindist"/>
   </sensor>
   <keyframe>
-    <!-- home posture: actuated joints at 0 clipped into their range, lowest geom 0.5 mm above the floor -->
-    <key name="home" qpos="0 -0.0395 0 0 0 0"/>
+    <!-- home posture = PyBullet's reset: every joint at 0, torso at its file height -->
+    <key name="home" qpos="0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -1,14 +1,29 @@
-<!-- mjvar Humanoid: the Roboschool/PyBullet symmetric humanoid, written for mjvar.
-     Segment sizes and joint ranges follow PyBullet's humanoid_symmetric; gear = power 0.41 x
+<!-- mjvar Humanoid: the symmetric humanoid as PyBullet simulates it for the paper, written for
+     mjvar. Segment sizes, joint ranges (hip_y -120..20 degrees) and names follow PyBullet's
+     humanoid_symmetric.xml and the positions its importer gives the links: everything below
+     the torso's own capsule and head (waist, legs, arms) sits 0.12 m higher against the
+     torso than the file says (measured: abdomen joints at z 1.325, hips 1.055, shoulders
+     1.58 with the torso at 1.4). Motors in PyBullet's action order; torque = power 0.41 x
      coefficient (abdomen 100 x3; per leg hip x 100, hip z 100, hip y 300, knee 200; per arm
-     75 x3). One control step = 4 substeps. -->
+     75 x3). PyBullet's physics, as measured (mjvar/data/pybullet_locomotion.json): link
+     masses of density 1000 (42.1 kg), Bullet's inertias and centres of mass (the feet's
+     and lower arms' at the body origin, the others' at the capsule centres); no joint
+     armature, damping or stiffness (the file's springs are not simulated); friction
+     0.8 x 0.8 (Bullet multiplies; MuJoCo takes the larger, so both are 0.64);
+     self-collision on between all links but a link and its ancestors (PyBullet's
+     SELF_COLLISION | EXCLUDE_ALL_PARENTS): the arms can hit the thighs. Reset as
+     PyBullet's: every joint at 0 (the knees outside their range; the limits push them
+     back), torso at its file height 1.4 m. One control step = 4 substeps. -->
 <mujoco model="humanoid">
-  <compiler angle="degree" inertiafromgeom="true"/>
+  <compiler angle="degree" inertiafromgeom="false"/>
   <option timestep="0.004125" integrator="implicitfast"/>
   <default>
-    <joint armature="1" damping="1" limited="true"/>
-    <geom contype="1" conaffinity="0" condim="3" friction="0.8 0.1 0.1" density="1000" solimp="0.9 0.95 0.001" solref="0.02 1" rgba="0.8 0.6 0.4 1"/>
+    <joint limited="true"/>
+    <geom contype="1" conaffinity="1" condim="3" friction="0.64 0.1 0.1" solimp="0.9 0.95 0.001" solref="0.02 1" rgba="0.8 0.6 0.4 1"/>
     <motor ctrllimited="true" ctrlrange="-1 1"/>
+    <!-- PyBullet's `parts` but the floor: every link's centre of mass and a massless link at every
+         joint; their mean with the floor (x = 0) is the robot's floor position for progress -->
+    <default class="part"><site size="0.01" group="5" rgba="0 0 0 0"/></default>
   </default>
   <visual><headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/><global offwidth="1280" offheight="720"/><map znear="0.0001" zfar="0.5"/></visual>
   <asset>
@@ -18,73 +33,140 @@
   </asset>
   <worldbody>
     <light name="sun" pos="0 0 5" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" conaffinity="1" size="2000 2000 0.1" material="grid" friction="1.0 0.1 0.1"/>
+    <geom name="floor" type="plane" conaffinity="1" size="2000 2000 0.1" material="grid" friction="0.64 0.1 0.1"/>
     <body name="torso" pos="0 0 1.4">
       <camera name="track" mode="trackcom" pos="0 -5 -0.1" xyaxes="1 0 0 0 0 1"/>
       <freejoint name="root"/>
-      <geom name="torso" type="capsule" fromto="0 -0.07 0 0 0.07 0" size="0.07"/>
-      <geom name="head" type="sphere" pos="0 0 0.19" size="0.09"/>
-      <geom name="uwaist" type="capsule" fromto="-0.01 -0.06 -0.12 -0.01 0.06 -0.12" size="0.06"/>
-      <body name="lwaist" pos="-0.01 0 -0.26">
-        <joint name="abdomen_z" pos="0 0 0.065" axis="0 0 1" range="-45 45" damping="5" stiffness="20" armature="0.02"/>
-        <joint name="abdomen_y" pos="0 0 0.065" axis="0 1 0" range="-75 30" damping="5" stiffness="10" armature="0.02"/>
+      <inertial pos="0 0 0" mass="8.907462" diaginertia="0.281773 0.221499 0.132127"/>
+      <site name="part_0" class="part" pos="0 0 0"/>
+      <geom name="torso" type="capsule" fromto="0.01 -0.07 0.12 0.01 0.07 0.12" size="0.07"/>
+      <geom name="head" type="sphere" pos="0.01 0 0.31" size="0.09"/>
+      <geom name="uwaist" type="capsule" fromto="0 -0.06 0 0 0.06 0" size="0.06"/>
+      <body name="lwaist" pos="0 0 -0.14">
+        <joint name="abdomen_z" pos="0 0 0.065" axis="0 0 1" range="-45 45"/>
+        <joint name="abdomen_y" pos="0 0 0.065" axis="0 1 0" range="-75 30"/>
+        <inertial pos="0 0 0" mass="2.261947" diaginertia="0.013572 0.005429 0.013572"/>
+        <site name="part_1" class="part" pos="0 0 0.065"/>
+        <site name="part_2" class="part" pos="0 0 0.065"/>
+        <site name="part_3" class="part" pos="0 0 0"/>
         <geom name="lwaist" type="capsule" fromto="0 -0.06 0 0 0.06 0" size="0.06"/>
         <body name="pelvis" pos="0 0 -0.165">
-          <joint name="abdomen_x" pos="0 0 0.1" axis="1 0 0" range="-35 35" damping="5" stiffness="10" armature="0.02"/>
+          <joint name="abdomen_x" pos="0 0 0.1" axis="1 0 0" range="-35 35"/>
+          <inertial pos="-0.02 0 0" mass="6.616195" diaginertia="0.125487 0.074542 0.125487"/>
+          <site name="part_4" class="part" pos="0 0 0.1"/>
+          <site name="part_5" class="part" pos="-0.02 0 0"/>
           <geom name="butt" type="capsule" fromto="-0.02 -0.07 0 -0.02 0.07 0" size="0.09"/>
           <body name="right_thigh" pos="0 -0.1 -0.04">
-            <joint name="right_hip_x" axis="1 0 0" range="-25 5" damping="5" stiffness="10" armature="0.01"/>
-            <joint name="right_hip_z" axis="0 0 1" range="-60 35" damping="5" stiffness="10" armature="0.01"/>
-            <joint name="right_hip_y" axis="0 1 0" range="-110 20" damping="5" stiffness="20" armature="0.008"/>
+            <joint name="right_hip_x" axis="1 0 0" range="-25 5"/>
+            <joint name="right_hip_z" axis="0 0 1" range="-60 35"/>
+            <joint name="right_hip_y" axis="0 1 0" range="-120 20"/>
+            <inertial pos="0 -0.005 -0.17" mass="4.751751" diaginertia="0.132930 0.131307 0.033302"/>
+            <site name="part_6" class="part" pos="0 0 0"/>
+            <site name="part_7" class="part" pos="0 0 0"/>
+            <site name="part_8" class="part" pos="0 0 0"/>
+            <site name="part_9" class="part" pos="0 -0.005 -0.17"/>
             <geom name="right_thigh" type="capsule" fromto="0 0 0 0 0.01 -0.34" size="0.06"/>
             <body name="right_shin" pos="0 0.01 -0.403">
-              <joint name="right_knee" pos="0 0 0.02" axis="0 -1 0" range="-160 -2" armature="0.006"/>
+              <joint name="right_knee" pos="0 0 0.02" axis="0 -1 0" range="-160 -2"/>
+              <inertial pos="0 0 -0.15" mass="2.755696" diaginertia="0.059745 0.059745 0.014552"/>
+              <site name="part_10" class="part" pos="0 0 0.02"/>
+              <site name="part_11" class="part" pos="0 0 -0.15"/>
               <geom name="right_shin" type="capsule" fromto="0 0 0 0 0 -0.3" size="0.049"/>
               <body name="right_foot" pos="0 0 -0.35">
+                <inertial pos="0 0 -0.1" mass="1.767146" diaginertia="0.006627 0.006627 0.006627"/>
+                <site name="part_12" class="part" pos="0 0 -0.1"/>
                 <geom name="right_foot" type="sphere" pos="0 0 0" size="0.075"/>
               </body>
             </body>
           </body>
           <body name="left_thigh" pos="0 0.1 -0.04">
-            <joint name="left_hip_x" axis="-1 0 0" range="-25 5" damping="5" stiffness="10" armature="0.01"/>
-            <joint name="left_hip_z" axis="0 0 -1" range="-60 35" damping="5" stiffness="10" armature="0.01"/>
-            <joint name="left_hip_y" axis="0 1 0" range="-110 20" damping="5" stiffness="20" armature="0.008"/>
+            <joint name="left_hip_x" axis="-1 0 0" range="-25 5"/>
+            <joint name="left_hip_z" axis="0 0 -1" range="-60 35"/>
+            <joint name="left_hip_y" axis="0 1 0" range="-120 20"/>
+            <inertial pos="0 0.005 -0.17" mass="4.751751" diaginertia="0.132930 0.131307 0.033302"/>
+            <site name="part_13" class="part" pos="0 0 0"/>
+            <site name="part_14" class="part" pos="0 0 0"/>
+            <site name="part_15" class="part" pos="0 0 0"/>
+            <site name="part_16" class="part" pos="0 0.005 -0.17"/>
             <geom name="left_thigh" type="capsule" fromto="0 0 0 0 -0.01 -0.34" size="0.06"/>
             <body name="left_shin" pos="0 -0.01 -0.403">
-              <joint name="left_knee" pos="0 0 0.02" axis="0 -1 0" range="-160 -2" armature="0.006"/>
+              <joint name="left_knee" pos="0 0 0.02" axis="0 -1 0" range="-160 -2"/>
+              <inertial pos="0 0 -0.15" mass="2.755696" diaginertia="0.059745 0.059745 0.014552"/>
+              <site name="part_17" class="part" pos="0 0 0.02"/>
+              <site name="part_18" class="part" pos="0 0 -0.15"/>
               <geom name="left_shin" type="capsule" fromto="0 0 0 0 0 -0.3" size="0.049"/>
               <body name="left_foot" pos="0 0 -0.35">
+                <inertial pos="0 0 -0.1" mass="1.767146" diaginertia="0.006627 0.006627 0.006627"/>
+                <site name="part_19" class="part" pos="0 0 -0.1"/>
                 <geom name="left_foot" type="sphere" pos="0 0 0" size="0.075"/>
               </body>
             </body>
           </body>
         </body>
       </body>
-      <body name="right_upper_arm" pos="0 -0.17 0.06">
-        <joint name="right_shoulder1" axis="2 1 1" range="-85 60" armature="0.0068" stiffness="1"/>
-        <joint name="right_shoulder2" axis="0 -1 1" range="-85 60" armature="0.0051" stiffness="1"/>
+      <body name="right_upper_arm" pos="0.01 -0.17 0.18">
+        <joint name="right_shoulder1" axis="2 1 1" range="-85 60"/>
+        <joint name="right_shoulder2" axis="0 -1 1" range="-85 60"/>
+        <inertial pos="0.08 -0.08 -0.08" mass="1.661080" diaginertia="0.028349 0.028349 0.028349"/>
+        <site name="part_20" class="part" pos="0 0 0"/>
+        <site name="part_21" class="part" pos="0 0 0"/>
+        <site name="part_22" class="part" pos="0.08 -0.08 -0.08"/>
         <geom name="right_upper_arm" type="capsule" fromto="0 0 0 0.16 -0.16 -0.16" size="0.04"/>
         <body name="right_lower_arm" pos="0.18 -0.18 -0.18">
-          <joint name="right_elbow" axis="0 -1 1" range="-90 50" armature="0.0028" stiffness="0"/>
+          <joint name="right_elbow" axis="0 -1 1" range="-90 50"/>
+          <inertial pos="0 0 0" mass="1.229540" diaginertia="0.018690 0.018690 0.018690"/>
+          <site name="part_23" class="part" pos="0 0 0"/>
+          <site name="part_24" class="part" pos="0 0 0"/>
           <geom name="right_lower_arm" type="capsule" fromto="0.01 0.01 0.01 0.17 0.17 0.17" size="0.031"/>
           <geom name="right_hand" type="sphere" pos="0.18 0.18 0.18" size="0.04"/>
         </body>
       </body>
-      <body name="left_upper_arm" pos="0 0.17 0.06">
-        <joint name="left_shoulder1" axis="2 -1 1" range="-60 85" armature="0.0068" stiffness="1"/>
-        <joint name="left_shoulder2" axis="0 1 1" range="-60 85" armature="0.0051" stiffness="1"/>
+      <body name="left_upper_arm" pos="0.01 0.17 0.18">
+        <joint name="left_shoulder1" axis="2 -1 1" range="-60 85"/>
+        <joint name="left_shoulder2" axis="0 1 1" range="-60 85"/>
+        <inertial pos="0.08 0.08 -0.08" mass="1.661080" diaginertia="0.028349 0.028349 0.028349"/>
+        <site name="part_25" class="part" pos="0 0 0"/>
+        <site name="part_26" class="part" pos="0 0 0"/>
+        <site name="part_27" class="part" pos="0.08 0.08 -0.08"/>
         <geom name="left_upper_arm" type="capsule" fromto="0 0 0 0.16 0.16 -0.16" size="0.04"/>
         <body name="left_lower_arm" pos="0.18 0.18 -0.18">
-          <joint name="left_elbow" axis="0 -1 -1" range="-90 50" armature="0.0028" stiffness="0"/>
+          <joint name="left_elbow" axis="0 -1 -1" range="-90 50"/>
+          <inertial pos="0 0 0" mass="1.229540" diaginertia="0.018690 0.018690 0.018690"/>
+          <site name="part_28" class="part" pos="0 0 0"/>
+          <site name="part_29" class="part" pos="0 0 0"/>
           <geom name="left_lower_arm" type="capsule" fromto="0.01 -0.01 0.01 0.17 -0.17 0.17" size="0.031"/>
           <geom name="left_hand" type="sphere" pos="0.18 -0.18 0.18" size="0.04"/>
         </body>
       </body>
     </body>
   </worldbody>
+  <contact>
+    <!-- a link never touches its ancestors (MuJoCo already skips parent and child) -->
+    <exclude body1="torso" body2="pelvis"/>
+    <exclude body1="torso" body2="right_thigh"/>
+    <exclude body1="lwaist" body2="right_thigh"/>
+    <exclude body1="torso" body2="right_shin"/>
+    <exclude body1="lwaist" body2="right_shin"/>
+    <exclude body1="pelvis" body2="right_shin"/>
+    <exclude body1="torso" body2="right_foot"/>
+    <exclude body1="lwaist" body2="right_foot"/>
+    <exclude body1="pelvis" body2="right_foot"/>
+    <exclude body1="right_thigh" body2="right_foot"/>
+    <exclude body1="torso" body2="right_lower_arm"/>
+    <exclude body1="torso" body2="left_thigh"/>
+    <exclude body1="lwaist" body2="left_thigh"/>
+    <exclude body1="torso" body2="left_shin"/>
+    <exclude body1="lwaist" body2="left_shin"/>
+    <exclude body1="pelvis" body2="left_shin"/>
+    <exclude body1="torso" body2="left_foot"/>
+    <exclude body1="lwaist" body2="left_foot"/>
+    <exclude body1="pelvis" body2="left_foot"/>
+    <exclude body1="left_thigh" body2="left_foot"/>
+    <exclude body1="torso" body2="left_lower_arm"/>
+  </contact>
   <actuator>
-    <motor name="abdomen_y" joint="abdomen_y" gear="41"/>
     <motor name="abdomen_z" joint="abdomen_z" gear="41"/>
+    <motor name="abdomen_y" joint="abdomen_y" gear="41"/>
     <motor name="abdomen_x" joint="abdomen_x" gear="41"/>
     <motor name="right_hip_x" joint="right_hip_x" gear="41"/>
     <motor name="right_hip_z" joint="right_hip_z" gear="41"/>
@@ -108,7 +190,7 @@
     <contact name="contact_left_foot" body1="left_foot" geom2="floor" data="found" num="1" reduce="mindist"/>
   </sensor>
   <keyframe>
-    <!-- home posture: actuated joints at 0 clipped into their range, lowest geom 0.5 mm above the floor -->
-    <key name="home" qpos="0 0 1.29327 1 0 0 0 0 0 0 0 0 0 -0.0349066 0 0 0 -0.0349066 0 0 0 0 0 0"/>
+    <!-- home posture = PyBullet's reset: every joint at 0 (knees outside their range), torso at its file height -->
+    <key name="home" qpos="0 0 1.4 1 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>

@@ -22,6 +22,7 @@
 
 #define MAXJ 32
 #define MAXC 8
+#define MAXP 48
 #define NWARN 7
 
 enum { RL = 0, EA_PROGRESS = 1, EA_HALFCHEETAH = 2, EA_ANT = 3, EA_HUMANOID = 4 };
@@ -40,11 +41,15 @@ typedef struct {
   int reward_kind, rl_ends_early;
   double alive_bonus, electricity_cost, stall_cost;
   double dt, target_x, target_y, obs_clip, joint_limit;
+  int nparts;             /* PyBullet's `parts` but the floor: sites at link centres of mass and joints */
+  int part_site[MAXP];
+  int has_z0;             /* 1: the height observation is z - z0 with this fixed z0 (Humanoid) */
+  double z0;
 } Robot;
 
 typedef struct {          /* addresses of one MjData's arrays */
   void *data;
-  double *qpos, *qvel, *ctrl, *sensordata, *xpos, *xmat;
+  double *qpos, *qvel, *ctrl, *sensordata, *site_xpos, *xmat;
   int *warning;           /* mjWarningStat[NWARN]: {lastinfo, number} */
 } Sim;
 
@@ -96,12 +101,12 @@ static void measure(const Robot *r, const Sim *s, Quant *q) {
   q->z = s->sensordata[r->s_z];
   for (int k = 0; k < 3; k++) q->v[k] = s->sensordata[r->s_linvel + k];
   double sx = 0.0, sy = 0.0;
-  for (int b = 1; b < r->nbody; b++) {   /* the body parts' mean floor position */
-    sx += s->xpos[3 * b];
-    sy += s->xpos[3 * b + 1];
+  for (int k = 0; k < r->nparts; k++) {   /* PyBullet's floor position: the parts' mean, */
+    sx += s->site_xpos[3 * r->part_site[k]];   /* the floor (at 0) one of them */
+    sy += s->site_xpos[3 * r->part_site[k] + 1];
   }
-  q->bx = sx / (r->nbody - 1);
-  q->by = sy / (r->nbody - 1);
+  q->bx = sx / (r->nparts + 1);
+  q->by = sy / (r->nparts + 1);
   for (int j = 0; j < r->nu; j++) {
     q->jp[j] = (s->qpos[r->jq[j]] - r->jmid[j]) / r->jhalf[j];
     q->js[j] = 0.1 * s->qvel[r->jv[j]];
@@ -261,7 +266,7 @@ void mjv_episode_begin(const Robot *r, const Ctx *c, const Sim *s, Episode *e, c
   c->forward(c->model, s->data);
   Quant q;
   measure(r, s, &q);
-  e->z0 = q.z;
+  e->z0 = r->has_z0 ? r->z0 : q.z;
   e->dist = target_distance(r, &q);
   e->angle = angle_to_target(r, &q);
   e->ret = 0.0;

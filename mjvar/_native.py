@@ -27,7 +27,7 @@ import numpy as np
 
 SOURCE = pathlib.Path(__file__).with_name("_kernel.c")
 CFLAGS = ["-O3", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared", "-std=c99"]
-MAXJ, MAXC, NWARN = 32, 8, 7
+MAXJ, MAXC, MAXP, NWARN = 32, 8, 48, 7
 KINDS = {"rl": 0, "progress": 1, "halfcheetah": 2, "ant": 3, "humanoid": 4}
 # the names of the reward terms the kernel fills, in its order (mjvar.rewards' order)
 TERM_NAMES = {
@@ -58,12 +58,14 @@ class Robot(ctypes.Structure):
                 ("alive_bonus", ctypes.c_double), ("electricity_cost", ctypes.c_double),
                 ("stall_cost", ctypes.c_double), ("dt", ctypes.c_double),
                 ("target_x", ctypes.c_double), ("target_y", ctypes.c_double),
-                ("obs_clip", ctypes.c_double), ("joint_limit", ctypes.c_double)]
+                ("obs_clip", ctypes.c_double), ("joint_limit", ctypes.c_double),
+                ("nparts", ctypes.c_int), ("part_site", ctypes.c_int * MAXP),
+                ("has_z0", ctypes.c_int), ("z0", ctypes.c_double)]
 
 
 class Sim(ctypes.Structure):
     _fields_ = [("data", ctypes.c_void_p), ("qpos", ctypes.c_void_p), ("qvel", ctypes.c_void_p),
-                ("ctrl", ctypes.c_void_p), ("sensordata", ctypes.c_void_p), ("xpos", ctypes.c_void_p),
+                ("ctrl", ctypes.c_void_p), ("sensordata", ctypes.c_void_p), ("site_xpos", ctypes.c_void_p),
                 ("xmat", ctypes.c_void_p), ("warning", ctypes.c_void_p)]
 
 
@@ -175,8 +177,9 @@ def make_robot(spec, layout, model: mujoco.MjModel, reward: str) -> Robot:
     from mjvar import rewards as R
     from mjvar.tasks import robots
     nu, nc = model.nu, len(spec.contact_parts)
-    if nu > MAXJ or nc > MAXC:
-        raise ValueError(f"{spec.name}: the kernel handles at most {MAXJ} actuators and {MAXC} contacts")
+    if nu > MAXJ or nc > MAXC or len(layout.part_sites) > MAXP:
+        raise ValueError(f"{spec.name}: the kernel handles at most {MAXJ} actuators, {MAXC} contacts "
+                         f"and {MAXP} part sites")
     r = Robot()
     r.nq, r.nbody, r.nu, r.obs_size = model.nq, model.nbody, nu, spec.obs_size
     r.torso, r.s_z, r.s_linvel = layout.torso, layout.s_pos.start + 2, layout.s_linvel.start
@@ -196,6 +199,10 @@ def make_robot(spec, layout, model: mujoco.MjModel, reward: str) -> Robot:
     r.alive_bonus, r.electricity_cost, r.stall_cost = rw.alive_bonus, rw.electricity_cost, rw.stall_cost
     r.dt, (r.target_x, r.target_y) = robots.CONTROL_DT, robots.TARGET
     r.obs_clip, r.joint_limit = robots.OBS_CLIP, R.JOINT_LIMIT
+    r.nparts = len(layout.part_sites)
+    for i, v in enumerate(layout.part_sites):
+        r.part_site[i] = int(v)
+    r.has_z0, r.z0 = spec.obs_z0 is not None, spec.obs_z0 or 0.0
     return r
 
 
@@ -203,7 +210,7 @@ def make_sim(data: mujoco.MjData) -> Sim:
     """The addresses of an MjData's arrays (stable for the MjData's lifetime)."""
     s = Sim()
     s.data = data._address
-    for f in ("qpos", "qvel", "ctrl", "sensordata", "xpos", "xmat"):
+    for f in ("qpos", "qvel", "ctrl", "sensordata", "site_xpos", "xmat"):
         setattr(s, f, getattr(data, f).ctypes.data)
     s.warning = data.warning.lastinfo.ctypes.data
     return s

@@ -11,7 +11,7 @@ PLANAR = ["hopper", "walker2d", "halfcheetah"]
 FREE = ["ant", "humanoid"]
 CONTACT_PARTS = {  # DESIGN: contact-tracked parts
     "hopper": {"foot"},
-    "walker2d": {"foot", "left_foot"},
+    "walker2d": {"foot", "foot_left"},
     "halfcheetah": {"ffoot", "fshin", "fthigh", "bfoot", "bshin", "bthigh"},
     "ant": {"front_left_foot", "front_right_foot", "left_back_foot", "right_back_foot"},
     "humanoid": {"right_foot", "left_foot"},

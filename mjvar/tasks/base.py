@@ -26,7 +26,7 @@ class RobotPhysics(dm_mujoco.Physics):
         d = self.data
         # copies: the quantities must not change under us when the physics steps on
         return robots.measure(self.layout, d.qpos[None].copy(), d.qvel[None].copy(),
-                              d.sensordata[None].copy(), d.xpos[None].copy(),
+                              d.sensordata[None].copy(), d.site_xpos[None].copy(),
                               d.xmat[None].copy())
 
     def kernel_sim(self) -> _native.Sim:
@@ -94,7 +94,8 @@ class LocomotionTask(base.Task):
         # population evaluator runs (mjvar/_kernel.c)
         self._robot = _native.make_robot(self.spec, lay, physics.model.ptr, self.reward)
         self._obs = np.empty(self.spec.obs_size)
-        self._z0, self._dist = _native.observe(self._robot, physics.kernel_sim(), 0.0, self._obs)
+        z, self._dist = _native.observe(self._robot, physics.kernel_sim(), 0.0, self._obs)
+        self._z0 = z if self.spec.obs_z0 is None else self.spec.obs_z0
         self._terminated = False
         self._reward = 0.0
         self.reward_terms = {}

@@ -3,7 +3,7 @@
 A `RobotSpec` says what is special about a robot (its model file, tracked parts, upright
 test, reward constants, paper population and budget). A `RobotLayout` resolves those
 names to indices in a compiled MjModel once. `measure` turns raw batched MuJoCo arrays
-(qpos, qvel, sensordata, xpos, xmat; shape [B, ...]) into named quantities, and `observe`,
+(qpos, qvel, sensordata, site_xpos, xmat; shape [B, ...]) into named quantities, and `observe`,
 `upright` and `target_distance` compose them.
 
 These numpy functions are the readable definition. What runs in the control loop — in
@@ -40,6 +40,7 @@ class RobotSpec:
     pitch_limit: float | None        # |pitch| must stay below this (None: no test)
     bad_contacts: Tuple[str, ...]    # parts that must not touch the floor (HalfCheetah)
     rewards: RewardParams
+    obs_z0: float | None = None      # fixed z0 of the height observation (None: z at reset)
     hidden: int = 50                 # paper's controller hidden units
     pop_size: int = 40               # paper's population size
     max_steps: int = 50_000_000      # paper's budget of environment steps
@@ -78,8 +79,16 @@ class RobotLayout:
         self.bad_idx = _as_slice(self.bad_contact_idx)
         self.qpos_idx = _as_slice(self.joint_qpos)
         self.qvel_idx = _as_slice(self.joint_qvel)
-        # "the robot's floor position": the mean of its body parts' positions (world excluded)
-        self.parts = slice(1, model.nbody)
+        # "the robot's floor position" as PyBullet computes it: the mean over its `parts`,
+        # which are every link's centre of mass, a massless link at every joint (for the
+        # planar robots' root joints: at the torso's file origin) and the floor at x = 0.
+        # The model marks them with sites named part_*; the floor is the N-th part.
+        self.part_sites = np.array([i for i in range(model.nsite)
+                                    if mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, i).startswith("part_")],
+                                   dtype=int)
+        if not len(self.part_sites):
+            raise ValueError(f"{spec.xml} has no part_* sites (PyBullet's parts)")
+        self.n_parts = len(self.part_sites) + 1
         self.torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         if key < 0:
@@ -107,27 +116,27 @@ class Quantities:
     pitch: np.ndarray
     yaw: np.ndarray
     torso_velocity: np.ndarray   # [B, 3], world frame
-    body_xy: np.ndarray          # [B, 2], mean of the body parts' positions
+    body_xy: np.ndarray          # [B, 2], PyBullet's floor position: mean of its parts
     joint_pos: np.ndarray        # [B, n] normalised to [-1, 1] between the limits
     joint_speed: np.ndarray      # [B, n] 0.1 x joint velocity
     contacts: np.ndarray         # [B, k] 0/1 floor contact of each tracked part
 
 
-def measure(layout: RobotLayout, qpos, qvel, sensordata, xpos, xmat) -> Quantities:
+def measure(layout: RobotLayout, qpos, qvel, sensordata, site_xpos, xmat) -> Quantities:
     """Named quantities from raw batched arrays: qpos [B, nq], qvel [B, nv],
-    sensordata [B, ns], xpos [B, nbody, 3], xmat [B, nbody, 9]."""
+    sensordata [B, ns], site_xpos [B, nsite, 3], xmat [B, nbody, 9]."""
     R = xmat[:, layout.torso]
     # roll/pitch/yaw as PyBullet's getEulerFromQuaternion (pitch through asin), read off
     # the torso's rotation matrix: the same angles in fewer operations
     roll = np.arctan2(R[:, 7], R[:, 8])
     pitch = np.arcsin(np.minimum(np.maximum(-R[:, 6], -1.0), 1.0))
     yaw = np.arctan2(R[:, 3], R[:, 0])
-    parts = xpos[:, layout.parts, :2]
+    parts = site_xpos[:, layout.part_sites, :2]
     return Quantities(
         torso_z=sensordata[:, layout.s_pos.start + 2],
         roll=roll, pitch=pitch, yaw=yaw,
         torso_velocity=sensordata[:, layout.s_linvel],
-        body_xy=parts.sum(axis=1) / parts.shape[1],
+        body_xy=parts.sum(axis=1) / layout.n_parts,
         joint_pos=(qpos[:, layout.qpos_idx] - layout.joint_mid) / layout.joint_half_range,
         joint_speed=0.1 * qvel[:, layout.qvel_idx],
         contacts=(sensordata[:, layout.contacts_idx] > 0).astype(np.float64),

@@ -4,7 +4,7 @@ from mjvar.tasks.robots import RobotSpec
 
 SPEC = RobotSpec(
     name="walker2d", xml="walker2d.xml", obs_size=22, act_size=6,
-    contact_parts=("foot", "left_foot"), upright_z=0.8, pitch_limit=1.0, bad_contacts=(),
+    contact_parts=("foot", "foot_left"), upright_z=0.8, pitch_limit=1.0, bad_contacts=(),
     rewards=RewardParams(alive_bonus=1.0, electricity_cost=2.0, stall_cost=0.1,
                          rl_ends_early=True, ea_kind="progress"),
 )
