@@ -11,8 +11,8 @@
   <compiler angle="degree" inertiafromgeom="false"/>
   <option timestep="0.004125" integrator="implicitfast"/>
   <default>
-    <joint armature="0" damping="0" limited="true"/>
-    <geom contype="1" conaffinity="0" condim="3" friction="0.64 0.1 0.1" solimp="0.9 0.95 0.001" solref="0.02 1" rgba="0.8 0.6 0.4 1"/>
+    <joint armature="0" damping="0" limited="true" solreflimit="-0 -250"/>
+    <geom contype="1" conaffinity="0" condim="3" margin="0.004" gap="0.004" friction="0.64 0.1 0.1" solimp="0.9 0.95 0.001" solref="0.02 1" rgba="0.8 0.6 0.4 1"/>
     <motor ctrllimited="true" ctrlrange="-1 1"/>
     <!-- PyBullet's `parts` but the floor: every link's centre of mass and a massless link at every
          joint; their mean with the floor (x = 0) is the robot's floor position for progress -->

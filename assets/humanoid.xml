@@ -18,8 +18,8 @@
   <compiler angle="degree" inertiafromgeom="false"/>
   <option timestep="0.004125" integrator="implicitfast"/>
   <default>
-    <joint limited="true"/>
-    <geom contype="1" conaffinity="1" condim="3" friction="0.64 0.1 0.1" solimp="0.9 0.95 0.001" solref="0.02 1" rgba="0.8 0.6 0.4 1"/>
+    <joint limited="true" solreflimit="-0 -250"/>
+    <geom contype="1" conaffinity="1" condim="3" margin="0.004" gap="0.004" friction="0.64 0.1 0.1" solimp="0.9 0.95 0.001" solref="0.02 1" rgba="0.8 0.6 0.4 1"/>
     <motor ctrllimited="true" ctrlrange="-1 1"/>
     <!-- PyBullet's `parts` but the floor: every link's centre of mass and a massless link at every
          joint; their mean with the floor (x = 0) is the robot's floor position for progress -->
@@ -105,15 +105,15 @@
         </body>
       </body>
       <body name="right_upper_arm" pos="0.01 -0.17 0.18">
-        <joint name="right_shoulder1" axis="2 1 1" range="-85 60"/>
-        <joint name="right_shoulder2" axis="0 -1 1" range="-85 60"/>
+        <joint name="right_shoulder1" axis="2 1 1" range="-85 60" armature="0.656"/>
+        <joint name="right_shoulder2" axis="0 -1 1" range="-85 60" armature="0.0733"/>
         <inertial pos="0.08 -0.08 -0.08" mass="1.661080" diaginertia="0.028349 0.028349 0.028349"/>
         <site name="part_20" class="part" pos="0 0 0"/>
         <site name="part_21" class="part" pos="0 0 0"/>
         <site name="part_22" class="part" pos="0.08 -0.08 -0.08"/>
         <geom name="right_upper_arm" type="capsule" fromto="0 0 0 0.16 -0.16 -0.16" size="0.04"/>
         <body name="right_lower_arm" pos="0.18 -0.18 -0.18">
-          <joint name="right_elbow" axis="0 -1 1" range="-90 50"/>
+          <joint name="right_elbow" axis="0 -1 1" range="-90 50" armature="0.0162"/>
           <inertial pos="0 0 0" mass="1.229540" diaginertia="0.018690 0.018690 0.018690"/>
           <site name="part_23" class="part" pos="0 0 0"/>
           <site name="part_24" class="part" pos="0 0 0"/>
@@ -122,15 +122,15 @@
         </body>
       </body>
       <body name="left_upper_arm" pos="0.01 0.17 0.18">
-        <joint name="left_shoulder1" axis="2 -1 1" range="-60 85"/>
-        <joint name="left_shoulder2" axis="0 1 1" range="-60 85"/>
+        <joint name="left_shoulder1" axis="2 -1 1" range="-60 85" armature="0.656"/>
+        <joint name="left_shoulder2" axis="0 1 1" range="-60 85" armature="0.0733"/>
         <inertial pos="0.08 0.08 -0.08" mass="1.661080" diaginertia="0.028349 0.028349 0.028349"/>
         <site name="part_25" class="part" pos="0 0 0"/>
         <site name="part_26" class="part" pos="0 0 0"/>
         <site name="part_27" class="part" pos="0.08 0.08 -0.08"/>
         <geom name="left_upper_arm" type="capsule" fromto="0 0 0 0.16 0.16 -0.16" size="0.04"/>
         <body name="left_lower_arm" pos="0.18 0.18 -0.18">
-          <joint name="left_elbow" axis="0 -1 -1" range="-90 50"/>
+          <joint name="left_elbow" axis="0 -1 -1" range="-90 50" armature="0.0162"/>
           <inertial pos="0 0 0" mass="1.229540" diaginertia="0.018690 0.018690 0.018690"/>
           <site name="part_28" class="part" pos="0 0 0"/>
           <site name="part_29" class="part" pos="0 0 0"/>
