@@ -19,7 +19,7 @@ from mjvar.checkpoint import Controller, save_controller
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
 
-# HalfCheetah has no fall test, so a random controller's episode runs the full 40 steps;
+# HalfCheetah under R-RL never ends early, so a random controller's episode runs the full 40 steps;
 # strong action noise makes it flail, so consecutive frames differ for certain.
 TASK, OBS, ACT = "halfcheetah", 26, 6
 W, H, STEPS, EVERY, SEED = 96, 64, 40, 2, 3
@@ -30,7 +30,7 @@ CONTROL_DT = 0.0165
 
 def make_controller():
     policy = MLPPolicy(OBS, ACT, 8)
-    return Controller(task=TASK, reward="ea", hidden=8,
+    return Controller(task=TASK, reward="rl", hidden=8,
                       params=policy.init_params(np.random.default_rng(0)),
                       normalizer=Normalizer(OBS), noise=NoiseConfig(action=1.0),
                       meta={"steps": META_STEPS})

@@ -97,22 +97,47 @@ def test_observations_stay_inside_plus_minus_5_during_random_episodes(name):
     assert np.abs(seen).max() > 1.0
 
 
+# PyBullet's reset: the torso at its file height (the torso's centre of mass for Humanoid)
+TORSO_Z = {"hopper": 1.25, "walker2d": 1.25, "halfcheetah": 0.7, "ant": 0.75, "humanoid": 1.4}
+
+
 @pytest.mark.parametrize("name", ROBOTS)
-def test_noiseless_reset_starts_at_rest_on_the_floor_without_penetration(name):
+def test_noiseless_reset_is_pybullets_joints_at_zero_torso_at_file_height_above_the_floor(name):
     env = T.load(name, seed=0, init_noise=0.0, action_noise=0.0)
     env.reset()
     physics = env.physics
     m, d = physics.model.ptr, physics.data.ptr
     np.testing.assert_array_equal(physics.data.qvel, 0.0)
-    for i in range(d.ncon):
-        assert d.contact[i].dist > -1e-3, f"contact {i} penetrates by {-d.contact[i].dist} m"
+    # every actuated joint at 0, even where 0 lies outside its range (PyBullet's reset)
+    joints = m.actuator_trnid[:, 0]
+    np.testing.assert_array_equal(physics.data.qpos[m.jnt_qposadr[joints]], 0.0)
+    torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "torso")
+    assert physics.data.xpos[torso, 2] == pytest.approx(TORSO_Z[name], abs=1e-9)
     floor, robot = _floor_and_robot_geoms(physics)
     dist = [mujoco.mj_geomDistance(m, d, floor, g, 1.0, None) for g in robot]
-    lowest = min(dist)
-    assert -1e-3 < lowest < 5e-3, f"lowest robot geom is {lowest} m from the floor"
+    assert min(dist) > -1e-3, f"a robot geom starts {-min(dist)} m inside the floor"
     # and the robot starts from its home keyframe
     key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "home")
     np.testing.assert_array_equal(physics.data.qpos, m.key_qpos[key])
+
+
+def test_humanoid_starts_without_touching_itself_and_its_links_can_collide():
+    env = T.load("humanoid", seed=0, init_noise=0.0, action_noise=0.0)
+    env.reset()
+    m, d = env.physics.model.ptr, env.physics.data.ptr
+    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    self_contacts = [c for c in (d.contact[i] for i in range(d.ncon))
+                     if floor not in (c.geom1, c.geom2) and c.dist < 0]
+    assert not self_contacts
+    # self-collision is on: a thigh and an arm are a pair MuJoCo checks (not ancestors)
+    thigh = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "right_thigh")
+    hand = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "right_hand")
+    assert m.geom_contype[thigh] & m.geom_conaffinity[hand]
+    # but never a link and its ancestor (PyBullet's EXCLUDE_ALL_PARENTS)
+    pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
+    torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "torso")
+    excluded = {(int(m.exclude_signature[i]) >> 16, int(m.exclude_signature[i]) & 0xFFFF) for i in range(m.nexclude)}
+    assert (torso, pelvis) in excluded or (pelvis, torso) in excluded
 
 
 @pytest.mark.parametrize("name", ROBOTS)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import mjvar.tasks as T
+from conftest import floor_position
 from mjvar.tasks import robots
 
 ROBOTS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid"]
@@ -111,11 +112,19 @@ def test_contact_tracked_parts_are_the_ones_design_lists(name):
 
 # ---- height ------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("name", [r for r in ROBOTS if r != "humanoid"])
 def test_height_is_zero_at_a_noiseless_reset(name):
     env = quiet_env(name)
     ts = env.reset()
     assert obs_of(env, ts)[0] == 0.0
+
+
+def test_humanoid_height_is_torso_z_minus_pybullets_fixed_0_8():
+    env = T.load("humanoid", seed=5, init_noise=0.1, action_noise=0.0)
+    ts = env.reset()
+    torso = env.physics.model.name2id("torso", "body")
+    assert obs_of(env, ts)[0] == pytest.approx(env.physics.data.xpos[torso, 2] - 0.8, abs=1e-12)
+    assert obs_of(env, ts)[0] == pytest.approx(0.6, abs=1e-9)   # PyBullet: 0.6 at reset
 
 
 @pytest.mark.parametrize("name", ["hopper", "ant"])
@@ -145,13 +154,13 @@ def test_heading_sin_cos_follow_the_yaw_of_a_rotated_torso(name, psi, xy):
     p.data.qpos[3:7] = yaw_quat(psi)
     p.forward()
     # directly, through the batched functions
-    parts = p.data.xpos[1:, :2].mean(axis=0)
+    parts = floor_position(p)
     angle = np.arctan2(0.0 - parts[1], 1000.0 - parts[0]) - psi
     g = groups_now(p)
     np.testing.assert_allclose(g["heading"], [np.sin(angle), np.cos(angle)], atol=1e-9)
     # and through the environment: one quiet step hardly turns the robot
     ts = env.step(np.zeros(env.action_spec().shape))
-    parts = p.data.xpos[1:, :2].mean(axis=0)
+    parts = floor_position(p)
     angle = np.arctan2(0.0 - parts[1], 1000.0 - parts[0]) - psi
     np.testing.assert_allclose(obs_of(env, ts)[1:3], [np.sin(angle), np.cos(angle)], atol=2e-3)
 
@@ -264,8 +273,10 @@ def test_contact_flags_turn_on_after_settling_on_the_floor_and_off_when_lifted(n
     env = quiet_env(name)
     env.reset()
     n = env.action_spec().shape[0]
+    # PyBullet's Ant drops onto its belly unless its motors hold the legs down
+    action = np.full(n, 0.5) if name == "ant" else np.zeros(n)
     for _ in range(80):
-        ts = env.step(np.zeros(n))
+        ts = env.step(action)
     flags = ts.observation["observations"][-len(CONTACT_PARTS[name]):]
     parts = T.get_spec(name).contact_parts
     np.testing.assert_array_equal(flags, floor_contact_truth(env.physics, parts))

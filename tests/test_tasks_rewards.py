@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import mjvar.tasks as T
+from conftest import floor_position, pybullet_parts
 from mjvar import rewards as R
 
 ROBOTS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid"]
@@ -24,7 +25,7 @@ def quiet_env(name, reward, **kw):
 
 
 def body_mean_x(physics):
-    return physics.data.xpos[1:, 0].mean()
+    return floor_position(physics)[0]
 
 
 # ---- unit tests of the reward formulas ---------------------------------------------------
@@ -152,7 +153,9 @@ def test_progress_is_about_the_forward_velocity_of_a_planar_robot(name, reward, 
     env.step(np.zeros(env.action_spec().shape))
     measured = (body_mean_x(p) - x0) / DT
     assert env.task.reward_terms["progress"] == pytest.approx(measured, rel=1e-3)
-    assert env.task.reward_terms["progress"] == pytest.approx(vx, rel=0.05)
+    # PyBullet's mean counts the floor among its N parts: (N-1)/N of the speed
+    n = pybullet_parts(name)
+    assert env.task.reward_terms["progress"] == pytest.approx(vx * (n - 1) / n, rel=0.05)
 
 
 @pytest.mark.parametrize("name", ["ant", "humanoid"])
@@ -166,7 +169,8 @@ def test_progress_counts_motion_towards_the_target_not_sideways(name):
         p.forward()
         x0 = body_mean_x(p)
         env.step(np.zeros(env.action_spec().shape))
-        assert env.task.reward_terms["progress"] == pytest.approx(expected, abs=0.05)
+        n = pybullet_parts(name)
+        assert env.task.reward_terms["progress"] == pytest.approx(expected * (n - 1) / n, abs=0.05)
         assert env.task.reward_terms["progress"] == pytest.approx((body_mean_x(p) - x0) / DT, abs=1e-3)
 
 
@@ -202,10 +206,13 @@ def test_episode_ends_exactly_when_the_robot_falls_where_design_says_so(name, re
     n = env.action_spec().shape[0]
     falls = ends = 0
     ts = env.reset()
+    episode = 0
     for _ in range(1500):
         if ts.last():
             ts = env.reset()
-        ts = env.step(rng.uniform(-1, 1, n))
+            episode += 1
+        # random actions, and every other episode none (the Ant falls onto its belly then)
+        ts = env.step(rng.uniform(-1, 1, n) * (episode % 2 == 0))
         fallen = fallen_by_design(name, env.physics)
         falls += fallen
         if reward == "rl":
@@ -287,9 +294,9 @@ def test_flipped_halfcheetah_under_ea_ends_at_once():
 
 # ---- episode length ----------------------------------------------------------------------
 
-@pytest.mark.parametrize("reward", ["rl", "ea"])
-def test_episode_lasts_1000_steps_when_the_robot_does_not_fall(reward):
-    env = T.load("halfcheetah", reward=reward, seed=0, init_noise=0.0, action_noise=0.01)
+def test_episode_lasts_1000_steps_when_it_does_not_end_early():
+    # R-RL HalfCheetah never ends early, though with zero actions it collapses (PyBullet's does)
+    env = T.load("halfcheetah", reward="rl", seed=0, init_noise=0.0, action_noise=0.01)
     ts = env.reset()
     steps = 0
     while not ts.last():
@@ -301,6 +308,17 @@ def test_episode_lasts_1000_steps_when_the_robot_does_not_fall(reward):
     assert env.physics.data.time == pytest.approx(1000 * DT, rel=1e-9)
     # the next step starts a new episode
     assert env.step(np.zeros(6)).first()
+
+
+def test_zero_action_halfcheetah_collapses_and_under_ea_its_episode_ends():
+    # PyBullet's cheetah cannot stand for free: no joint springs, 10 kg feet
+    env = T.load("halfcheetah", reward="ea", seed=0, init_noise=0.1, action_noise=0.0)
+    ts = env.reset()
+    for steps in range(1, 1001):
+        ts = env.step(np.zeros(6))
+        if ts.last():
+            break
+    assert ts.discount == 0.0 and steps < 100
 
 
 def test_random_halfcheetah_under_rl_also_lasts_1000_steps():
