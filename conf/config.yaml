@@ -14,6 +14,7 @@ es:
   max_steps: ${task.max_steps} # budget of environment steps (multiplied by es.episodes)
   episodes: 1                  # episodes per evaluation (paper: 1, 2, 3, 5, 10)
   postevals: 3                 # post-evaluation episodes of each generation's best
+  posteval_seeds: fixed        # fixed: seeded by seed + 100000 + generation (the authors' trainer); fresh: new draws
   seed: 0
 
 iv:

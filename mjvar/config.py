@@ -11,6 +11,7 @@ from mjvar.rewards import check_reward_set
 from mjvar.variations import NoiseConfig
 
 BACKENDS = ("local", "ray")
+POSTEVAL_SEEDS = ("fixed", "fresh")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -24,6 +25,7 @@ class TrainConfig:
     episodes: int
     postevals: int
     seed: int
+    posteval_seeds: str = "fixed"
     iv_enabled: bool = True
     workers: int = 0
     backend: str = "local"
@@ -50,6 +52,7 @@ class TrainConfig:
         d = dict(d)
         d["noise"] = NoiseConfig(**d["noise"])
         d["es"] = ESConfig(**d["es"])
+        d.setdefault("posteval_seeds", "fresh")   # runs written before the option drew fresh ones
         return cls(**d)
 
 
@@ -79,6 +82,8 @@ def from_hydra(cfg) -> TrainConfig:
     es = ESConfig(pop_size=_int("es.pop_size", e["pop_size"], 2), sigma=float(e["sigma"]),
                   lr=float(e["lr"]), weight_decay=float(e["weight_decay"]))
     es.validate()
+    if e["posteval_seeds"] not in POSTEVAL_SEEDS:
+        raise ValueError(f"es.posteval_seeds={e['posteval_seeds']!r} is unknown; allowed: {', '.join(POSTEVAL_SEEDS)}")
     p, lg = c["parallel"], c["log"]
     if p["backend"] not in BACKENDS:
         raise ValueError(f"parallel.backend={p['backend']!r} is unknown; allowed: {', '.join(BACKENDS)}")
@@ -86,6 +91,7 @@ def from_hydra(cfg) -> TrainConfig:
         task=task, reward=reward, hidden=_int("task.hidden", c["task"]["hidden"], 1), noise=noise, es=es,
         max_steps=_int("es.max_steps", e["max_steps"], 1), episodes=_int("es.episodes", e["episodes"], 1),
         postevals=_int("es.postevals", e["postevals"], 1), seed=_int("es.seed", e["seed"], 0),
+        posteval_seeds=e["posteval_seeds"],
         iv_enabled=bool(c["iv"]["enabled"]), workers=_int("parallel.workers", p["workers"], 0),
         backend=p["backend"], address=p["address"], ray_tasks=_int("parallel.ray_tasks", p.get("ray_tasks", 0), 0),
         checkpoint_every=_int("log.checkpoint_every", lg["checkpoint_every"], 1),

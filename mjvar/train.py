@@ -37,6 +37,16 @@ def _pair_seeds(rng: np.random.Generator, pop_size: int, episodes: int) -> np.nd
     return np.repeat(rng.integers(0, SEED_HIGH, size=(pop_size // 2, episodes)), 2, axis=0)
 
 
+def posteval_seeds(cfg, generation: int, rng: np.random.Generator) -> np.ndarray:
+    """The post-evaluation's episode seeds this generation. `fixed` (the authors' trainer,
+    which seeds its post-evaluation with seed + 100000 + generation): drawn from a generator
+    of that seed alone, so they do not depend on anything else in the run; `fresh`: new
+    draws from the run's episode-seed stream."""
+    if cfg.posteval_seeds == "fixed":
+        rng = np.random.default_rng(cfg.seed + 100000 + generation)
+    return rng.integers(0, SEED_HIGH, size=cfg.postevals)
+
+
 def iv_and_posteval_batch(population: np.ndarray, best: int, iv_seeds: np.ndarray,
                           post_seeds: np.ndarray, episodes: int):
     """One batch for IV's re-evaluation of the population (rows of `iv_seeds`, possibly
@@ -131,7 +141,7 @@ class Trainer:
         # not counted) and the post-evaluation of the generation's best share one batch:
         # the post-evaluation's few episodes then ride along instead of running alone.
         best = int(np.argmax(fitness))
-        post_seeds = self.rng.integers(0, SEED_HIGH, size=cfg.postevals)
+        post_seeds = posteval_seeds(cfg, self.generation, self.rng)
         params, seeds2, record = iv_and_posteval_batch(population, best, iv_seeds, post_seeds, k)
         both = self.backend.evaluate(params, self.normalizer, seeds2, progress, record_obs=record)
         self.diverged += int(both.diverged.sum())

@@ -35,6 +35,7 @@ CASES = {
     "parallel.backend=foo": ["parallel.backend", "'foo'", "local", "ray"],
     "noise.init_dist=foo": ["noise.init_dist", "'foo'", "uniform", "gaussian"],
     "es.max_steps=0": ["es.max_steps", "0", ">= 1"],
+    "es.posteval_seeds=foo": ["es.posteval_seeds", "'foo'", "fixed", "fresh"],
 }
 # through the CLI too (a subprocess each, so not the extra cases above)
 CLI_CASES = [o for o in CASES if o not in ("noise.init_dist=foo", "es.max_steps=0")]
@@ -62,6 +63,7 @@ def test_the_default_config_and_a_tiny_one_are_valid():
     assert isinstance(cfg, TrainConfig)
     assert (cfg.task, cfg.reward, cfg.es.pop_size, cfg.hidden, cfg.max_steps) == ("hopper", "ea", 40, 50, 50_000_000)
     assert cfg.noise.schedule == "fixed" and cfg.noise.action_max is None
+    assert cfg.posteval_seeds == "fixed"   # the authors' trainer
     tiny = from_hydra(compose_cfg("task=ant", "reward=rl", "es.pop_size=4", "noise.schedule=inc_episode",
                                   "noise.action_max=0.55", "parallel.backend=ray"))
     assert (tiny.task, tiny.reward, tiny.es.pop_size, tiny.noise.action_max, tiny.backend) == \

@@ -119,6 +119,35 @@ def test_trainer_evaluates_mirrored_pairs_theta_plus_minus_sigma_eps_on_shared_s
         backend.close()
 
 
+@pytest.mark.parametrize("mode", ["fixed", "fresh"])
+def test_posteval_seeds_fixed_come_from_seed_plus_100000_plus_generation_fresh_from_the_stream(tmp_path, mode):
+    seen = {}
+    for run_seed in (0, 0, 1):
+        cfg = make_cfg(f"es.posteval_seeds={mode}", f"es.seed={run_seed}")
+        backend = RecordingBackend(cfg)
+        trainer = Trainer(cfg, tmp_path / f"run_{mode}_{run_seed}_{len(seen)}", backend=backend)
+        try:
+            posts = []
+            for _ in range(2):
+                g = trainer.generation
+                backend.calls.clear()
+                trainer.generation_step()
+                post = backend.calls[1][1][cfg.es.pop_size:]
+                post = post[post >= 0]
+                posts.append(post)
+                if mode == "fixed":
+                    expect = np.random.default_rng(run_seed + 100000 + g).integers(0, 2**31 - 1, size=cfg.postevals)
+                    np.testing.assert_array_equal(post, expect)
+            assert not np.array_equal(posts[0], posts[1])   # new ones every generation, either way
+            seen.setdefault(run_seed, []).append(posts)
+        finally:
+            trainer.log.close()
+            backend.close()
+    # the same run seed gives the same post-evaluation seeds; another run seed others
+    np.testing.assert_array_equal(seen[0][0][0], seen[0][1][0])
+    assert not np.array_equal(seen[0][0][0], seen[1][0][0])
+
+
 # ---- a two-generation run: what it writes -----------------------------------------------------------
 
 @pytest.fixture(scope="module")
