@@ -207,13 +207,9 @@ def cost_curves(task: str, workers: int = 0, seed: int = 0, reward: str = "ea") 
 
 
 def _parse(argv):
+    from mjvar.cli import key_values
     opts = dict(DEFAULTS)
-    for arg in argv:
-        if "=" not in arg:
-            raise ValueError(f"argument {arg!r} is not key=value; keys: {', '.join(DEFAULTS)}")
-        k, v = arg.split("=", 1)
-        if k not in DEFAULTS:
-            raise ValueError(f"unknown key {k!r}; allowed: {', '.join(DEFAULTS)}")
+    for k, v in key_values(argv, DEFAULTS).items():
         if k in ("workers", "min_steps", "dm_steps", "seed"):
             v = int(v)
         elif k in ("curves", "iv"):

@@ -203,14 +203,9 @@ KEYS = ("task", "out", "seeds")
 
 def parse_args(argv: Sequence[str]) -> dict:
     from mjvar.tasks import ROBOTS, get_spec
+    from mjvar.cli import key_values
     opts = dict(task=",".join(ROBOTS), out=None, seeds=10)
-    for arg in argv:
-        if "=" not in arg:
-            raise ValueError(f"argument {arg!r} is not key=value; keys: {', '.join(KEYS)}")
-        k, v = arg.split("=", 1)
-        if k not in KEYS:
-            raise ValueError(f"unknown key {k!r}; allowed: {', '.join(KEYS)}")
-        opts[k] = v
+    opts.update(key_values(argv, KEYS))
     tasks = [t for t in str(opts["task"]).split(",") if t]
     for t in tasks:
         get_spec(t)
