@@ -9,7 +9,11 @@
      stiffness; friction 1.5 x 0.8 = 1.2 (Bullet multiplies the two materials' coefficients;
      MuJoCo takes the larger, so both are 1.2). Reset as PyBullet's: every joint at 0 (the
      ankles outside their range; the limits push them back), torso at its file height
-     0.75 m. One control step = 4 substeps. -->
+     0.75 m. One control step = 4 substeps.
+     Joint limits stop motion into them without pushing back (damping-only solreflimit,
+     as Bullet's; a joint that starts outside its range stays there until moved); contacts
+     register 4 mm early (margin = gap), as Bullet reports them early. The part_* sites
+     are PyBullet's parts: their mean with the floor's is the robot's floor position. -->
 <mujoco model="ant">
   <compiler angle="degree" inertiafromgeom="false"/>
   <option timestep="0.004125" integrator="implicitfast"/>

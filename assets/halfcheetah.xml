@@ -9,7 +9,11 @@
      inertias about it; no joint armature, damping or stiffness (the file's springs are not
      simulated); friction 0.8 x 0.8 (Bullet multiplies; MuJoCo takes the larger, so both
      are 0.64). Reset as PyBullet's: joints at 0, torso at its file height 0.7 m. One
-     control step = 4 substeps. -->
+     control step = 4 substeps.
+     Joint limits stop motion into them without pushing back (damping-only solreflimit,
+     as Bullet's; a joint that starts outside its range stays there until moved); contacts
+     register 4 mm early (margin = gap), as Bullet reports them early. The part_* sites
+     are PyBullet's parts: their mean with the floor's is the robot's floor position. -->
 <mujoco model="halfcheetah">
   <compiler angle="radian" inertiafromgeom="false"/>
   <option timestep="0.004125" integrator="implicitfast"/>

@@ -6,7 +6,11 @@
      collision margin), no joint armature, damping or stiffness, friction 0.8 x 0.8 (Bullet
      multiplies the two materials' coefficients; MuJoCo takes the larger, so both are 0.64).
      Centres of mass at the capsules' centres. Reset as PyBullet's: joints at 0, torso at its
-     file height 1.25 m (the foot 4 cm above the floor). One control step = 4 substeps. -->
+     file height 1.25 m (the foot 4 cm above the floor). One control step = 4 substeps.
+     Joint limits stop motion into them without pushing back (damping-only solreflimit,
+     as Bullet's; a joint that starts outside its range stays there until moved); contacts
+     register 4 mm early (margin = gap), as Bullet reports them early. The part_* sites
+     are PyBullet's parts: their mean with the floor's is the robot's floor position. -->
 <mujoco model="hopper">
   <compiler angle="degree" inertiafromgeom="false"/>
   <option timestep="0.004125" integrator="implicitfast"/>

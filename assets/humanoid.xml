@@ -8,12 +8,20 @@
      75 x3). PyBullet's physics, as measured (mjvar/data/pybullet_locomotion.json): link
      masses of density 1000 (42.1 kg), Bullet's inertias and centres of mass (the feet's
      and lower arms' at the body origin, the others' at the capsule centres); no joint
-     armature, damping or stiffness (the file's springs are not simulated); friction
+     damping or stiffness (the file's springs are not simulated), and armature only on
+     the arm joints: the file's arm axes are not unit vectors and PyBullet's dynamics use
+     them unnormalised, so those joints turn |axis|^2 = 6 (shoulder1), 2 (shoulder2,
+     elbow) times slower under a torque; armature (|axis|^2 - 1) x the joint's inertia
+     reproduces that (measured, README "Robots"); friction
      0.8 x 0.8 (Bullet multiplies; MuJoCo takes the larger, so both are 0.64);
      self-collision on between all links but a link and its ancestors (PyBullet's
      SELF_COLLISION | EXCLUDE_ALL_PARENTS): the arms can hit the thighs. Reset as
      PyBullet's: every joint at 0 (the knees outside their range; the limits push them
-     back), torso at its file height 1.4 m. One control step = 4 substeps. -->
+     back), torso at its file height 1.4 m. One control step = 4 substeps.
+     Joint limits stop motion into them without pushing back (damping-only solreflimit,
+     as Bullet's; a joint that starts outside its range stays there until moved); contacts
+     register 4 mm early (margin = gap), as Bullet reports them early. The part_* sites
+     are PyBullet's parts: their mean with the floor's is the robot's floor position. -->
 <mujoco model="humanoid">
   <compiler angle="degree" inertiafromgeom="false"/>
   <option timestep="0.004125" integrator="implicitfast"/>
