@@ -8,7 +8,7 @@
      0.04 m collision margin) about the capsules' centres; no joint armature, damping or
      stiffness; friction 1.5 x 0.8 = 1.2 (Bullet multiplies the two materials' coefficients;
      MuJoCo takes the larger, so both are 1.2). Reset as PyBullet's: every joint at 0 (the
-     ankles outside their range; the limits push them back), torso at its file height
+     ankles outside their range, as PyBullet's), torso at its file height
      0.75 m. One control step = 4 substeps.
      Joint limits stop motion into them without pushing back (damping-only solreflimit,
      as Bullet's; a joint that starts outside its range stays there until moved); contacts

@@ -1,7 +1,7 @@
 <!-- mjvar HalfCheetah: the planar cheetah as PyBullet simulates it for the paper, written for
      mjvar. Segment sizes and placements follow PyBullet's half_cheetah.xml, with the joint
      ranges PyBullet uses (fthigh -1.5..0.8, fshin -1.2..1.1, ffoot -3.1..-0.3: the foot
-     starts at 0, outside its range, and the limit pushes it back, as in PyBullet); torque =
+     starts at 0, outside its range, as in PyBullet); torque =
      power 0.90 x coefficient (bthigh 120, bshin 90, bfoot 60, fthigh 140, fshin 60, ffoot
      30). PyBullet's physics, as measured (mjvar/data/pybullet_locomotion.json): link masses
      of density 1000 except the two feet, whose inertial mass 10 kg PyBullet honours (38.19 kg

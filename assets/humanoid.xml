@@ -16,8 +16,8 @@
      0.8 x 0.8 (Bullet multiplies; MuJoCo takes the larger, so both are 0.64);
      self-collision on between all links but a link and its ancestors (PyBullet's
      SELF_COLLISION | EXCLUDE_ALL_PARENTS): the arms can hit the thighs. Reset as
-     PyBullet's: every joint at 0 (the knees outside their range; the limits push them
-     back), torso at its file height 1.4 m. One control step = 4 substeps.
+     PyBullet's: every joint at 0 (the knees outside their range, as PyBullet's),
+     torso at its file height 1.4 m. One control step = 4 substeps.
      Joint limits stop motion into them without pushing back (damping-only solreflimit,
      as Bullet's; a joint that starts outside its range stays there until moved); contacts
      register 4 mm early (margin = gap), as Bullet reports them early. The part_* sites
