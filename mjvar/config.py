@@ -62,6 +62,13 @@ def _int(key: str, value, lo: int) -> int:
     return value
 
 
+def _bool(key: str, value) -> bool:
+    # Hydra passes `no`, `off` or `maybe` through as strings, and bool("no") is True
+    if not isinstance(value, bool):
+        raise ValueError(f"{key}={value!r} is not allowed: it must be true or false")
+    return value
+
+
 def from_hydra(cfg) -> TrainConfig:
     """Validate a composed Hydra config (conf/config.yaml) into a TrainConfig."""
     from omegaconf import OmegaConf
@@ -92,8 +99,8 @@ def from_hydra(cfg) -> TrainConfig:
         max_steps=_int("es.max_steps", e["max_steps"], 1), episodes=_int("es.episodes", e["episodes"], 1),
         postevals=_int("es.postevals", e["postevals"], 1), seed=_int("es.seed", e["seed"], 0),
         posteval_seeds=e["posteval_seeds"],
-        iv_enabled=bool(c["iv"]["enabled"]), workers=_int("parallel.workers", p["workers"], 0),
+        iv_enabled=_bool("iv.enabled", c["iv"]["enabled"]), workers=_int("parallel.workers", p["workers"], 0),
         backend=p["backend"], address=p["address"], ray_tasks=_int("parallel.ray_tasks", p.get("ray_tasks", 0), 0),
         checkpoint_every=_int("log.checkpoint_every", lg["checkpoint_every"], 1),
-        console=bool(lg["console"]), tensorboard=bool(lg["tensorboard"]),
+        console=_bool("log.console", lg["console"]), tensorboard=_bool("log.tensorboard", lg["tensorboard"]),
     )

@@ -11,10 +11,16 @@ post-evaluation observations, so all members of a generation see the same normal
 from __future__ import annotations
 
 import math
+import os
 import pathlib
 import sys
 import time
 from typing import Optional
+
+if __name__ == "__main__":
+    # nothing here renders: without a display, letting dm_control probe GLFW (on the import
+    # below) only prints a warning
+    os.environ.setdefault("MUJOCO_GL", "disable")
 
 import numpy as np
 
@@ -35,6 +41,10 @@ _COUNTERS = ("generation", "steps", "iv_steps", "diverged", "best_posteval", "wa
 def _pair_seeds(rng: np.random.Generator, pop_size: int, episodes: int) -> np.ndarray:
     """[pop, k] episode seeds; rows 2i and 2i+1 (a mirrored pair) share theirs."""
     return np.repeat(rng.integers(0, SEED_HIGH, size=(pop_size // 2, episodes)), 2, axis=0)
+
+
+class TrainingDiverged(RuntimeError):
+    """The optimisation itself broke (a non-finite ES centre): continuing would only log NaN."""
 
 
 def posteval_seeds(cfg, generation: int, rng: np.random.Generator) -> np.ndarray:
@@ -136,6 +146,10 @@ class Trainer:
         self.steps += res.steps
         self.diverged += int(res.diverged.sum())
         es_info = self.es.tell(fitness)
+        if not np.all(np.isfinite(self.es.center)):
+            raise TrainingDiverged(
+                f"the ES centre became NaN or inf at generation {self.generation + 1} (es.lr={cfg.es.lr:g}, "
+                f"es.sigma={cfg.es.sigma:g}): the update is too large; lower es.lr")
 
         # The IV re-evaluation (fresh variations, same population and normaliser, steps
         # not counted) and the post-evaluation of the generation's best share one batch:
@@ -236,12 +250,35 @@ def _run_json(cfg: TrainConfig, run_dir: pathlib.Path, overrides):
     (run_dir / "run.json").write_text(json.dumps(d, indent=2))
 
 
+def check_group_choices(args, conf_dir: pathlib.Path) -> None:
+    """Options of mjvar's own config groups (task=, reward=, noise=, +experiment=, also as
+    comma-separated sweeps) that have no file: ValueError naming the value and the choices,
+    before Hydra composes anything (Hydra's own error would exit with status 1)."""
+    import re
+    for arg in args:
+        m = re.fullmatch(r"[+~]*([A-Za-z_]\w*)=(.*)", arg)
+        if not m or not (conf_dir / m.group(1)).is_dir():
+            continue
+        group, values = m.groups()
+        if re.search(r"[()\[\]{}*?$]", values):   # Hydra sweep functions, globs, interpolations
+            continue
+        choices = sorted(f.stem for f in (conf_dir / group).glob("*.yaml"))
+        for value in filter(None, values.split(",")):
+            if value not in choices:
+                raise ValueError(f"{group}={value!r}: there is no {group}/{value}.yaml; allowed: {', '.join(choices)}")
+
+
 def main():
     import hydra
     from hydra.core.hydra_config import HydraConfig
     from mjvar.config import from_hydra
 
     conf_dir = str(pathlib.Path(__file__).resolve().parents[1] / "conf")
+    try:
+        check_group_choices(sys.argv[1:], pathlib.Path(conf_dir))
+    except ValueError as e:
+        print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
+        sys.exit(2)
 
     @hydra.main(config_path=conf_dir, config_name="config", version_base="1.3")
     def _main(cfg):
@@ -265,7 +302,11 @@ def main():
         except ValueError as e:
             print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
             sys.exit(2)
-        out = train(tcfg, run_dir)
+        try:
+            out = train(tcfg, run_dir)
+        except TrainingDiverged as e:
+            print(f"mjvar.train: training stopped: {e}", file=sys.stderr)
+            sys.exit(3)
         print(f"done: {out['generation']} generations, {out['steps']} steps, best post-evaluation "
               f"{out['best_posteval']:.2f}; run directory {run_dir}")
         return out["best_posteval"]
@@ -274,7 +315,4 @@ def main():
 
 
 if __name__ == "__main__":
-    import os
-    # nothing here renders: without a display, letting dm_control probe GLFW only prints a warning
-    os.environ.setdefault("MUJOCO_GL", "disable")
     main()

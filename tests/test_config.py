@@ -36,13 +36,19 @@ CASES = {
     "noise.init_dist=foo": ["noise.init_dist", "'foo'", "uniform", "gaussian"],
     "es.max_steps=0": ["es.max_steps", "0", ">= 1"],
     "es.posteval_seeds=foo": ["es.posteval_seeds", "'foo'", "fixed", "fresh"],
+    # Hydra passes these through as strings, and bool("no") is True
+    "iv.enabled=no": ["iv.enabled", "'no'", "true or false"],
+    "log.tensorboard=off": ["log.tensorboard", "'off'", "true or false"],
+    "log.console=maybe": ["log.console", "'maybe'", "true or false"],
 }
 # through the CLI too (a subprocess each, so not the extra cases above)
 CLI_CASES = [o for o in CASES if o not in ("noise.init_dist=foo", "es.max_steps=0")]
-# config-group options that do not exist: Hydra itself rejects them and lists the options
+# config-group options that do not exist: rejected before Hydra composes, listing the options
 GROUP_CASES = {
     "task=foo": ["task/foo", "ant", "halfcheetah", "hopper", "humanoid", "walker2d"],
     "reward=foo": ["reward/foo", "ea", "rl"],
+    "task=hopper,foo": ["task/foo", "ant", "halfcheetah", "hopper", "humanoid", "walker2d"],
+    "+experiment=foo": ["experiment/foo", "action_noise", "episodes", "posture"],
 }
 
 
@@ -80,7 +86,7 @@ def test_from_hydra_rejects_a_bad_value_naming_key_value_and_what_is_allowed(ove
     assert_names(str(err.value), CASES[override])
 
 
-@pytest.mark.parametrize("override", list(GROUP_CASES))
+@pytest.mark.parametrize("override", ["task=foo", "reward=foo"])
 def test_hydra_rejects_an_unknown_config_group_option_listing_the_options(override):
     with pytest.raises(ConfigCompositionException) as err:
         compose_cfg(override)
@@ -138,9 +144,25 @@ def test_cli_exits_2_with_a_configuration_error_before_any_compute(cli_results, 
 def test_cli_rejects_an_unknown_config_group_option_before_any_compute(cli_results, override):
     tmp, results = cli_results
     rc, stderr, cpu_s, run_dir = results[override]
-    # Hydra's own error (its exit status 1), raised while composing, before mjvar runs
-    assert rc != 0
+    assert rc == 2, stderr[-2000:]
+    assert "configuration error" in stderr and "Traceback" not in stderr
     assert_names(stderr, GROUP_CASES[override])
     assert cpu_s < 8.0
     _no_run_output(run_dir)
     assert not (tmp / "outputs").exists()
+
+
+def test_train_prints_no_glfw_warning_without_a_display(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "MUJOCO_GL")}
+    proc = subprocess.run([sys.executable, "-m", "mjvar.train", "--cfg", "job"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "GLFW" not in proc.stderr and "DISPLAY" not in proc.stderr
+
+
+def test_group_choices_are_checked_in_sweeps_too_and_sweep_functions_are_left_to_hydra():
+    from mjvar.train import check_group_choices
+    check_group_choices(["task=hopper,ant", "reward=rl", "+experiment=posture", "es.seed=range(3)",
+                         "task=glob(*)", "hydra/launcher=joblib", "noise=a03"], CONF)
+    with pytest.raises(ValueError, match=r"noise='a3': there is no noise/a3.yaml; allowed: a001, a03"):
+        check_group_choices(["noise=a001,a3"], CONF)

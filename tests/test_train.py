@@ -374,3 +374,13 @@ def test_cli_resume_of_a_directory_without_checkpoint_is_a_configuration_error(t
     proc = cli(f"resume={tmp_path / 'nothing'}", f"hydra.run.dir={tmp_path / 'hydra'}", cwd=tmp_path)
     assert proc.returncode == 2
     assert "configuration error" in proc.stderr and "checkpoint" in proc.stderr
+
+
+def test_a_non_finite_es_centre_stops_the_run_naming_the_cause(tmp_path):
+    from mjvar.train import TrainingDiverged
+    cfg = make_cfg("es.lr=1e300")
+    with pytest.raises(TrainingDiverged, match=r"ES centre became NaN or inf at generation \d+ \(es.lr=1e\+300"):
+        train(cfg, tmp_path / "run", stop_after=20)
+    rows = read_jsonl(tmp_path / "run" / "progress.jsonl")
+    # nothing after the break is logged as if it were a result
+    assert all(np.isfinite(r["fitness_best"]) for r in rows)
