@@ -4,16 +4,19 @@ A *controller file* (`best.npz`) is self-contained: parameters, the observation
 normaliser's statistics (a controller without them is not a controller), the network
 shape and the task/reward/noise configuration it was evolved under, plus metadata
 (fitness, generation, steps). A *checkpoint* (`checkpoint.pt`) is the full training
-state needed to resume bit-identically.
+state needed to resume bit-identically, in a format of mjvar's own that holds nothing
+executable and carries a SHA-256 of its content.
 """
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import os
 import pathlib
 import tempfile
 import zipfile
+import zlib
 from typing import Any, Dict, Optional
 
 import numpy as np
@@ -81,11 +84,22 @@ def save_controller(path, controller: Controller) -> None:
                   hidden=controller.hidden, noise=dataclasses.asdict(controller.noise),
                   meta=controller.meta)
     norm = controller.normalizer.state_dict()
-    arrays = {f"normalizer.{k}": np.asarray(v) for k, v in norm.items()}
+    members = {"header": np.array(json.dumps(header)), "params": np.asarray(controller.params, dtype=np.float64),
+               **{f"normalizer.{k}": np.asarray(v) for k, v in norm.items()}}
 
     def write(f):
-        np.savez(f, header=np.array(json.dumps(header)), params=controller.params, **arrays)
+        np.savez(f, sha256=np.array(_members_digest(members)), **members)
     atomic_write(path, write)
+
+
+def _members_digest(members: Dict[str, np.ndarray]) -> str:
+    """SHA-256 over every stored member: name, dtype, shape and bytes, in name order."""
+    h = hashlib.sha256()
+    for name in sorted(members):
+        a = np.ascontiguousarray(members[name])
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
 def load_controller(path) -> Controller:
@@ -95,17 +109,23 @@ def load_controller(path) -> Controller:
     try:
         with np.load(path, allow_pickle=False) as z:
             files = set(z.files)
-            missing = {"header", "params"} - files
+            missing = {"header", "params", "sha256"} - files
             if not missing:
-                header = json.loads(str(z["header"]))
-                params = z["params"].copy()
-                norm = {k.split(".", 1)[1]: z[k].copy() for k in files if k.startswith("normalizer.")}
+                members = {k: z[k].copy() for k in files if k != "sha256"}
+                if str(z["sha256"]) != _members_digest(members):
+                    raise ValueError("its SHA-256 does not match its content")
+                header = json.loads(str(members["header"]))
+                params = members["params"]
+                norm = {k.split(".", 1)[1]: v for k, v in members.items() if k.startswith("normalizer.")}
     # numpy raises ValueError for a file that is not an .npz; json for a damaged header
-    except (zipfile.BadZipFile, EOFError, OSError, KeyError, ValueError) as e:
-        raise ValueError(f"controller file {path} is unreadable or truncated ({e}); "
-                         "expected an mjvar .npz controller written by mjvar.train") from e
+    except (zipfile.BadZipFile, EOFError, OSError, KeyError, ValueError, UnicodeDecodeError, RuntimeError,
+            NotImplementedError, zlib.error) as e:
+        raise ValueError(f"controller file {path} is unreadable, damaged or truncated ({e}); "
+                         "expected an mjvar .npz controller written by mjvar.train") from None
     if missing:
-        raise ValueError(f"controller file {path} is missing {sorted(missing)}")
+        raise ValueError(f"controller file {path} is missing {sorted(missing)}"
+                         + ("; controllers written before mjvar stored a SHA-256 are not read: evolve it again"
+                            if missing == {"sha256"} else ""))
     if header.get("format") != CONTROLLER_FORMAT:
         raise ValueError(f"controller file {path} has format {header.get('format')!r}, "
                          f"expected {CONTROLLER_FORMAT!r}")
@@ -124,14 +144,99 @@ def load_controller(path) -> Controller:
     return controller
 
 
+CHECKPOINT_MAGIC = b"MJVAR-CHECKPOINT-1\n"
+_DIGEST = 32   # SHA-256
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be trusted: not mjvar's, damaged, or holding non-finite state."""
+
+
+def _encode(tree, arrays: list):
+    """The JSON-able tree of `tree`, arrays (numpy or torch) moved into `arrays`."""
+    if isinstance(tree, dict):
+        return {str(k): _encode(v, arrays) for k, v in tree.items()}
+    if isinstance(tree, (list, tuple)):
+        return [_encode(v, arrays) for v in tree]
+    kind = None
+    if isinstance(tree, np.ndarray):
+        kind, arr = "numpy", tree
+    elif type(tree).__module__.startswith("torch") and hasattr(tree, "numpy"):
+        kind, arr = "torch", tree.detach().cpu().numpy()
+    if kind is None:
+        if isinstance(tree, np.generic):
+            return tree.item()
+        if tree is None or isinstance(tree, (bool, int, float, str)):
+            return tree
+        raise TypeError(f"checkpoint state holds a {type(tree).__name__}, which the format does not store")
+    arr = np.ascontiguousarray(arr)
+    arrays.append(arr)
+    return {"__array__": len(arrays) - 1, "kind": kind, "dtype": arr.dtype.str, "shape": list(arr.shape)}
+
+
+def _decode(tree, blobs: list):
+    if isinstance(tree, dict):
+        if "__array__" in tree:
+            arr = np.frombuffer(blobs[tree["__array__"]], dtype=np.dtype(tree["dtype"])).reshape(tree["shape"]).copy()
+            if tree["kind"] == "torch":
+                import torch
+                return torch.from_numpy(arr)
+            return arr
+        return {k: _decode(v, blobs) for k, v in tree.items()}
+    if isinstance(tree, list):
+        return [_decode(v, blobs) for v in tree]
+    return tree
+
+
 def save_checkpoint(path, state: Dict[str, Any]) -> None:
-    import torch
-    atomic_write(path, lambda f: torch.save(state, f))
+    """The training state in mjvar's own format: a magic line, a JSON header (the state's
+    tree, with every array's dtype, shape and length), the arrays' raw bytes, and a SHA-256
+    of all of it. Nothing in it is executable (no pickle), and any changed byte is found."""
+    arrays: list = []
+    tree = _encode(state, arrays)
+    header = json.dumps({"state": tree, "lengths": [a.nbytes for a in arrays]}).encode()
+    body = CHECKPOINT_MAGIC + len(header).to_bytes(8, "little") + header + b"".join(a.tobytes() for a in arrays)
+    atomic_write(path, lambda f: f.write(body + hashlib.sha256(body).digest()))
 
 
 def load_checkpoint(path) -> Optional[Dict[str, Any]]:
-    import torch
+    """The state saved by `save_checkpoint`, or None when there is no file. Anything else
+    (another format, a truncated or altered file, non-finite numbers) is a CheckpointError
+    naming the file."""
     path = pathlib.Path(path)
     if not path.is_file():
         return None
-    return torch.load(path, weights_only=False)
+    data = path.read_bytes()
+    fix = "start a fresh run in another directory, or resume from an intact copy"
+    if not data.startswith(CHECKPOINT_MAGIC):
+        raise CheckpointError(f"{path} is not an mjvar checkpoint (older mjvar versions wrote a pickle, "
+                              f"which is never loaded); {fix}")
+    body, digest = data[:-_DIGEST], data[-_DIGEST:]
+    if len(data) < len(CHECKPOINT_MAGIC) + 8 + _DIGEST or hashlib.sha256(body).digest() != digest:
+        raise CheckpointError(f"{path} is damaged or truncated (its SHA-256 does not match); {fix}")
+    n = len(CHECKPOINT_MAGIC)
+    size = int.from_bytes(body[n:n + 8], "little")
+    try:
+        header = json.loads(body[n + 8:n + 8 + size])
+        blobs, at = [], n + 8 + size
+        for length in header["lengths"]:
+            blobs.append(body[at:at + length])
+            at += length
+        if at != len(body):
+            raise ValueError("array lengths do not add up")
+        state = _decode(header["state"], blobs)
+    except (ValueError, KeyError, TypeError) as e:   # a checksum-valid file we did not write
+        raise CheckpointError(f"{path} has an unreadable layout ({e}); {fix}") from None
+    for name, arr in _arrays(state):
+        if np.asarray(arr).dtype.kind == "f" and not np.all(np.isfinite(np.asarray(arr))):
+            raise CheckpointError(f"{path} holds NaN or inf in {name}; the run it comes from had broken "
+                                  f"down: {fix}")
+    return state
+
+
+def _arrays(tree, prefix=""):
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            yield from _arrays(v, f"{prefix}{k}.")
+    elif isinstance(tree, np.ndarray) or (type(tree).__module__.startswith("torch") and hasattr(tree, "numpy")):
+        yield prefix.rstrip("."), (tree if isinstance(tree, np.ndarray) else tree.numpy())

@@ -166,7 +166,8 @@ class OpenAIES:
                 "center_norm": float(self._theta.norm()), "step_size": step_size}
 
     def state_dict(self) -> dict:
-        """Tensors, ints and a config dict only, so ``torch.load(weights_only=True)`` reads it."""
+        """Tensors, ints and a config dict only (no pickled objects: mjvar's checkpoint format
+        and ``torch.load(weights_only=True)`` both read it)."""
         return {
             "num_params": self.num_params,
             "config": asdict(self.config),

@@ -299,11 +299,17 @@ def main():
                 tcfg = from_hydra(cfg)
                 run_dir = pathlib.Path(HydraConfig.get().runtime.output_dir)
                 _run_json(tcfg, run_dir, HydraConfig.get().overrides.task)
+        except ckpt.CheckpointError as e:
+            print(f"mjvar.train: {e}", file=sys.stderr)
+            sys.exit(2)
         except ValueError as e:
             print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
             sys.exit(2)
         try:
             out = train(tcfg, run_dir)
+        except ckpt.CheckpointError as e:   # a fresh run into a directory holding a bad checkpoint
+            print(f"mjvar.train: {e}", file=sys.stderr)
+            sys.exit(2)
         except TrainingDiverged as e:
             print(f"mjvar.train: training stopped: {e}", file=sys.stderr)
             sys.exit(3)

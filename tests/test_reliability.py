@@ -1,0 +1,144 @@
+"""Files a run reads back can never run code, and a damaged one is refused in one line.
+
+Checkpoints are mjvar's own format (JSON + raw arrays + SHA-256, no pickle); controller
+files are .npz read without pickle and carry a SHA-256 of their content.
+"""
+import os
+import pickle
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from mjvar.checkpoint import CheckpointError, Controller, load_checkpoint, load_controller, save_checkpoint, save_controller
+from mjvar.policy import MLPPolicy, Normalizer
+from mjvar.variations import NoiseConfig
+
+
+def a_state():
+    rng = np.random.default_rng(3)
+    return {"config": {"task": "hopper", "noise": {"init": 0.1, "action_max": None}, "flag": True},
+            "es": {"center": torch.tensor(rng.normal(size=7)), "rng_state": torch.ByteTensor([1, 2, 3]),
+                   "pending_eps": None, "adam_t": 4},
+            "normalizer": {"count": 3.0, "sum": rng.normal(size=5), "sumsq": np.abs(rng.normal(size=5))},
+            "rng": np.random.default_rng(9).bit_generator.state, "best_posteval": -float("inf"),
+            "generation": 12}
+
+
+def test_a_checkpoint_round_trips_exactly_with_its_types(tmp_path):
+    state = a_state()
+    save_checkpoint(tmp_path / "c.pt", state)
+    back = load_checkpoint(tmp_path / "c.pt")
+    assert back["config"] == state["config"] and back["rng"] == state["rng"]
+    assert back["best_posteval"] == -float("inf") and back["generation"] == 12
+    assert isinstance(back["es"]["center"], torch.Tensor) and back["es"]["center"].dtype == torch.float64
+    assert torch.equal(back["es"]["center"], state["es"]["center"])
+    assert back["es"]["rng_state"].dtype == torch.uint8 and back["es"]["pending_eps"] is None
+    assert isinstance(back["normalizer"]["sum"], np.ndarray)
+    np.testing.assert_array_equal(back["normalizer"]["sum"], state["normalizer"]["sum"])
+
+
+def test_every_single_byte_flip_in_a_checkpoint_is_refused_in_one_line(tmp_path):
+    save_checkpoint(tmp_path / "c.pt", a_state())
+    data = (tmp_path / "c.pt").read_bytes()
+    bad = tmp_path / "bad.pt"
+    for i in range(len(data)):
+        b = bytearray(data)
+        b[i] ^= 0x10
+        bad.write_bytes(bytes(b))
+        with pytest.raises(CheckpointError) as err:
+            load_checkpoint(bad)
+        assert str(bad) in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("keep", [0, 10, 100, -1])
+def test_a_truncated_checkpoint_is_refused(tmp_path, keep):
+    save_checkpoint(tmp_path / "c.pt", a_state())
+    data = (tmp_path / "c.pt").read_bytes()
+    (tmp_path / "c.pt").write_bytes(data[:keep])
+    with pytest.raises(CheckpointError, match="damaged or truncated|not an mjvar checkpoint"):
+        load_checkpoint(tmp_path / "c.pt")
+
+
+class _Payload:
+    def __reduce__(self):
+        return (os.system, (f"touch {self.path}",))
+
+
+def test_a_pickle_planted_as_checkpoint_is_never_unpickled(tmp_path):
+    planted = _Payload()
+    planted.path = tmp_path / "pwned"
+    (tmp_path / "checkpoint.pt").write_bytes(pickle.dumps(planted))
+    with pytest.raises(CheckpointError, match="not an mjvar checkpoint"):
+        load_checkpoint(tmp_path / "checkpoint.pt")
+    torch.save({"x": planted}, tmp_path / "torch.pt")
+    with pytest.raises(CheckpointError, match="not an mjvar checkpoint"):
+        load_checkpoint(tmp_path / "torch.pt")
+    assert not (tmp_path / "pwned").exists()
+
+
+def test_a_checkpoint_holding_nan_is_refused_naming_the_entry(tmp_path):
+    state = a_state()
+    state["es"]["center"][2] = float("nan")
+    save_checkpoint(tmp_path / "c.pt", state)
+    with pytest.raises(CheckpointError, match=r"NaN or inf in es\.center"):
+        load_checkpoint(tmp_path / "c.pt")
+
+
+def a_controller():
+    policy = MLPPolicy(15, 3, 8)
+    return Controller(task="hopper", reward="ea", hidden=8, params=policy.init_params(np.random.default_rng(0)),
+                      normalizer=Normalizer(15), noise=NoiseConfig(), meta={"posteval": 12.5})
+
+
+def test_every_byte_flip_in_a_controller_file_is_refused_or_changes_nothing(tmp_path):
+    c = a_controller()
+    save_controller(tmp_path / "best.npz", c)
+    data = (tmp_path / "best.npz").read_bytes()
+    bad = tmp_path / "bad.npz"
+    refused = 0
+    for i in range(0, len(data), 3):
+        b = bytearray(data)
+        b[i] ^= 0x01
+        bad.write_bytes(bytes(b))
+        try:
+            back = load_controller(bad)
+        except ValueError as e:
+            assert str(bad) in str(e) and "\n" not in str(e)
+            refused += 1
+            continue
+        # the zip container's own bookkeeping (time stamps, its redundant directory): the
+        # controller read back is the very same
+        np.testing.assert_array_equal(back.params, c.params)
+        assert back.meta == c.meta and back.noise == c.noise and back.task == c.task
+        for k, v in c.normalizer.state_dict().items():
+            np.testing.assert_array_equal(back.normalizer.state_dict()[k], v)
+    assert refused > 0.8 * len(range(0, len(data), 3))
+
+
+def test_a_controller_whose_numbers_were_changed_consistently_is_refused(tmp_path):
+    c = a_controller()
+    save_controller(tmp_path / "best.npz", c)
+    with np.load(tmp_path / "best.npz") as z:
+        members = {k: z[k] for k in z.files}
+    members["params"] = members["params"] + 1.0      # a rewritten member, valid zip and CRC
+    np.savez(tmp_path / "forged.npz", **members)
+    with pytest.raises(ValueError, match="SHA-256 does not match"):
+        load_controller(tmp_path / "forged.npz")
+
+
+def test_resume_from_a_damaged_checkpoint_exits_2_with_one_line(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    save_checkpoint(run / "checkpoint.pt", a_state())
+    data = bytearray((run / "checkpoint.pt").read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    (run / "checkpoint.pt").write_bytes(bytes(data))
+    env = dict(os.environ, MUJOCO_GL="disable")
+    proc = subprocess.run([sys.executable, "-m", "mjvar.train", f"resume={run}"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and "damaged or truncated" in lines[0] and str(run) in lines[0], proc.stderr
