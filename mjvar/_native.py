@@ -17,6 +17,7 @@ import hashlib
 import os
 import pathlib
 import shutil
+import stat
 import subprocess
 import sys
 import tempfile
@@ -101,6 +102,22 @@ def _cache_dir() -> pathlib.Path:
     return pathlib.Path(tempfile.gettempdir()) / f"mjvar-{os.getuid()}"
 
 
+def _check_private(path: pathlib.Path, what: str) -> None:
+    """The kernel is code that runs in this process: load it only from a file, and a
+    folder, that nobody else owns or can write (another user could plant a library in a
+    shared temp folder or an open $MJVAR_CACHE)."""
+    st = os.lstat(path)
+    fix = "set MJVAR_CACHE to a folder of your own (mode 700)"
+    if stat.S_ISLNK(st.st_mode):
+        raise RuntimeError(f"mjvar's kernel {what} {path} is a symbolic link; mjvar loads no code through one: {fix}")
+    if st.st_uid != os.getuid():
+        raise RuntimeError(f"mjvar's kernel {what} {path} belongs to uid {st.st_uid}, not to you (uid "
+                           f"{os.getuid()}); mjvar loads no code from it: {fix}")
+    if st.st_mode & 0o022:
+        raise RuntimeError(f"mjvar's kernel {what} {path} is writable by others (mode {stat.S_IMODE(st.st_mode):o}); "
+                           f"mjvar loads no code from it: chmod go-w it, or {fix}")
+
+
 def _compiler() -> str:
     for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
         if cc and shutil.which(cc):
@@ -112,10 +129,17 @@ def _compiler() -> str:
 def library_path() -> pathlib.Path:
     """The compiled kernel for this source and these flags, built if missing."""
     digest = hashlib.sha256(SOURCE.read_bytes() + " ".join(CFLAGS).encode()).hexdigest()[:16]
-    out = _cache_dir() / f"mjvar_kernel_{digest}_{sys.implementation.cache_tag}_{os.uname().machine}.so"
-    if out.exists():
+    folder = _cache_dir()
+    try:
+        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except OSError as e:
+        raise RuntimeError(f"mjvar's kernel cache {folder} cannot be created ({e.strerror}): "
+                           "set MJVAR_CACHE to a writable folder of your own") from None
+    _check_private(folder, "cache folder")
+    out = folder / f"mjvar_kernel_{digest}_{sys.implementation.cache_tag}_{os.uname().machine}.so"
+    if os.path.lexists(out):
+        _check_private(out, "library")
         return out
-    out.parent.mkdir(parents=True, exist_ok=True)
     cc = _compiler()
     # build beside the target and rename: concurrent processes never load a partial file
     fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".so.tmp")

@@ -142,3 +142,55 @@ def test_resume_from_a_damaged_checkpoint_exits_2_with_one_line(tmp_path):
     assert proc.returncode == 2
     lines = [x for x in proc.stderr.splitlines() if x.strip()]
     assert len(lines) == 1 and "damaged or truncated" in lines[0] and str(run) in lines[0], proc.stderr
+
+
+# ---- the kernel cache: no code is loaded from where someone else could have put it -----
+
+def _kernel_path_in(folder, monkeypatch):
+    from mjvar import _native
+    monkeypatch.setenv("MJVAR_CACHE", str(folder))
+    return _native
+
+
+def test_a_cache_folder_others_can_write_is_refused(tmp_path, monkeypatch):
+    folder = tmp_path / "open"
+    folder.mkdir()
+    folder.chmod(0o777)
+    native = _kernel_path_in(folder, monkeypatch)
+    with pytest.raises(RuntimeError, match=r"cache folder .*open is writable by others \(mode 777\).*MJVAR_CACHE"):
+        native.library_path()
+    assert not list(folder.iterdir())   # nothing built there either
+
+
+def test_a_planted_library_that_others_can_write_is_not_loaded(tmp_path, monkeypatch):
+    folder = tmp_path / "cache"
+    native = _kernel_path_in(folder, monkeypatch)
+    path = native.library_path()              # builds the real one
+    path.chmod(0o666)
+    with pytest.raises(RuntimeError, match="library .* is writable by others"):
+        native.library_path()
+
+
+def test_a_library_through_a_symlink_is_not_loaded(tmp_path, monkeypatch):
+    folder = tmp_path / "cache"
+    native = _kernel_path_in(folder, monkeypatch)
+    path = native.library_path()
+    real = tmp_path / "elsewhere.so"
+    path.rename(real)
+    path.symlink_to(real)
+    with pytest.raises(RuntimeError, match="symbolic link"):
+        native.library_path()
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="handing a file to another user needs root")
+def test_a_library_or_folder_of_another_user_is_not_loaded(tmp_path, monkeypatch):
+    folder = tmp_path / "cache"
+    native = _kernel_path_in(folder, monkeypatch)
+    path = native.library_path()
+    os.chown(path, 12345, 12345)
+    with pytest.raises(RuntimeError, match=r"belongs to uid 12345, not to you"):
+        native.library_path()
+    os.chown(path, os.getuid(), os.getgid())
+    os.chown(folder, 12345, 12345)
+    with pytest.raises(RuntimeError, match=r"cache folder .* belongs to uid 12345"):
+        native.library_path()
