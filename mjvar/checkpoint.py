@@ -12,37 +12,18 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 import pathlib
-import tempfile
 import zipfile
 import zlib
 from typing import Any, Dict, Optional
 
 import numpy as np
 
+from mjvar.fileio import atomic_write
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
 
 CONTROLLER_FORMAT = "mjvar-controller-1"
-
-
-def atomic_write(path, write_fn) -> None:
-    """Write through a temporary file in the same directory, then rename over `path`,
-    so a crash mid-write never leaves a truncated file behind."""
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write_fn(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 @dataclasses.dataclass

@@ -60,6 +60,7 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 import numpy as np
 
 from mjvar import checkpoint as ckpt
+from mjvar.fileio import atomic_write
 from mjvar.variations import NoiseConfig
 
 # the paper's robustness test: 10 sets of 10 episodes, posture noise 0.1, these action noises
@@ -272,7 +273,7 @@ def evaluate_run(run_dir, settings: EvalSettings = EvalSettings(), controller=No
 
 def _write_json(path: pathlib.Path, result: dict):
     text = json.dumps(result, indent=2).encode()
-    ckpt.atomic_write(path, lambda f: f.write(text))
+    atomic_write(path, lambda f: f.write(text))
 
 
 def _write_csv(path: pathlib.Path, result: dict, post_div: np.ndarray, robust_div: np.ndarray):
@@ -288,7 +289,7 @@ def _write_csv(path: pathlib.Path, result: dict, post_div: np.ndarray, robust_di
         for i, (s, r, n, d) in enumerate(zip(seeds, rets, lens, divs)):
             w.writerow(["robustness", rb["init_noise"], level, i, s, repr(r), n, int(d)])
     data = buf.getvalue().encode()
-    ckpt.atomic_write(path, lambda f: f.write(data))
+    atomic_write(path, lambda f: f.write(data))
 
 
 def _run_steps(run_dir: pathlib.Path, result: dict) -> int:

@@ -12,6 +12,8 @@ import math
 import pathlib
 from typing import Dict, Optional
 
+from mjvar.fileio import atomic_write, remove_stale_temporaries
+
 # JSONL/CSV key -> TensorBoard tag
 TAGS = {
     "fitness_best": "fitness/best",
@@ -37,6 +39,10 @@ TB_SUFFIX = ".train"
 HPARAM_METRIC = "fitness/best_posteval"
 
 
+class RunLogError(ValueError):
+    """A run log that does not fit the checkpoint it is resumed with."""
+
+
 class RunLog:
     def __init__(self, run_dir, hparams: Dict[str, object], tensorboard: bool = True,
                  resume_generation: Optional[int] = None):
@@ -45,13 +51,10 @@ class RunLog:
         self.jsonl = self.dir / "progress.jsonl"
         self.csv = self.dir / "progress.csv"
         self.rows = []
+        remove_stale_temporaries(self.dir, ("progress.jsonl", "progress.csv", "checkpoint.pt", "best.npz"))
         if resume_generation is not None and self.jsonl.exists():
             # a resumed run repeats the generations after its checkpoint: drop their rows
-            for line in self.jsonl.read_text().splitlines():
-                if line.strip():
-                    row = json.loads(line)
-                    if row["generation"] <= resume_generation:
-                        self.rows.append(row)
+            self.rows = self._kept_rows(resume_generation)
             self._rewrite()
         else:
             for p in (self.jsonl, self.csv):
@@ -101,17 +104,37 @@ class RunLog:
             if v is not None and math.isfinite(v):
                 self.writer.add_scalar(tag, v, step)
 
+    def _kept_rows(self, resume_generation: int) -> list:
+        """The rows of generations 1 .. resume_generation. A last line cut short (a kill
+        while appending it) is dropped: its generation came after the checkpoint."""
+        lines = [x for x in self.jsonl.read_text().splitlines() if x.strip()]
+        rows = []
+        for i, line in enumerate(lines):
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError:
+                if i == len(lines) - 1:
+                    break
+                raise RunLogError(f"{self.jsonl}: line {i + 1} is not JSON; the run log was altered") from None
+            if row["generation"] <= resume_generation:
+                rows.append(row)
+        if [r["generation"] for r in rows] != list(range(1, resume_generation + 1)):
+            raise RunLogError(f"{self.jsonl} holds generations {[r['generation'] for r in rows][:3]}... but the "
+                             f"checkpoint is at generation {resume_generation}: the log does not belong to it")
+        return rows
+
     def _rewrite(self):
-        with self.jsonl.open("w") as f:
-            for row in self.rows:
-                f.write(json.dumps(row) + "\n")
+        # written whole beside the old file, then renamed over it: a kill keeps one or the other
+        atomic_write(self.jsonl, lambda f: f.write("".join(json.dumps(r) + "\n" for r in self.rows).encode()))
         self._write_csv()
 
     def _write_csv(self):
-        with self.csv.open("w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=CSV_KEYS, extrasaction="ignore")
-            w.writeheader()
-            w.writerows(self.rows)
+        import io
+        buf = io.StringIO(newline="")
+        w = csv.DictWriter(buf, fieldnames=CSV_KEYS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(self.rows)
+        atomic_write(self.csv, lambda f: f.write(buf.getvalue().encode()))
 
     def close(self):
         if self.writer is not None:

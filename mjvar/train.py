@@ -29,7 +29,7 @@ from mjvar.config import TrainConfig
 from mjvar.es import OpenAIES
 from mjvar.iv import impact_of_variations, snr
 from mjvar.policy import MLPPolicy, Normalizer
-from mjvar.runlog import RunLog
+from mjvar.runlog import RunLog, RunLogError
 from mjvar.tasks import get_spec
 from mjvar.variations import EPISODE_STEPS, action_sigma
 
@@ -307,7 +307,7 @@ def main():
             sys.exit(2)
         try:
             out = train(tcfg, run_dir)
-        except ckpt.CheckpointError as e:   # a fresh run into a directory holding a bad checkpoint
+        except (ckpt.CheckpointError, RunLogError) as e:   # a bad checkpoint or run log in the run dir
             print(f"mjvar.train: {e}", file=sys.stderr)
             sys.exit(2)
         except TrainingDiverged as e:

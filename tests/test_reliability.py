@@ -194,3 +194,52 @@ def test_a_library_or_folder_of_another_user_is_not_loaded(tmp_path, monkeypatch
     os.chown(folder, 12345, 12345)
     with pytest.raises(RuntimeError, match=r"cache folder .* belongs to uid 12345"):
         native.library_path()
+
+
+# ---- the run log at resume --------------------------------------------------------------
+
+def _rows(n):
+    return [{"generation": g, "steps": 100 * g, "iv_steps": 0, "wall_s": 0.1 * g, "fitness_best": float(g)}
+            for g in range(1, n + 1)]
+
+
+def _log_with(tmp_path, text):
+    from mjvar.runlog import RunLog
+    (tmp_path / "progress.jsonl").write_text(text)
+    return RunLog(tmp_path, {}, tensorboard=False, resume_generation=3)
+
+
+def test_resume_drops_a_last_line_cut_short_by_a_kill(tmp_path):
+    import json
+    text = "".join(json.dumps(r) + "\n" for r in _rows(4)) + '{"generation": 5, "ste'
+    log = _log_with(tmp_path, text)
+    assert [r["generation"] for r in log.rows] == [1, 2, 3]
+    assert [json.loads(x)["generation"] for x in (tmp_path / "progress.jsonl").read_text().splitlines()] == [1, 2, 3]
+    log.close()
+
+
+def test_resume_refuses_a_log_that_does_not_fit_its_checkpoint(tmp_path):
+    import json
+    from mjvar.runlog import RunLogError
+    with pytest.raises(RunLogError, match="checkpoint is at generation 3"):
+        _log_with(tmp_path, "".join(json.dumps(r) + "\n" for r in _rows(2)))
+    with pytest.raises(RunLogError, match="line 2 is not JSON"):
+        _log_with(tmp_path, '{"generation": 1}\nxx\n{"generation": 2}\n')
+
+
+def test_a_killed_atomic_write_leaves_no_temporary_for_long(tmp_path):
+    from mjvar.fileio import atomic_write
+    from mjvar.runlog import RunLog
+    (tmp_path / "checkpoint.pt.abc123.tmp").write_bytes(b"half")   # what kill -9 mid-write leaves
+    (tmp_path / "notes.txt.tmp").write_bytes(b"not ours")
+    log = RunLog(tmp_path, {}, tensorboard=False)
+    assert not (tmp_path / "checkpoint.pt.abc123.tmp").exists() and (tmp_path / "notes.txt.tmp").exists()
+    log.close()
+
+    def crash(f):
+        f.write(b"partial")
+        raise OSError("disk full")
+    (tmp_path / "x.json").write_bytes(b"old")
+    with pytest.raises(OSError):
+        atomic_write(tmp_path / "x.json", crash)
+    assert (tmp_path / "x.json").read_bytes() == b"old" and not list(tmp_path.glob("x.json.*"))
