@@ -35,9 +35,9 @@ resume: null            # path of a run directory to continue
 
 hydra:
   run:
-    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${task.name}_${reward.name}
+    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}_${task.name}_${reward.name}   # microseconds: two runs started in one second get two directories
   sweep:
-    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
     subdir: ${hydra.job.num}_${task.name}_${reward.name}
   job:
     chdir: false

@@ -1,6 +1,7 @@
 """Writing files so that a crash or a kill never leaves a half-written one behind."""
 from __future__ import annotations
 
+import fcntl
 import os
 import pathlib
 import tempfile
@@ -36,3 +37,36 @@ def remove_stale_temporaries(folder, names) -> list:
             tmp.unlink()
             removed.append(tmp)
     return removed
+
+
+class RunDirBusy(RuntimeError):
+    """Another process is writing the run directory."""
+
+
+class RunDirLock:
+    """An exclusive lock on a run directory for as long as a run writes it (`flock` on
+    `.mjvar.lock`: the operating system drops it when the process dies, so a killed run
+    never leaves a stale lock behind)."""
+
+    NAME = ".mjvar.lock"
+
+    def __init__(self, run_dir):
+        path = pathlib.Path(run_dir) / self.NAME
+        self._f = open(path, "a+")
+        try:
+            fcntl.flock(self._f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._f.seek(0)
+            holder = self._f.read().strip() or "?"
+            self._f.close()
+            raise RunDirBusy(f"{run_dir} is being written by another mjvar run (pid {holder}); wait for it to "
+                             "finish, or give this run another directory") from None
+        self._f.seek(0)
+        self._f.truncate()
+        self._f.write(str(os.getpid()))
+        self._f.flush()
+
+    def release(self) -> None:
+        if not self._f.closed:
+            fcntl.flock(self._f.fileno(), fcntl.LOCK_UN)
+            self._f.close()

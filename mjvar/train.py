@@ -27,6 +27,7 @@ import numpy as np
 from mjvar import checkpoint as ckpt
 from mjvar.config import TrainConfig
 from mjvar.es import OpenAIES
+from mjvar.fileio import RunDirBusy, RunDirLock
 from mjvar.iv import impact_of_variations, snr
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.runlog import RunLog, RunLogError
@@ -76,29 +77,50 @@ def iv_and_posteval_batch(population: np.ndarray, best: int, iv_seeds: np.ndarra
 
 
 class Trainer:
-    def __init__(self, cfg: TrainConfig, run_dir, backend=None):
+    """One run in one directory. `run_json` (the job's override strings): write run.json,
+    once the directory is locked and a checkpoint in it, if any, has been checked."""
+
+    def __init__(self, cfg: TrainConfig, run_dir, backend=None, run_json=None):
         self.cfg = cfg
         self.dir = pathlib.Path(run_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
-        spec = get_spec(cfg.task)
-        self.policy = MLPPolicy(spec.obs_size, spec.act_size, cfg.hidden)
-        if backend is None:
-            from mjvar.parallel import make_backend
-            backend = make_backend(cfg)
-        self.backend = backend
-        init = self.policy.init_params(np.random.default_rng(cfg.seed))
-        self.es = OpenAIES(self.policy.num_params, cfg.es, seed=cfg.seed, init_params=init)
-        self.normalizer = Normalizer(spec.obs_size)
-        self.rng = np.random.default_rng([cfg.seed, 1])   # episode seeds
-        self.generation = 0
-        self.steps = 0
-        self.iv_steps = 0
-        self.diverged = 0
-        self.best_posteval = -math.inf
-        self.wall_s = 0.0
-        resumed = self._maybe_resume()
-        self.log = RunLog(self.dir, self._hparams(), tensorboard=cfg.tensorboard,
-                          resume_generation=self.generation if resumed else None)
+        self._lock = RunDirLock(self.dir)      # one writer per run directory
+        self.backend = None
+        try:
+            spec = get_spec(cfg.task)
+            self.policy = MLPPolicy(spec.obs_size, spec.act_size, cfg.hidden)
+            init = self.policy.init_params(np.random.default_rng(cfg.seed))
+            self.es = OpenAIES(self.policy.num_params, cfg.es, seed=cfg.seed, init_params=init)
+            self.normalizer = Normalizer(spec.obs_size)
+            self.rng = np.random.default_rng([cfg.seed, 1])   # episode seeds
+            self.generation = 0
+            self.steps = 0
+            self.iv_steps = 0
+            self.diverged = 0
+            self.best_posteval = -math.inf
+            self.wall_s = 0.0
+            resumed = self._maybe_resume()
+            if run_json is not None:
+                _run_json(cfg, self.dir, run_json)
+            if backend is None:
+                from mjvar.parallel import make_backend
+                backend = make_backend(cfg)
+            self.backend = backend
+            self.log = RunLog(self.dir, self._hparams(), tensorboard=cfg.tensorboard,
+                              resume_generation=self.generation if resumed else None)
+        except BaseException:
+            if self.backend is not None:
+                self.backend.close()
+            self._lock.release()
+            raise
+
+    def close(self) -> None:
+        """Close the run log and the backend, and unlock the directory."""
+        try:
+            self.log.close()
+            self.backend.close()
+        finally:
+            self._lock.release()
 
     # -- state ----------------------------------------------------------------------------
     def _hparams(self):
@@ -121,8 +143,9 @@ class Trainer:
             return False
         saved = TrainConfig.from_dict(state["config"])
         if saved != self.cfg:
-            raise ValueError(f"{self.dir}/checkpoint.pt was written with another configuration; "
-                             "resume it with its own (python -m mjvar.train resume=DIR)")
+            raise ckpt.CheckpointError(f"{self.dir}/checkpoint.pt was written with another configuration; "
+                                       "resume it with its own (python -m mjvar.train resume=DIR), or give "
+                                       "this run another directory")
         self.es.load_state_dict(state["es"])
         self.normalizer.load_state_dict(state["normalizer"])
         self.rng.bit_generator.state = state["rng"]
@@ -235,12 +258,12 @@ def _duration(s: float) -> str:
     return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
 
 
-def train(cfg: TrainConfig, run_dir, stop_after: Optional[int] = None) -> dict:
-    trainer = Trainer(cfg, run_dir)
+def train(cfg: TrainConfig, run_dir, stop_after: Optional[int] = None, run_json=None) -> dict:
+    trainer = Trainer(cfg, run_dir, run_json=run_json)
     try:
         return trainer.run(stop_after=stop_after)
     finally:
-        trainer.backend.close()
+        trainer.close()
 
 
 def _run_json(cfg: TrainConfig, run_dir: pathlib.Path, overrides):
@@ -298,7 +321,7 @@ def main():
             else:
                 tcfg = from_hydra(cfg)
                 run_dir = pathlib.Path(HydraConfig.get().runtime.output_dir)
-                _run_json(tcfg, run_dir, HydraConfig.get().overrides.task)
+                run_json = list(HydraConfig.get().overrides.task)
         except ckpt.CheckpointError as e:
             print(f"mjvar.train: {e}", file=sys.stderr)
             sys.exit(2)
@@ -306,8 +329,8 @@ def main():
             print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
             sys.exit(2)
         try:
-            out = train(tcfg, run_dir)
-        except (ckpt.CheckpointError, RunLogError) as e:   # a bad checkpoint or run log in the run dir
+            out = train(tcfg, run_dir, run_json=None if cfg.resume else run_json)
+        except (ckpt.CheckpointError, RunLogError, RunDirBusy) as e:   # the run dir's state forbids the run
             print(f"mjvar.train: {e}", file=sys.stderr)
             sys.exit(2)
         except TrainingDiverged as e:

@@ -243,3 +243,64 @@ def test_a_killed_atomic_write_leaves_no_temporary_for_long(tmp_path):
     with pytest.raises(OSError):
         atomic_write(tmp_path / "x.json", crash)
     assert (tmp_path / "x.json").read_bytes() == b"old" and not list(tmp_path.glob("x.json.*"))
+
+
+# ---- one writer per run directory -------------------------------------------------------
+
+def _cfg(*overrides):
+    from hydra import compose, initialize_config_dir
+    from mjvar.config import from_hydra
+    import pathlib
+    conf = pathlib.Path(__file__).resolve().parents[1] / "conf"
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+        return from_hydra(compose("config", overrides=["es.pop_size=4", "task.hidden=4", "parallel.workers=1",
+                                                       "log.console=false", "log.tensorboard=false",
+                                                       *overrides]))
+
+
+def test_a_second_writer_of_a_run_directory_is_refused_naming_the_first(tmp_path):
+    from mjvar.fileio import RunDirBusy
+    from mjvar.train import Trainer
+    first = Trainer(_cfg(), tmp_path)
+    try:
+        with pytest.raises(RunDirBusy, match=rf"being written by another mjvar run \(pid {os.getpid()}\)"):
+            Trainer(_cfg(), tmp_path)
+    finally:
+        first.close()
+    Trainer(_cfg(), tmp_path).close()   # free again once the first has closed
+
+
+def test_the_cli_refuses_a_run_directory_in_use_before_writing_anything(tmp_path):
+    from mjvar.fileio import RunDirLock
+    run = tmp_path / "run"
+    run.mkdir()
+    held = RunDirLock(run)
+    try:
+        env = dict(os.environ, MUJOCO_GL="disable")
+        proc = subprocess.run([sys.executable, "-m", "mjvar.train", f"hydra.run.dir={run}", "es.pop_size=4",
+                               "task.hidden=4", "es.max_steps=2000"], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=120)
+    finally:
+        held.release()
+    assert proc.returncode == 2
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and "being written by another mjvar run" in lines[0], proc.stderr
+    assert not (run / "run.json").exists() and not (run / "progress.jsonl").exists()
+
+
+def test_a_fresh_run_with_another_config_leaves_the_directory_as_it_was(tmp_path):
+    from mjvar.checkpoint import CheckpointError
+    from mjvar.train import train
+    train(_cfg(), tmp_path, stop_after=1, run_json=["es.pop_size=4"])
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    with pytest.raises(CheckpointError, match="written with another configuration"):
+        train(_cfg("es.sigma=0.05"), tmp_path, stop_after=1, run_json=["es.sigma=0.05"])
+    after = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    assert after == before      # run.json, checkpoint.pt and the log untouched
+
+
+def test_two_default_run_directories_started_in_one_second_differ():
+    import pathlib
+    text = (pathlib.Path(__file__).resolve().parents[1] / "conf" / "config.yaml").read_text()
+    assert "${now:%H-%M-%S-%f}_${task.name}_${reward.name}" in text
+    assert "multirun/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}" in text

@@ -280,6 +280,7 @@ def run_then_kill(cfg, run_dir, generations):
             killed.save_checkpoint()
     killed.log.close()
     killed.backend.close()
+    killed._lock.release()   # what the operating system does when the process dies
 
 
 def test_a_resumed_run_leaves_one_tensorboard_point_per_generation(tmp_path):
