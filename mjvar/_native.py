@@ -39,6 +39,11 @@ TERM_NAMES = {
     4: ("progress", "alive", "stall", "joints_at_limit", "joint_excess", "heading"),
 }
 
+class KernelError(RuntimeError):
+    """The compiled kernel cannot be built or may not be loaded (no compiler, a cache
+    folder that is not private, a failed compile, no libmujoco)."""
+
+
 _lock = threading.Lock()
 _lib = None
 
@@ -109,12 +114,12 @@ def _check_private(path: pathlib.Path, what: str) -> None:
     st = os.lstat(path)
     fix = "set MJVAR_CACHE to a folder of your own (mode 700)"
     if stat.S_ISLNK(st.st_mode):
-        raise RuntimeError(f"mjvar's kernel {what} {path} is a symbolic link; mjvar loads no code through one: {fix}")
+        raise KernelError(f"mjvar's kernel {what} {path} is a symbolic link; mjvar loads no code through one: {fix}")
     if st.st_uid != os.getuid():
-        raise RuntimeError(f"mjvar's kernel {what} {path} belongs to uid {st.st_uid}, not to you (uid "
+        raise KernelError(f"mjvar's kernel {what} {path} belongs to uid {st.st_uid}, not to you (uid "
                            f"{os.getuid()}); mjvar loads no code from it: {fix}")
     if st.st_mode & 0o022:
-        raise RuntimeError(f"mjvar's kernel {what} {path} is writable by others (mode {stat.S_IMODE(st.st_mode):o}); "
+        raise KernelError(f"mjvar's kernel {what} {path} is writable by others (mode {stat.S_IMODE(st.st_mode):o}); "
                            f"mjvar loads no code from it: chmod go-w it, or {fix}")
 
 
@@ -122,7 +127,7 @@ def _compiler() -> str:
     for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
         if cc and shutil.which(cc):
             return cc
-    raise RuntimeError("mjvar compiles its evaluation kernel (mjvar/_kernel.c) on first use and "
+    raise KernelError("mjvar compiles its evaluation kernel (mjvar/_kernel.c) on first use and "
                        "found no C compiler: install one (Debian: apt-get install gcc) or set CC")
 
 
@@ -133,7 +138,7 @@ def library_path() -> pathlib.Path:
     try:
         folder.mkdir(mode=0o700, parents=True, exist_ok=True)
     except OSError as e:
-        raise RuntimeError(f"mjvar's kernel cache {folder} cannot be created ({e.strerror}): "
+        raise KernelError(f"mjvar's kernel cache {folder} cannot be created ({e.strerror}): "
                            "set MJVAR_CACHE to a writable folder of your own") from None
     _check_private(folder, "cache folder")
     out = folder / f"mjvar_kernel_{digest}_{sys.implementation.cache_tag}_{os.uname().machine}.so"
@@ -147,7 +152,7 @@ def library_path() -> pathlib.Path:
     try:
         res = subprocess.run([cc, *CFLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True)
         if res.returncode != 0:
-            raise RuntimeError(f"compiling {SOURCE} with {cc} failed:\n{res.stderr}")
+            raise KernelError(f"compiling {SOURCE} with {cc} failed:\n{res.stderr}")
         os.replace(tmp, out)
     finally:
         if os.path.exists(tmp):
@@ -180,7 +185,7 @@ def _libmujoco() -> ctypes.CDLL:
     here = pathlib.Path(mujoco.__file__).parent
     found = sorted(glob.glob(str(here / "libmujoco.so*"))) or sorted(glob.glob(str(here / "libmujoco*.dylib")))
     if not found:
-        raise RuntimeError(f"no libmujoco shared library next to {mujoco.__file__}")
+        raise KernelError(f"no libmujoco shared library next to {mujoco.__file__}")
     return ctypes.CDLL(found[0])
 
 

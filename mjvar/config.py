@@ -69,6 +69,24 @@ def _bool(key: str, value) -> bool:
     return value
 
 
+# float64 copies of the population's parameters alive at once: the population, the ES's
+# noise (half of it, mirrored) and its gradient work, the second evaluation's batch
+POPULATION_COPIES = 3
+
+
+def _check_population_fits(pop_size: int, hidden: int, spec) -> None:
+    n = spec.obs_size * hidden + hidden + hidden * spec.act_size + spec.act_size
+    need = POPULATION_COPIES * pop_size * n * 8
+    try:
+        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return
+    if need > have:
+        raise ValueError(f"es.pop_size={pop_size} with task.hidden={hidden} ({n} parameters each) needs about "
+                         f"{need / 2**30:.1f} GiB for the population alone, and this machine has "
+                         f"{have / 2**30:.1f} GiB: allowed is a population that fits in memory")
+
+
 def from_hydra(cfg) -> TrainConfig:
     """Validate a composed Hydra config (conf/config.yaml) into a TrainConfig."""
     from omegaconf import OmegaConf
@@ -89,13 +107,15 @@ def from_hydra(cfg) -> TrainConfig:
     es = ESConfig(pop_size=_int("es.pop_size", e["pop_size"], 2), sigma=float(e["sigma"]),
                   lr=float(e["lr"]), weight_decay=float(e["weight_decay"]))
     es.validate()
+    hidden = _int("task.hidden", c["task"]["hidden"], 1)
+    _check_population_fits(es.pop_size, hidden, get_spec(task))
     if e["posteval_seeds"] not in POSTEVAL_SEEDS:
         raise ValueError(f"es.posteval_seeds={e['posteval_seeds']!r} is unknown; allowed: {', '.join(POSTEVAL_SEEDS)}")
     p, lg = c["parallel"], c["log"]
     if p["backend"] not in BACKENDS:
         raise ValueError(f"parallel.backend={p['backend']!r} is unknown; allowed: {', '.join(BACKENDS)}")
     return TrainConfig(
-        task=task, reward=reward, hidden=_int("task.hidden", c["task"]["hidden"], 1), noise=noise, es=es,
+        task=task, reward=reward, hidden=hidden, noise=noise, es=es,
         max_steps=_int("es.max_steps", e["max_steps"], 1), episodes=_int("es.episodes", e["episodes"], 1),
         postevals=_int("es.postevals", e["postevals"], 1), seed=_int("es.seed", e["seed"], 0),
         posteval_seeds=e["posteval_seeds"],

@@ -6,7 +6,11 @@ import os
 import pathlib
 import tempfile
 
+import errno
+
 TMP_SUFFIX = ".tmp"
+# what a full or read-only disk raises: told to the user in one line, not as a traceback
+WRITE_ERRORS = (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM)
 
 
 def atomic_write(path, write_fn) -> None:

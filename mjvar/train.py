@@ -27,7 +27,8 @@ import numpy as np
 from mjvar import checkpoint as ckpt
 from mjvar.config import TrainConfig
 from mjvar.es import OpenAIES
-from mjvar.fileio import RunDirBusy, RunDirLock
+from mjvar._native import KernelError
+from mjvar.fileio import WRITE_ERRORS, RunDirBusy, RunDirLock
 from mjvar.iv import impact_of_variations, snr
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.runlog import RunLog, RunLogError
@@ -291,6 +292,19 @@ def check_group_choices(args, conf_dir: pathlib.Path) -> None:
                 raise ValueError(f"{group}={value!r}: there is no {group}/{value}.yaml; allowed: {', '.join(choices)}")
 
 
+def check_output_dirs(args) -> None:
+    """A `hydra.run.dir` / `hydra.sweep.dir` that cannot be created: ValueError before
+    Hydra tries (its own error is a traceback)."""
+    for arg in args:
+        key, _, value = arg.partition("=")
+        if key not in ("hydra.run.dir", "hydra.sweep.dir") or not value or "$" in value:
+            continue
+        path = pathlib.Path(value).absolute()
+        existing = next(p for p in (path, *path.parents) if p.exists())
+        if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+            raise ValueError(f"{key}={value}: {existing} is not a directory you can write; give a writable path")
+
+
 def main():
     import hydra
     from hydra.core.hydra_config import HydraConfig
@@ -299,6 +313,7 @@ def main():
     conf_dir = str(pathlib.Path(__file__).resolve().parents[1] / "conf")
     try:
         check_group_choices(sys.argv[1:], pathlib.Path(conf_dir))
+        check_output_dirs(sys.argv[1:])
     except ValueError as e:
         print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
         sys.exit(2)
@@ -330,9 +345,15 @@ def main():
             sys.exit(2)
         try:
             out = train(tcfg, run_dir, run_json=None if cfg.resume else run_json)
-        except (ckpt.CheckpointError, RunLogError, RunDirBusy) as e:   # the run dir's state forbids the run
+        except (ckpt.CheckpointError, RunLogError, RunDirBusy, KernelError) as e:   # nothing to run with
             print(f"mjvar.train: {e}", file=sys.stderr)
             sys.exit(2)
+        except OSError as e:
+            if e.errno not in WRITE_ERRORS:
+                raise
+            print(f"mjvar.train: cannot write {e.filename or run_dir}: {e.strerror}; the last checkpoint is "
+                  f"intact: free space and continue with python -m mjvar.train resume={run_dir}", file=sys.stderr)
+            sys.exit(1)
         except TrainingDiverged as e:
             print(f"mjvar.train: training stopped: {e}", file=sys.stderr)
             sys.exit(3)

@@ -40,6 +40,7 @@ CASES = {
     "iv.enabled=no": ["iv.enabled", "'no'", "true or false"],
     "log.tensorboard=off": ["log.tensorboard", "'off'", "true or false"],
     "log.console=maybe": ["log.console", "'maybe'", "true or false"],
+    "es.pop_size=10000000": ["es.pop_size=10000000", "GiB", "fits in memory"],
 }
 # through the CLI too (a subprocess each, so not the extra cases above)
 CLI_CASES = [o for o in CASES if o not in ("noise.init_dist=foo", "es.max_steps=0")]
@@ -166,3 +167,17 @@ def test_group_choices_are_checked_in_sweeps_too_and_sweep_functions_are_left_to
                          "task=glob(*)", "hydra/launcher=joblib", "noise=a03"], CONF)
     with pytest.raises(ValueError, match=r"noise='a3': there is no noise/a3.yaml; allowed: a001, a03"):
         check_group_choices(["noise=a001,a3"], CONF)
+
+
+def test_an_unwritable_output_directory_is_a_configuration_error(tmp_path):
+    from mjvar.train import check_output_dirs
+    locked = tmp_path / "ro"
+    locked.mkdir()
+    (tmp_path / "file").write_text("x")
+    check_output_dirs([f"hydra.run.dir={tmp_path}/new/deeper", "hydra.sweep.dir=${now:%H}"])
+    with pytest.raises(ValueError, match=r"hydra.run.dir=.*file/run: .*file is not a directory you can write"):
+        check_output_dirs([f"hydra.run.dir={tmp_path}/file/run"])
+    if os.geteuid() != 0:   # root writes everywhere
+        locked.chmod(0o500)
+        with pytest.raises(ValueError, match="not a directory you can write"):
+            check_output_dirs([f"hydra.sweep.dir={locked}/sweep"])

@@ -304,3 +304,38 @@ def test_two_default_run_directories_started_in_one_second_differ():
     text = (pathlib.Path(__file__).resolve().parents[1] / "conf" / "config.yaml").read_text()
     assert "${now:%H-%M-%S-%f}_${task.name}_${reward.name}" in text
     assert "multirun/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}" in text
+
+
+def test_the_kernels_errors_are_one_line_exits_of_train(tmp_path):
+    folder = tmp_path / "open"
+    folder.mkdir()
+    folder.chmod(0o777)
+    env = dict(os.environ, MUJOCO_GL="disable", MJVAR_CACHE=str(folder))
+    proc = subprocess.run([sys.executable, "-m", "mjvar.train", f"hydra.run.dir={tmp_path / 'run'}", "es.pop_size=4",
+                           "task.hidden=4", "es.max_steps=2000", "log.console=false"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and "writable by others" in lines[0], proc.stderr
+
+
+def test_a_full_disk_during_training_is_one_line_naming_the_file_and_resume(tmp_path):
+    # a fake full disk: the run's checkpoint write fails with ENOSPC
+    code = (
+        "import errno, sys, mjvar.fileio as fio, mjvar.checkpoint as ck\n"
+        "real = fio.atomic_write\n"
+        "def full(path, fn):\n"
+        "    if str(path).endswith('checkpoint.pt'):\n"
+        "        raise OSError(errno.ENOSPC, 'No space left on device', str(path))\n"
+        "    return real(path, fn)\n"
+        "ck.atomic_write = full\n"
+        "import runpy; sys.argv = ['mjvar.train'] + sys.argv[1:]\n"
+        "runpy.run_module('mjvar.train', run_name='__main__')\n")
+    run = tmp_path / "run"
+    env = dict(os.environ, MUJOCO_GL="disable")
+    proc = subprocess.run([sys.executable, "-c", code, f"hydra.run.dir={run}", "es.pop_size=4", "task.hidden=4",
+                           "es.max_steps=3000", "log.console=false"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, proc.stderr
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and "No space left on device" in lines[0] and f"resume={run}" in lines[0], proc.stderr
