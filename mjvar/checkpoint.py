@@ -169,6 +169,27 @@ def _decode(tree, blobs: list):
     return tree
 
 
+def check_belongs_to_run(controller: Controller, path, run_dir) -> Controller:
+    """A run directory's controller must be the run's: its task, reward, network size and
+    noise as the run's run.json says (a foreign best.npz would be evaluated, rendered and
+    reported under the wrong run). Without a run.json there is nothing to hold it to."""
+    run_json = pathlib.Path(run_dir) / "run.json"
+    if not run_json.is_file():
+        return controller
+    try:
+        run = json.loads(run_json.read_text())
+    except ValueError as e:
+        raise ValueError(f"{run_json} is unreadable ({e})") from None
+    mine = dict(task=controller.task, reward=controller.reward, hidden=controller.hidden,
+                noise=dataclasses.asdict(controller.noise))
+    theirs = {k: run.get(k) for k in mine}
+    if mine != theirs:
+        diff = {k: (mine[k], theirs[k]) for k in mine if mine[k] != theirs[k]}
+        raise ValueError(f"controller file {path} does not belong to its run directory (controller, run.json): "
+                         f"{diff}")
+    return controller
+
+
 def save_checkpoint(path, state: Dict[str, Any]) -> None:
     """The training state in mjvar's own format: a magic line, a JSON header (the state's
     tree, with every array's dtype, shape and length), the arrays' raw bytes, and a SHA-256

@@ -178,7 +178,7 @@ def check_run(run_dir) -> ckpt.Controller:
         raise EvaluationError(f"run directory {run_dir} has no best.npz (the controller mjvar.train "
                               "saves after its first generation)")
     try:
-        return ckpt.load_controller(path)
+        return ckpt.check_belongs_to_run(ckpt.load_controller(path), path, run_dir)
     except Exception as e:  # a damaged file can fail anywhere inside numpy's reader
         msg = " ".join(str(e).split())
         if str(path) not in msg:  # numpy's own words about a non-archive would mislead

@@ -497,9 +497,11 @@ def _global_step(meta: dict) -> int:
 def run(cfg: RenderConfig) -> Dict:
     path = controller_path(cfg)
     _import_gl()  # chooses the backend before mjvar.tasks pulls in dm_control
-    from mjvar.checkpoint import load_controller
+    from mjvar.checkpoint import check_belongs_to_run, load_controller
     try:
         controller = load_controller(path)
+        if cfg.run is not None:
+            check_belongs_to_run(controller, path, cfg.run)
     except (ValueError, FileNotFoundError) as e:
         raise UsageError(str(e)) from None
     out = default_out(cfg, controller.task)

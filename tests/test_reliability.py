@@ -339,3 +339,18 @@ def test_a_full_disk_during_training_is_one_line_naming_the_file_and_resume(tmp_
     assert proc.returncode == 1, proc.stderr
     lines = [x for x in proc.stderr.splitlines() if x.strip()]
     assert len(lines) == 1 and "No space left on device" in lines[0] and f"resume={run}" in lines[0], proc.stderr
+
+
+def test_a_foreign_controller_in_a_run_directory_is_refused(tmp_path):
+    import json
+    from mjvar.evaluate import EvaluationError, check_run
+    from mjvar.train import train
+    train(_cfg(), tmp_path / "run", stop_after=1, run_json=[])
+    assert check_run(tmp_path / "run").task == "hopper"
+    policy = MLPPolicy(28, 8, 4)
+    ant = Controller(task="ant", reward="ea", hidden=4, params=policy.init_params(np.random.default_rng(0)),
+                     normalizer=Normalizer(28), noise=NoiseConfig())
+    save_controller(tmp_path / "run" / "best.npz", ant)
+    with pytest.raises(EvaluationError, match=r"does not belong to its run directory.*'task': \('ant', 'hopper'\)"):
+        check_run(tmp_path / "run")
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["task"] == "hopper"
