@@ -354,3 +354,67 @@ def test_a_foreign_controller_in_a_run_directory_is_refused(tmp_path):
     with pytest.raises(EvaluationError, match=r"does not belong to its run directory.*'task': \('ant', 'hopper'\)"):
         check_run(tmp_path / "run")
     assert json.loads((tmp_path / "run" / "run.json").read_text())["task"] == "hopper"
+
+
+# ---- kill -9 at any moment: the resumed run ends bit-identical ---------------------------
+
+KILL_ARGS = ["es.pop_size=4", "task.hidden=4", "es.max_steps=40000", "log.checkpoint_every=1",
+             "log.console=false", "parallel.workers=1"]
+
+
+def _train_cli(*args):
+    env = dict(os.environ, MUJOCO_GL="disable")
+    return subprocess.Popen([sys.executable, "-m", "mjvar.train", *args], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def _result(run):
+    import json
+    rows = [json.loads(x) for x in (run / "progress.jsonl").read_text().splitlines()]
+    for r in rows:
+        for k in ("wall_s", "steps_per_s"):   # wall-clock measurements, not results
+            r.pop(k)
+    best = load_controller(run / "best.npz")
+    state = load_checkpoint(run / "checkpoint.pt")
+    return rows, best.params, best.meta, state["es"]["center"].numpy(), state["normalizer"]["sum"]
+
+
+def test_kill_9_during_any_write_then_resume_gives_the_uninterrupted_run(tmp_path):
+    import signal
+    import time
+    ref = tmp_path / "ref"
+    p = _train_cli(f"hydra.run.dir={ref}", *KILL_ARGS)
+    assert p.wait(timeout=300) == 0, p.stderr.read()
+    run = tmp_path / "killed"
+    rng = np.random.default_rng(0)
+    kills = 0
+    p = _train_cli(f"hydra.run.dir={run}", *KILL_ARGS)
+    for _ in range(4):
+        time.sleep(rng.uniform(1.5, 4.0))   # interpreter start is ~1.5 s; a kill can land anywhere after
+        if p.poll() is not None:
+            break
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+        kills += 1
+        if (run / "checkpoint.pt").exists():
+            p = _train_cli(f"resume={run}")
+        else:                                # killed before its first checkpoint: start it again
+            p = _train_cli(f"hydra.run.dir={run}", *KILL_ARGS)
+    assert p.wait(timeout=300) == 0, p.stderr.read()
+    assert kills >= 1
+    a, b = _result(ref), _result(run)
+    assert a[0] == b[0]                                   # every generation's row
+    np.testing.assert_array_equal(a[1], b[1])             # the best controller
+    assert a[2] == b[2]
+    np.testing.assert_array_equal(a[3], b[3])             # the ES centre
+    np.testing.assert_array_equal(a[4], b[4])             # the normaliser
+    assert not list(run.glob("*.tmp"))
+    # TensorBoard: one point per generation, as the uninterrupted run (the training's
+    # event file is rebuilt from the kept rows at every resume)
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    steps = []
+    for d in (ref, run):
+        acc = EventAccumulator(str(d / "tb"), size_guidance={"scalars": 0})
+        acc.Reload()
+        steps.append([e.step for e in acc.Scalars("fitness/best")])
+    assert steps[0] == steps[1] == [r["steps"] for r in a[0]]
