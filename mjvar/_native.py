@@ -66,7 +66,7 @@ class Robot(ctypes.Structure):
                 ("target_x", ctypes.c_double), ("target_y", ctypes.c_double),
                 ("obs_clip", ctypes.c_double), ("joint_limit", ctypes.c_double),
                 ("nparts", ctypes.c_int), ("part_site", ctypes.c_int * MAXP),
-                ("has_z0", ctypes.c_int), ("z0", ctypes.c_double)]
+                ("has_z0", ctypes.c_int), ("z0", ctypes.c_double), ("runaway_speed", ctypes.c_double)]
 
 
 class Sim(ctypes.Structure):
@@ -232,6 +232,7 @@ def make_robot(spec, layout, model: mujoco.MjModel, reward: str) -> Robot:
     for i, v in enumerate(layout.part_sites):
         r.part_site[i] = int(v)
     r.has_z0, r.z0 = spec.obs_z0 is not None, spec.obs_z0 or 0.0
+    r.runaway_speed = robots.RUNAWAY_SPEED
     return r
 
 

@@ -42,11 +42,19 @@ class NoiseConfig:
         validate_noise(self)
 
 
+# a posture offset of more than half a turn is no longer a variation of the posture (and
+# throws the joints far outside their ranges: runaway physics); the paper uses 0.03 and 0.1
+INIT_MAX = float(np.pi)
+
+
 def validate_noise(cfg: NoiseConfig) -> None:
     for key in ("init", "action"):
         value = getattr(cfg, key)
         if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value) or value < 0:
             raise ValueError(f"noise.{key}={value!r} is not allowed: it must be a finite number >= 0")
+    if cfg.init > INIT_MAX:
+        raise ValueError(f"noise.init={cfg.init!r} is not allowed: it must be in [0, {INIT_MAX:.4f}] rad "
+                         "(a posture offset of at most half a turn; paper: 0.03 and 0.1)")
     if cfg.init_dist not in INIT_DISTS:
         raise ValueError(f"noise.init_dist={cfg.init_dist!r} is unknown; allowed: {', '.join(INIT_DISTS)}")
     if cfg.schedule not in SCHEDULES:

@@ -41,6 +41,7 @@ CASES = {
     "log.tensorboard=off": ["log.tensorboard", "'off'", "true or false"],
     "log.console=maybe": ["log.console", "'maybe'", "true or false"],
     "es.pop_size=10000000": ["es.pop_size=10000000", "GiB", "fits in memory"],
+    "noise.init=100": ["noise.init", "100", "[0, 3.1416]"],
 }
 # through the CLI too (a subprocess each, so not the extra cases above)
 CLI_CASES = [o for o in CASES if o not in ("noise.init_dist=foo", "es.max_steps=0")]

@@ -254,10 +254,13 @@ def _diverging(name, how, pop=3):
         params[:, -1] = np.nan
     elif how == "nan_ctrl_first":
         params[:, -spec.act_size] = np.nan
+    elif how == "runaway_x":
+        # no MuJoCo warning, but ~1600 m/s after one step: runaway physics, not locomotion
+        ev.model.opt.gravity[:] = (1e5, 0.0, -9.81)
     return ev, params, normalizer
 
 
-HOWS = ["gravity_z", "nan_ctrl_last", "gravity_x", "nan_ctrl_first"]
+HOWS = ["gravity_z", "nan_ctrl_last", "gravity_x", "nan_ctrl_first", "runaway_x"]
 
 
 @pytest.mark.parametrize("how", HOWS)

@@ -330,3 +330,12 @@ def test_random_halfcheetah_under_rl_also_lasts_1000_steps():
         if ts.last():
             break
     assert steps == 1000 and ts.discount == 1.0
+
+
+def test_a_runaway_step_is_a_physics_error_of_the_environment_as_in_the_evaluator():
+    from dm_control.rl.control import PhysicsError
+    env = quiet_env("hopper", "ea")
+    env.reset()
+    env.physics.model.opt.gravity[:] = (1e5, 0.0, -9.81)
+    with pytest.raises(PhysicsError, match="runaway physics: the robot moved at .* m/s"):
+        env.step(np.zeros(3))
