@@ -33,12 +33,20 @@ class LocalBackend:
         self.evaluator.close()
 
 
+class BackendLost(RuntimeError):
+    """The distributed backend lost more workers than it replaces."""
+
+
 class RayBackend:
     """Population chunks evaluated by Ray actors, one `PopulationEvaluator` each.
 
     address=None starts (or reuses) a local Ray instance; "auto" joins the cluster that
     `ray start --head` started. Each actor uses `workers_per_actor` evaluation threads.
+    An actor that dies is replaced and its chunk re-run, up to MAX_LOST_ACTORS times in a
+    run; then the run stops with an error (its checkpoint is intact).
     """
+
+    MAX_LOST_ACTORS = 3
 
     def __init__(self, task: str, reward: str, noise: NoiseConfig, hidden: int, address=None,
                  actors: int = 0, workers_per_actor: int = 1):
@@ -54,7 +62,9 @@ class RayBackend:
         spec = get_spec(task)
         self.policy = MLPPolicy(spec.obs_size, spec.act_size, hidden)
         remote = ray.remote(num_cpus=workers_per_actor)(_EvalActor)
-        self.actors = [remote.remote(task, reward, noise, hidden, workers_per_actor) for _ in range(n)]
+        self._new_actor = lambda: remote.remote(task, reward, noise, hidden, workers_per_actor)
+        self.actors = [self._new_actor() for _ in range(n)]
+        self.lost_actors = 0
 
     def evaluate(self, params, normalizer: Normalizer, seeds, progress: float = 0.0,
                  noise: Optional[NoiseConfig] = None, record_obs=False) -> EvalResult:
@@ -70,10 +80,24 @@ class RayBackend:
         chunks = [c for c in np.array_split(other, min(len(self.actors), max(len(other), 1))) if len(c)]
         jobs = [(c, False) for c in chunks] + ([(rec_rows, True)] if len(rec_rows) else [])
         norm_state = normalizer.state_dict()
-        futures = [self.actors[j % len(self.actors)].evaluate.remote(
-                       params[c], norm_state, seeds[c], progress, noise, rec)
-                   for j, (c, rec) in enumerate(jobs)]
-        parts = self.ray.get(futures)
+        submit = lambda j: self.actors[j % len(self.actors)].evaluate.remote(   # noqa: E731
+            params[jobs[j][0]], norm_state, seeds[jobs[j][0]], progress, noise, jobs[j][1])
+        futures = [submit(j) for j in range(len(jobs))]
+        parts = [None] * len(jobs)
+        for j in range(len(jobs)):
+            while parts[j] is None:
+                try:
+                    parts[j] = self.ray.get(futures[j])
+                except self.ray.exceptions.RayActorError:
+                    # a lost actor (its node or process died): a new one re-runs the chunk;
+                    # the chunk's episodes depend only on their seeds, so results are the same
+                    self.lost_actors += 1
+                    if self.lost_actors > self.MAX_LOST_ACTORS:
+                        raise BackendLost(f"Ray lost {self.lost_actors} evaluation actors in this run (at most "
+                                           f"{self.MAX_LOST_ACTORS} are replaced): check the cluster's nodes "
+                                           "and memory, then resume the run from its checkpoint") from None
+                    self.actors[j % len(self.actors)] = self._new_actor()
+                    futures[j] = submit(j)
         k = seeds.shape[1]
         returns, lengths = np.zeros((P, k)), np.zeros((P, k), dtype=np.int64)
         diverged = np.zeros((P, k), dtype=bool)

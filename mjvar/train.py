@@ -30,6 +30,7 @@ from mjvar.es import OpenAIES
 from mjvar._native import KernelError
 from mjvar.fileio import WRITE_ERRORS, RunDirBusy, RunDirLock
 from mjvar.iv import impact_of_variations, snr
+from mjvar.parallel import BackendLost
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.runlog import RunLog, RunLogError
 from mjvar.tasks import get_spec
@@ -357,6 +358,9 @@ def main():
         except TrainingDiverged as e:
             print(f"mjvar.train: training stopped: {e}", file=sys.stderr)
             sys.exit(3)
+        except BackendLost as e:
+            print(f"mjvar.train: {e} (python -m mjvar.train resume={run_dir})", file=sys.stderr)
+            sys.exit(1)
         print(f"done: {out['generation']} generations, {out['steps']} steps, best post-evaluation "
               f"{out['best_posteval']:.2f}; run directory {run_dir}")
         return out["best_posteval"]

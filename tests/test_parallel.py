@@ -85,6 +85,40 @@ def test_ray_backend_gives_the_local_backends_results(ray_local):
         backend.close()
 
 
+def test_a_lost_ray_actor_is_replaced_and_its_chunk_rerun_with_the_same_results(ray_local):
+    from mjvar.parallel import RayBackend
+    spec, params, norm, seeds = _setup("hopper")
+    local = LocalBackend("hopper", "ea", NOISE, spec.hidden, workers=2).evaluate(params, norm, seeds)
+    backend = RayBackend("hopper", "ea", NOISE, spec.hidden, actors=2)
+    try:
+        ray_local.kill(backend.actors[1])          # a node dies between generations
+        _same(local, backend.evaluate(params, norm, seeds))
+        assert backend.lost_actors == 1
+        _same(local, backend.evaluate(params, norm, seeds))   # and the replacement stays
+        assert backend.lost_actors == 1
+    finally:
+        backend.close()
+
+
+def test_ray_gives_up_with_a_clear_error_after_a_few_lost_actors(ray_local):
+    from mjvar.parallel import RayBackend
+    spec, params, norm, seeds = _setup("hopper")
+    backend = RayBackend("hopper", "ea", NOISE, spec.hidden, actors=1)
+    make = backend._new_actor
+
+    def doomed():                                   # every replacement dies at once too
+        actor = make()
+        ray_local.kill(actor)
+        return actor
+    backend._new_actor = doomed
+    try:
+        ray_local.kill(backend.actors[0])
+        with pytest.raises(RuntimeError, match=r"Ray lost 4 evaluation actors .* resume the run"):
+            backend.evaluate(params, norm, seeds)
+    finally:
+        backend.close()
+
+
 def test_training_on_ray_matches_local_training(tmp_path, ray_local):
     a, rows_a = _train_rows(tmp_path, "local")
     b, rows_b = _train_rows(tmp_path, "ray", "parallel.backend=ray", "parallel.ray_tasks=2")
