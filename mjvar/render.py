@@ -259,20 +259,45 @@ def render_episode(controller, *, width: int = 640, height: int = 480, seed: int
 
 # ---- video files -------------------------------------------------------------------------
 
+class VideoWriteError(OSError):
+    """The video on disk is not the video that was rendered (a full disk, a killed ffmpeg)."""
+
+
+def check_mp4(path, frames: int) -> None:
+    """The MP4 at `path` decodes to `frames` frames, or VideoWriteError: ffmpeg can stop
+    writing (disk full) without the writer noticing, leaving an unplayable stub."""
+    import imageio_ffmpeg
+    try:
+        n, _ = imageio_ffmpeg.count_frames_and_secs(str(path))
+    except (RuntimeError, OSError, ValueError) as e:
+        raise VideoWriteError(f"{path} is not a playable video ({' '.join(str(e).split())[:200]}); "
+                              "is the disk full?") from None
+    if n != frames:
+        raise VideoWriteError(f"{path} holds {n} of the {frames} rendered frames; is the disk full?")
+
+
 class _Mp4Writer:
-    """H.264 in yuv420p, which every player reads; frames are streamed to ffmpeg."""
+    """H.264 in yuv420p, which every player reads; frames are streamed to ffmpeg, and the
+    file is checked to hold them all when it is closed."""
 
     def __init__(self, path: pathlib.Path, fps: float):
         import imageio.v2 as imageio
+        self.path, self.frames, self._closed = pathlib.Path(path), 0, False
         self._w = imageio.get_writer(path, format="FFMPEG", mode="I", fps=fps, codec="libx264",
                                      pixelformat="yuv420p", quality=8, macro_block_size=1,
                                      ffmpeg_log_level="error")
 
     def append(self, frame: np.ndarray) -> None:
         self._w.append_data(frame)
+        self.frames += 1
 
-    def close(self) -> None:
+    def close(self, check: bool = True) -> None:
+        if self._closed:
+            return
+        self._closed = True
         self._w.close()
+        if check:
+            check_mp4(self.path, self.frames)
 
 
 class GifEncoder:
@@ -334,8 +359,10 @@ def write_video(frames, path, fps: float) -> pathlib.Path:
         try:
             for frame in frames:
                 writer.append(frame)
-        finally:
-            writer.close()
+        except BaseException:
+            writer.close(check=False)
+            raise
+        writer.close()
     else:
         raise ValueError(f"video path {path} must end in .mp4 or .gif")
     return path
@@ -524,7 +551,7 @@ def run(cfg: RenderConfig) -> Dict:
         mp4.close()
         os.replace(partial, out)
     except BaseException:
-        mp4.close()
+        mp4.close(check=False)
         partial.unlink(missing_ok=True)
         raise
     info.update(path=str(out), fps=fps)
@@ -558,8 +585,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except UsageError as e:
         print(f"mjvar.render: error: {e}", file=sys.stderr)
         return 2
-    except RenderBackendError as e:
+    except (RenderBackendError, VideoWriteError) as e:
         print(f"mjvar.render: error: {e}", file=sys.stderr)
+        return 1
+    except OSError as e:
+        from mjvar.fileio import WRITE_ERRORS
+        if e.errno not in WRITE_ERRORS:
+            raise
+        print(f"mjvar.render: error: cannot write {e.filename}: {e.strerror}", file=sys.stderr)
         return 1
     return 0
 

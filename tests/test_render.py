@@ -176,3 +176,15 @@ def test_parse_args_gives_typed_values_and_rejects_bad_ones():
                 ["run=r", "seed=-1"], []):
         with pytest.raises(render.UsageError):
             render.parse_args(bad)
+
+
+def test_a_video_cut_short_on_disk_is_an_error_not_a_silent_stub(tmp_path):
+    frames = np.random.default_rng(0).integers(0, 255, (12, 32, 48, 3), dtype=np.uint8)
+    path = render.write_video(frames, tmp_path / "ok.mp4", fps=30)
+    render.check_mp4(path, 12)                       # the whole video is there
+    data = path.read_bytes()
+    (tmp_path / "stub.mp4").write_bytes(data[:len(data) // 3])   # what a full disk leaves
+    with pytest.raises(render.VideoWriteError, match="is the disk full"):
+        render.check_mp4(tmp_path / "stub.mp4", 12)
+    with pytest.raises(render.VideoWriteError, match="holds 12 of the 13 rendered frames"):
+        render.check_mp4(path, 13)
