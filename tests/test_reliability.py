@@ -418,3 +418,30 @@ def test_kill_9_during_any_write_then_resume_gives_the_uninterrupted_run(tmp_pat
         acc.Reload()
         steps.append([e.step for e in acc.Scalars("fitness/best")])
     assert steps[0] == steps[1] == [r["steps"] for r in a[0]]
+
+
+def test_no_compiler_is_a_one_line_exit_of_train(tmp_path):
+    env = dict(os.environ, MUJOCO_GL="disable", MJVAR_CACHE=str(tmp_path / "fresh"), PATH=str(tmp_path), CC="")
+    proc = subprocess.run([sys.executable, "-m", "mjvar.train", f"hydra.run.dir={tmp_path / 'run'}", "es.pop_size=4",
+                           "task.hidden=4", "es.max_steps=2000"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and "found no C compiler" in lines[0], proc.stderr
+
+
+def test_a_full_disk_during_evaluation_is_one_line(tmp_path):
+    from mjvar.train import train
+    train(_cfg(), tmp_path / "run", stop_after=1, run_json=[])
+    code = (
+        "import errno, sys, mjvar.evaluate as ev\n"
+        "def full(path, fn):\n"
+        "    raise OSError(errno.ENOSPC, 'No space left on device', str(path))\n"
+        "ev.atomic_write = full\n"
+        "sys.exit(ev.main(sys.argv[1:]))\n")
+    env = dict(os.environ, MUJOCO_GL="disable")
+    proc = subprocess.run([sys.executable, "-c", code, f"run={tmp_path / 'run'}", "episodes=2", "tensorboard=false"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 1, proc.stderr
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and "No space left on device" in lines[0] and "evaluation.json" in lines[0], proc.stderr
