@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import io
 import json
 import pathlib
 import zipfile
@@ -60,53 +61,58 @@ class Controller:
         return load(self.task, **kw)
 
 
+CONTROLLER_DIGEST = b"mjvar-sha256:"   # the zip comment: this, then the SHA-256 (hex) of all before it
+_DIGEST_LEN = len(CONTROLLER_DIGEST) + 64
+
+
+def _with_file_digest(data: bytes) -> bytes:
+    """The .npz with a SHA-256 of the whole file but its last bytes in the zip comment
+    (the zip's end record, which carries the comment's length, is hashed too)."""
+    buf = io.BytesIO(data)
+    with zipfile.ZipFile(buf, "a") as z:
+        z.comment = CONTROLLER_DIGEST + b"0" * 64
+    out = buf.getvalue()[:-64]
+    return out + hashlib.sha256(out).hexdigest().encode()
+
+
 def save_controller(path, controller: Controller) -> None:
     header = dict(format=CONTROLLER_FORMAT, task=controller.task, reward=controller.reward,
                   hidden=controller.hidden, noise=dataclasses.asdict(controller.noise),
                   meta=controller.meta)
     norm = controller.normalizer.state_dict()
-    members = {"header": np.array(json.dumps(header)), "params": np.asarray(controller.params, dtype=np.float64),
-               **{f"normalizer.{k}": np.asarray(v) for k, v in norm.items()}}
-
-    def write(f):
-        np.savez(f, sha256=np.array(_members_digest(members)), **members)
-    atomic_write(path, write)
-
-
-def _members_digest(members: Dict[str, np.ndarray]) -> str:
-    """SHA-256 over every stored member: name, dtype, shape and bytes, in name order."""
-    h = hashlib.sha256()
-    for name in sorted(members):
-        a = np.ascontiguousarray(members[name])
-        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
-        h.update(a.tobytes())
-    return h.hexdigest()
+    arrays = {f"normalizer.{k}": np.asarray(v) for k, v in norm.items()}
+    buf = io.BytesIO()
+    np.savez(buf, header=np.array(json.dumps(header)), params=controller.params, **arrays)
+    data = _with_file_digest(buf.getvalue())
+    atomic_write(path, lambda f: f.write(data))
 
 
 def load_controller(path) -> Controller:
     path = pathlib.Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"controller file {path} does not exist")
+    data = path.read_bytes()
+    tail = data[-_DIGEST_LEN:]
+    if len(data) <= _DIGEST_LEN or not tail.startswith(CONTROLLER_DIGEST):
+        raise ValueError(f"controller file {path} carries no SHA-256: it is truncated, damaged at its end, or not "
+                         "an mjvar .npz controller written by mjvar.train")
+    if hashlib.sha256(data[:-64]).hexdigest().encode() != tail[len(CONTROLLER_DIGEST):]:
+        raise ValueError(f"controller file {path} is damaged: its SHA-256 does not match its content")
     try:
-        with np.load(path, allow_pickle=False) as z:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
             files = set(z.files)
-            missing = {"header", "params", "sha256"} - files
+            missing = {"header", "params"} - files
             if not missing:
-                members = {k: z[k].copy() for k in files if k != "sha256"}
-                if str(z["sha256"]) != _members_digest(members):
-                    raise ValueError("its SHA-256 does not match its content")
-                header = json.loads(str(members["header"]))
-                params = members["params"]
-                norm = {k.split(".", 1)[1]: v for k, v in members.items() if k.startswith("normalizer.")}
+                header = json.loads(str(z["header"]))
+                params = z["params"].copy()
+                norm = {k.split(".", 1)[1]: z[k].copy() for k in files if k.startswith("normalizer.")}
     # numpy raises ValueError for a file that is not an .npz; json for a damaged header
     except (zipfile.BadZipFile, EOFError, OSError, KeyError, ValueError, UnicodeDecodeError, RuntimeError,
             NotImplementedError, zlib.error) as e:
         raise ValueError(f"controller file {path} is unreadable, damaged or truncated ({e}); "
                          "expected an mjvar .npz controller written by mjvar.train") from None
     if missing:
-        raise ValueError(f"controller file {path} is missing {sorted(missing)}"
-                         + ("; controllers written before mjvar stored a SHA-256 are not read: evolve it again"
-                            if missing == {"sha256"} else ""))
+        raise ValueError(f"controller file {path} is missing {sorted(missing)}")
     if header.get("format") != CONTROLLER_FORMAT:
         raise ValueError(f"controller file {path} has format {header.get('format')!r}, "
                          f"expected {CONTROLLER_FORMAT!r}")

@@ -1,7 +1,7 @@
 """Files a run reads back can never run code, and a damaged one is refused in one line.
 
 Checkpoints are mjvar's own format (JSON + raw arrays + SHA-256, no pickle); controller
-files are .npz read without pickle and carry a SHA-256 of their content.
+files are .npz read without pickle, with a SHA-256 of the whole file in the zip comment.
 """
 import os
 import pickle
@@ -93,29 +93,19 @@ def a_controller():
                       normalizer=Normalizer(15), noise=NoiseConfig(), meta={"posteval": 12.5})
 
 
-def test_every_byte_flip_in_a_controller_file_is_refused_or_changes_nothing(tmp_path):
+def test_every_single_byte_flip_in_a_controller_file_is_refused_in_one_line(tmp_path):
     c = a_controller()
     save_controller(tmp_path / "best.npz", c)
     data = (tmp_path / "best.npz").read_bytes()
+    assert load_controller(tmp_path / "best.npz").meta == c.meta
     bad = tmp_path / "bad.npz"
-    refused = 0
-    for i in range(0, len(data), 3):
+    for i in range(len(data)):
         b = bytearray(data)
         b[i] ^= 0x01
         bad.write_bytes(bytes(b))
-        try:
-            back = load_controller(bad)
-        except ValueError as e:
-            assert str(bad) in str(e) and "\n" not in str(e)
-            refused += 1
-            continue
-        # the zip container's own bookkeeping (time stamps, its redundant directory): the
-        # controller read back is the very same
-        np.testing.assert_array_equal(back.params, c.params)
-        assert back.meta == c.meta and back.noise == c.noise and back.task == c.task
-        for k, v in c.normalizer.state_dict().items():
-            np.testing.assert_array_equal(back.normalizer.state_dict()[k], v)
-    assert refused > 0.8 * len(range(0, len(data), 3))
+        with pytest.raises(ValueError) as err:
+            load_controller(bad)
+        assert str(bad) in str(err.value) and "\n" not in str(err.value)
 
 
 def test_a_controller_whose_numbers_were_changed_consistently_is_refused(tmp_path):
@@ -125,8 +115,13 @@ def test_a_controller_whose_numbers_were_changed_consistently_is_refused(tmp_pat
         members = {k: z[k] for k in z.files}
     members["params"] = members["params"] + 1.0      # a rewritten member, valid zip and CRC
     np.savez(tmp_path / "forged.npz", **members)
-    with pytest.raises(ValueError, match="SHA-256 does not match"):
+    with pytest.raises(ValueError, match="carries no SHA-256"):
         load_controller(tmp_path / "forged.npz")
+    # and with the old digest pasted on: it no longer matches
+    (tmp_path / "pasted.npz").write_bytes((tmp_path / "forged.npz").read_bytes()[:-1] +
+                                          (tmp_path / "best.npz").read_bytes()[-77:])
+    with pytest.raises(ValueError, match="SHA-256 does not match|carries no SHA-256|unreadable"):
+        load_controller(tmp_path / "pasted.npz")
 
 
 def test_resume_from_a_damaged_checkpoint_exits_2_with_one_line(tmp_path):
