@@ -45,7 +45,7 @@ typedef struct {
   int part_site[MAXP];
   int has_z0;             /* 1: the height observation is z - z0 with this fixed z0 (Humanoid) */
   double z0;
-  double runaway_speed;   /* |progress| above this (m/s) is runaway physics, not locomotion */
+  double runaway_speed;   /* a torso speed above this (m/s) is runaway physics, not locomotion */
 } Robot;
 
 typedef struct {          /* addresses of one MjData's arrays */
@@ -317,12 +317,13 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
     double rew = terms[0];
     for (int i = 1; i < n; i++) rew += terms[i];
     int done = terminated(r, up);
-    /* a divergence (a MuJoCo warning: NaN, inf or a runaway state; or a speed no robot
-     * reaches, which runaway physics does before MuJoCo notices) ends the episode there,
+    /* a divergence (a MuJoCo warning: NaN, inf or a runaway state; or a torso speed no
+     * robot reaches, which runaway physics does before MuJoCo notices) ends the episode there,
      * scoring only what was earned before it */
     int warned = 0;
     for (int w = 0; w < NWARN; w++) warned += s->warning[2 * w + 1];
-    if (warned > 0 || !isfinite(rew) || fabs(terms[0]) > r->runaway_speed) {
+    double speed2 = q.v[0] * q.v[0] + q.v[1] * q.v[1] + q.v[2] * q.v[2];
+    if (warned > 0 || !isfinite(rew) || !(speed2 <= r->runaway_speed * r->runaway_speed)) {
       rew = 0.0;
       e->diverged = 1;
       done = 1;

@@ -337,5 +337,5 @@ def test_a_runaway_step_is_a_physics_error_of_the_environment_as_in_the_evaluato
     env = quiet_env("hopper", "ea")
     env.reset()
     env.physics.model.opt.gravity[:] = (1e5, 0.0, -9.81)
-    with pytest.raises(PhysicsError, match="runaway physics: the robot moved at .* m/s"):
+    with pytest.raises(PhysicsError, match="runaway physics: the torso moves at .* m/s"):
         env.step(np.zeros(3))

@@ -130,9 +130,10 @@ class LocomotionTask(base.Task):
         self._reward, self.reward_terms, self._dist, self._terminated = _native.reward(
             self._robot, physics.kernel_sim(), self._dist, self._action[0])
         self.step_count += 1
-        if abs(self.reward_terms["progress"]) > robots.RUNAWAY_SPEED:
+        speed = float(np.linalg.norm(physics.data.sensordata[physics.layout.s_linvel]))
+        if not speed <= robots.RUNAWAY_SPEED:
             # what the evaluator counts as a divergence; dm_control's own word for one
-            raise control.PhysicsError(f"runaway physics: the robot moved at {self.reward_terms['progress']:.3g} m/s "
+            raise control.PhysicsError(f"runaway physics: the torso moves at {speed:.3g} m/s "
                                        f"(more than {robots.RUNAWAY_SPEED:g})")
 
     # -- outputs -------------------------------------------------------------------------

@@ -27,8 +27,8 @@ CONTROL_DT = 0.0165       # one control step, seconds of simulated time (the ori
 N_SUBSTEPS = 4            # physics substeps per control step (timestep 0.004125 s)
 TARGET = (1000.0, 0.0)    # the walking target on the floor
 OBS_CLIP = 5.0
-# progress (m/s) beyond any robot's reach: a step that makes more is runaway physics (it
-# ends the episode as a divergence, scoring only what came before; the fastest evolved
+# a torso speed (m/s) beyond any robot's reach: a step that ends faster is runaway physics
+# (it ends the episode as a divergence, scoring only what came before; the fastest evolved
 # robots make a few m/s)
 RUNAWAY_SPEED = 100.0
 
