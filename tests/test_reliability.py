@@ -40,17 +40,22 @@ def test_a_checkpoint_round_trips_exactly_with_its_types(tmp_path):
     np.testing.assert_array_equal(back["normalizer"]["sum"], state["normalizer"]["sum"])
 
 
-def test_every_single_byte_flip_in_a_checkpoint_is_refused_in_one_line(tmp_path):
-    save_checkpoint(tmp_path / "c.pt", a_state())
-    data = (tmp_path / "c.pt").read_bytes()
-    bad = tmp_path / "bad.pt"
+def assert_every_byte_flip_refused(good, load, error, flip=0x01):
+    """Each single-byte change of the file `good`: `load` raises `error` in one line naming the file."""
+    data = good.read_bytes()
+    bad = good.with_name("bad" + good.suffix)
     for i in range(len(data)):
         b = bytearray(data)
-        b[i] ^= 0x10
+        b[i] ^= flip
         bad.write_bytes(bytes(b))
-        with pytest.raises(CheckpointError) as err:
-            load_checkpoint(bad)
+        with pytest.raises(error) as err:
+            load(bad)
         assert str(bad) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_every_single_byte_flip_in_a_checkpoint_is_refused_in_one_line(tmp_path):
+    save_checkpoint(tmp_path / "c.pt", a_state())
+    assert_every_byte_flip_refused(tmp_path / "c.pt", load_checkpoint, CheckpointError, flip=0x10)
 
 
 @pytest.mark.parametrize("keep", [0, 10, 100, -1])
@@ -96,16 +101,8 @@ def a_controller():
 def test_every_single_byte_flip_in_a_controller_file_is_refused_in_one_line(tmp_path):
     c = a_controller()
     save_controller(tmp_path / "best.npz", c)
-    data = (tmp_path / "best.npz").read_bytes()
     assert load_controller(tmp_path / "best.npz").meta == c.meta
-    bad = tmp_path / "bad.npz"
-    for i in range(len(data)):
-        b = bytearray(data)
-        b[i] ^= 0x01
-        bad.write_bytes(bytes(b))
-        with pytest.raises(ValueError) as err:
-            load_controller(bad)
-        assert str(bad) in str(err.value) and "\n" not in str(err.value)
+    assert_every_byte_flip_refused(tmp_path / "best.npz", load_controller, ValueError)
 
 
 def test_a_controller_whose_numbers_were_changed_consistently_is_refused(tmp_path):
