@@ -240,10 +240,14 @@ def _table(results) -> str:
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["--one"]:   # child process: one robot, JSON on the last stdout line
+        from mjvar.cli import run_guarded
         kw = json.loads(argv[1])
         fn = cost_curves if kw.pop("curves") else bench_one
-        print(json.dumps(fn(**kw)))
-        return
+
+        def one():
+            print(json.dumps(fn(**kw)))
+            return 0
+        sys.exit(run_guarded("mjvar.bench", one, prefix=""))
     try:
         opts = _parse(argv)
     except ValueError as e:

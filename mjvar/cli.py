@@ -1,7 +1,11 @@
-"""The `key=value` command lines of mjvar's smaller entry points (bench, fidelity)."""
+"""What mjvar's entry points share: the `key=value` command lines of the smaller ones
+(bench, fidelity), and one way to end on the failures a user meets outside the code's
+control (a kernel that cannot be built or loaded, a damaged file, a busy run directory, a
+full or read-only disk): one line on stderr and an exit status, never a traceback."""
 from __future__ import annotations
 
-from typing import Dict, Iterable, Sequence
+import sys
+from typing import Callable, Dict, Iterable, Sequence
 
 
 def key_values(argv: Sequence[str], keys: Iterable[str]) -> Dict[str, str]:
@@ -17,3 +21,22 @@ def key_values(argv: Sequence[str], keys: Iterable[str]) -> Dict[str, str]:
             raise ValueError(f"unknown key {k!r}; allowed: {', '.join(keys)}")
         out[k] = v
     return out
+
+
+def run_guarded(prog: str, fn: Callable[[], int], prefix: str = "error: ") -> int:
+    """fn()'s exit status; the failures above as one line `<prog>: <prefix><what>` and
+    status 2 (nothing could run) or 1 (a write failed part-way)."""
+    from mjvar._native import KernelError
+    from mjvar.checkpoint import CheckpointError
+    from mjvar.fileio import WRITE_ERRORS, RunDirBusy
+    try:
+        return fn()
+    except (KernelError, CheckpointError, RunDirBusy) as e:
+        print(f"{prog}: {prefix}{e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        if e.errno not in WRITE_ERRORS:
+            raise
+        print(f"{prog}: {prefix}cannot write {e.filename}: {e.strerror}; free space and run it again",
+              file=sys.stderr)
+        return 1

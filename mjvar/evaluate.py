@@ -365,25 +365,21 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except EvaluationError as e:
         print(f"mjvar.evaluate: error: {e}", file=sys.stderr)
         return 2
-    from mjvar._native import KernelError
-    from mjvar.fileio import WRITE_ERRORS
+    from mjvar.cli import run_guarded
     t0, backends = time.perf_counter(), {}
-    try:
-        for run, controller in zip(runs, controllers):
-            result = evaluate_run(run, settings, controller=controller, backends=backends)
-            print(summary_line(result), flush=True)
-    except KernelError as e:
-        print(f"mjvar.evaluate: error: {e}", file=sys.stderr)
-        return 2
-    except OSError as e:
-        if e.errno not in WRITE_ERRORS:
-            raise
-        print(f"mjvar.evaluate: error: cannot write {e.filename}: {e.strerror}; free space and run it again "
-              "(finished runs keep their evaluation.json)", file=sys.stderr)
-        return 1
-    finally:
-        for b in backends.values():
-            b.close()
+
+    def evaluate_all():
+        try:
+            for run, controller in zip(runs, controllers):
+                result = evaluate_run(run, settings, controller=controller, backends=backends)
+                print(summary_line(result), flush=True)
+        finally:
+            for b in backends.values():
+                b.close()
+        return 0
+    status = run_guarded("mjvar.evaluate", evaluate_all)
+    if status:
+        return status
     print(f"evaluated {len(runs)} run{'s' if len(runs) != 1 else ''} in {time.perf_counter() - t0:.1f} s "
           f"(seed {settings.seed}); results in <run>/evaluation.json and evaluation.csv")
     return 0

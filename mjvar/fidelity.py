@@ -225,12 +225,16 @@ def main(argv=None) -> int:
     except ValueError as e:
         print(f"mjvar.fidelity: {e}", file=sys.stderr)
         return 2
-    results = {t: check_robot(t, seeds=range(opts["seeds"])) for t in opts["task"]}
-    print(format_report(results))
-    if opts["out"]:
-        pathlib.Path(opts["out"]).write_text(json.dumps(results, indent=1, default=float))
-        print(f"wrote {opts['out']}")
-    return 0 if all(r["ok"] for r in results.values()) else 1
+    from mjvar.cli import run_guarded
+
+    def check():
+        results = {t: check_robot(t, seeds=range(opts["seeds"])) for t in opts["task"]}
+        print(format_report(results))
+        if opts["out"]:
+            pathlib.Path(opts["out"]).write_text(json.dumps(results, indent=1, default=float))
+            print(f"wrote {opts['out']}")
+        return 0 if all(r["ok"] for r in results.values()) else 1
+    return run_guarded("mjvar.fidelity", check, prefix="")
 
 
 if __name__ == "__main__":

@@ -580,21 +580,19 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if any(a in ("help", "-h", "--help") for a in argv):
         print(usage())
         return 0
-    try:
-        run(parse_args(argv))
-    except UsageError as e:
-        print(f"mjvar.render: error: {e}", file=sys.stderr)
-        return 2
-    except (RenderBackendError, VideoWriteError) as e:
-        print(f"mjvar.render: error: {e}", file=sys.stderr)
-        return 1
-    except OSError as e:
-        from mjvar.fileio import WRITE_ERRORS
-        if e.errno not in WRITE_ERRORS:
-            raise
-        print(f"mjvar.render: error: cannot write {e.filename}: {e.strerror}", file=sys.stderr)
-        return 1
-    return 0
+    from mjvar.cli import run_guarded
+
+    def render_one():
+        try:
+            run(parse_args(argv))
+        except UsageError as e:
+            print(f"mjvar.render: error: {e}", file=sys.stderr)
+            return 2
+        except (RenderBackendError, VideoWriteError) as e:
+            print(f"mjvar.render: error: {e}", file=sys.stderr)
+            return 1
+        return 0
+    return run_guarded("mjvar.render", render_one)
 
 
 if __name__ == "__main__":

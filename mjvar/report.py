@@ -797,15 +797,23 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if any(a in ("-h", "--help", "help") for a in argv):
         print(__doc__)
         return 0
-    t0 = time.perf_counter()
-    try:
-        args = parse_cli(argv, CLI_KEYS, "mjvar.report")
-        settings = EvalSettings(seed=args.get("seed", 0), workers=args.get("workers", 0))
-        res = make_report(args.get("sweep", []), out=args.get("out"), evaluate=args.get("evaluate", False),
-                          spread=args.get("spread", "std"), smooth=args.get("smooth", 1), settings=settings)
-    except EvaluationError as e:
-        print(f"mjvar.report: error: {e}", file=sys.stderr)
-        return 2
+    from mjvar.cli import run_guarded
+    t0, out = time.perf_counter(), {}
+
+    def report():
+        try:
+            args = parse_cli(argv, CLI_KEYS, "mjvar.report")
+            settings = EvalSettings(seed=args.get("seed", 0), workers=args.get("workers", 0))
+            out["res"] = make_report(args.get("sweep", []), out=args.get("out"), evaluate=args.get("evaluate", False),
+                                     spread=args.get("spread", "std"), smooth=args.get("smooth", 1), settings=settings)
+        except EvaluationError as e:
+            print(f"mjvar.report: error: {e}", file=sys.stderr)
+            return 2
+        return 0
+    status = run_guarded("mjvar.report", report)
+    if status:
+        return status
+    res = out["res"]
     print(f"report of {res['runs']} runs, {len(res['conditions'])} conditions "
           f"({'; '.join(res['conditions'])}) in {res['out']}: {len(res['figures'])} figure files, "
           f"{len(res['tables'])} tables, report.md; {len(res['warnings'])} warnings; "

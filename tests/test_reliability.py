@@ -437,3 +437,25 @@ def test_a_full_disk_during_evaluation_is_one_line(tmp_path):
     assert proc.returncode == 1, proc.stderr
     lines = [x for x in proc.stderr.splitlines() if x.strip()]
     assert len(lines) == 1 and "No space left on device" in lines[0] and "evaluation.json" in lines[0], proc.stderr
+
+
+@pytest.mark.parametrize("module,args", [
+    ("mjvar.bench", ["task=hopper", "min_steps=100", "dm_steps=10"]),
+    ("mjvar.fidelity", ["task=hopper", "seeds=1"]),
+    ("mjvar.render", None),
+    ("mjvar.evaluate", None),
+])
+def test_every_entry_point_ends_a_kernel_error_in_one_line(tmp_path, module, args):
+    if args is None:   # render and evaluate need a run directory with a controller
+        save_controller(tmp_path / "best.npz", a_controller())
+        args = [f"run={tmp_path}"] + (["width=32", "height=32", "steps=2"] if module == "mjvar.render" else
+                                      ["episodes=1", "tensorboard=false"])
+    folder = tmp_path / "open"
+    folder.mkdir()
+    folder.chmod(0o777)
+    env = dict(os.environ, MUJOCO_GL="egl" if module == "mjvar.render" else "disable", MJVAR_CACHE=str(folder))
+    proc = subprocess.run([sys.executable, "-m", module, *args], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and lines[0].startswith(module + ":") and "writable by others" in lines[0], proc.stderr
