@@ -26,17 +26,19 @@ def key_values(argv: Sequence[str], keys: Iterable[str]) -> Dict[str, str]:
 def run_guarded(prog: str, fn: Callable[[], int], prefix: str = "error: ") -> int:
     """fn()'s exit status; the failures above as one line `<prog>: <prefix><what>` and
     status 2 (nothing could run) or 1 (a write failed part-way)."""
-    from mjvar._native import KernelError
-    from mjvar.checkpoint import CheckpointError
-    from mjvar.fileio import WRITE_ERRORS, RunDirBusy
     try:
         return fn()
-    except (KernelError, CheckpointError, RunDirBusy) as e:
-        print(f"{prog}: {prefix}{e}", file=sys.stderr)
-        return 2
-    except OSError as e:
-        if e.errno not in WRITE_ERRORS:
-            raise
-        print(f"{prog}: {prefix}cannot write {e.filename}: {e.strerror}; free space and run it again",
-              file=sys.stderr)
-        return 1
+    except Exception as e:
+        # imported only now: importing mujoco (through _native) before `fn` has chosen its
+        # OpenGL backend would fix PyOpenGL's platform too early (mjvar.render's fallback)
+        from mjvar._native import KernelError
+        from mjvar.checkpoint import CheckpointError
+        from mjvar.fileio import WRITE_ERRORS, RunDirBusy
+        if isinstance(e, (KernelError, CheckpointError, RunDirBusy)):
+            print(f"{prog}: {prefix}{e}", file=sys.stderr)
+            return 2
+        if isinstance(e, OSError) and e.errno in WRITE_ERRORS:
+            print(f"{prog}: {prefix}cannot write {e.filename}: {e.strerror}; free space and run it again",
+                  file=sys.stderr)
+            return 1
+        raise
