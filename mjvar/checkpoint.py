@@ -139,23 +139,29 @@ class CheckpointError(ValueError):
     """A checkpoint that cannot be trusted: not mjvar's, damaged, or holding non-finite state."""
 
 
+def _array_of(x):
+    """(kind, numpy array) of a numpy array or torch tensor, else None."""
+    if isinstance(x, np.ndarray):
+        return "numpy", x
+    if type(x).__module__.startswith("torch") and hasattr(x, "numpy"):
+        return "torch", x.detach().cpu().numpy()
+    return None
+
+
 def _encode(tree, arrays: list):
     """The JSON-able tree of `tree`, arrays (numpy or torch) moved into `arrays`."""
     if isinstance(tree, dict):
         return {str(k): _encode(v, arrays) for k, v in tree.items()}
     if isinstance(tree, (list, tuple)):
         return [_encode(v, arrays) for v in tree]
-    kind = None
-    if isinstance(tree, np.ndarray):
-        kind, arr = "numpy", tree
-    elif type(tree).__module__.startswith("torch") and hasattr(tree, "numpy"):
-        kind, arr = "torch", tree.detach().cpu().numpy()
-    if kind is None:
+    found = _array_of(tree)
+    if found is None:
         if isinstance(tree, np.generic):
             return tree.item()
         if tree is None or isinstance(tree, (bool, int, float, str)):
             return tree
         raise TypeError(f"checkpoint state holds a {type(tree).__name__}, which the format does not store")
+    kind, arr = found
     arr = np.ascontiguousarray(arr)
     arrays.append(arr)
     return {"__array__": len(arrays) - 1, "kind": kind, "dtype": arr.dtype.str, "shape": list(arr.shape)}
@@ -236,7 +242,7 @@ def load_checkpoint(path) -> Optional[Dict[str, Any]]:
     except (ValueError, KeyError, TypeError) as e:   # a checksum-valid file we did not write
         raise CheckpointError(f"{path} has an unreadable layout ({e}); {fix}") from None
     for name, arr in _arrays(state):
-        if np.asarray(arr).dtype.kind == "f" and not np.all(np.isfinite(np.asarray(arr))):
+        if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
             raise CheckpointError(f"{path} holds NaN or inf in {name}; the run it comes from had broken "
                                   f"down: {fix}")
     return state
@@ -246,5 +252,5 @@ def _arrays(tree, prefix=""):
     if isinstance(tree, dict):
         for k, v in tree.items():
             yield from _arrays(v, f"{prefix}{k}.")
-    elif isinstance(tree, np.ndarray) or (type(tree).__module__.startswith("torch") and hasattr(tree, "numpy")):
-        yield prefix.rstrip("."), (tree if isinstance(tree, np.ndarray) else tree.numpy())
+    elif _array_of(tree) is not None:
+        yield prefix.rstrip("."), _array_of(tree)[1]

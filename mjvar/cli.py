@@ -23,9 +23,10 @@ def key_values(argv: Sequence[str], keys: Iterable[str]) -> Dict[str, str]:
     return out
 
 
-def run_guarded(prog: str, fn: Callable[[], int], prefix: str = "error: ") -> int:
+def run_guarded(prog: str, fn: Callable[[], int], prefix: str = "error: ",
+                write_hint: str = "free space and run it again") -> int:
     """fn()'s exit status; the failures above as one line `<prog>: <prefix><what>` and
-    status 2 (nothing could run) or 1 (a write failed part-way)."""
+    status 2 (nothing could run) or 1 (a write failed part-way; `write_hint` says what next)."""
     try:
         return fn()
     except Exception as e:
@@ -34,11 +35,11 @@ def run_guarded(prog: str, fn: Callable[[], int], prefix: str = "error: ") -> in
         from mjvar._native import KernelError
         from mjvar.checkpoint import CheckpointError
         from mjvar.fileio import WRITE_ERRORS, RunDirBusy
-        if isinstance(e, (KernelError, CheckpointError, RunDirBusy)):
+        from mjvar.runlog import RunLogError
+        if isinstance(e, (KernelError, CheckpointError, RunDirBusy, RunLogError)):
             print(f"{prog}: {prefix}{e}", file=sys.stderr)
             return 2
         if isinstance(e, OSError) and e.errno in WRITE_ERRORS:
-            print(f"{prog}: {prefix}cannot write {e.filename}: {e.strerror}; free space and run it again",
-                  file=sys.stderr)
+            print(f"{prog}: {prefix}cannot write {e.filename}: {e.strerror}; {write_hint}", file=sys.stderr)
             return 1
         raise

@@ -1,12 +1,11 @@
 """Writing files so that a crash or a kill never leaves a half-written one behind."""
 from __future__ import annotations
 
+import errno
 import fcntl
 import os
 import pathlib
 import tempfile
-
-import errno
 
 TMP_SUFFIX = ".tmp"
 # what a full or read-only disk raises: told to the user in one line, not as a traceback

@@ -26,13 +26,13 @@ import numpy as np
 
 from mjvar import checkpoint as ckpt
 from mjvar.config import TrainConfig
+from mjvar.cli import run_guarded
 from mjvar.es import OpenAIES
-from mjvar._native import KernelError
-from mjvar.fileio import WRITE_ERRORS, RunDirBusy, RunDirLock
+from mjvar.fileio import RunDirLock
 from mjvar.iv import impact_of_variations, snr
-from mjvar.parallel import BackendLost
+from mjvar.parallel import BackendLost, make_backend
 from mjvar.policy import MLPPolicy, Normalizer
-from mjvar.runlog import RunLog, RunLogError
+from mjvar.runlog import RunLog
 from mjvar.tasks import get_spec
 from mjvar.variations import EPISODE_STEPS, action_sigma
 
@@ -105,7 +105,6 @@ class Trainer:
             if run_json is not None:
                 _run_json(cfg, self.dir, run_json)
             if backend is None:
-                from mjvar.parallel import make_backend
                 backend = make_backend(cfg)
             self.backend = backend
             self.log = RunLog(self.dir, self._hparams(), tensorboard=cfg.tensorboard,
@@ -344,23 +343,23 @@ def main():
         except ValueError as e:
             print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
             sys.exit(2)
-        try:
-            out = train(tcfg, run_dir, run_json=None if cfg.resume else run_json)
-        except (ckpt.CheckpointError, RunLogError, RunDirBusy, KernelError) as e:   # nothing to run with
-            print(f"mjvar.train: {e}", file=sys.stderr)
-            sys.exit(2)
-        except OSError as e:
-            if e.errno not in WRITE_ERRORS:
-                raise
-            print(f"mjvar.train: cannot write {e.filename or run_dir}: {e.strerror}; the last checkpoint is "
-                  f"intact: free space and continue with python -m mjvar.train resume={run_dir}", file=sys.stderr)
-            sys.exit(1)
-        except TrainingDiverged as e:
-            print(f"mjvar.train: training stopped: {e}", file=sys.stderr)
-            sys.exit(3)
-        except BackendLost as e:
-            print(f"mjvar.train: {e} (python -m mjvar.train resume={run_dir})", file=sys.stderr)
-            sys.exit(1)
+        out = {}
+
+        def fit():
+            try:
+                out.update(train(tcfg, run_dir, run_json=None if cfg.resume else run_json))
+            except TrainingDiverged as e:
+                print(f"mjvar.train: training stopped: {e}", file=sys.stderr)
+                return 3
+            except BackendLost as e:
+                print(f"mjvar.train: {e} (python -m mjvar.train resume={run_dir})", file=sys.stderr)
+                return 1
+            return 0
+        status = run_guarded("mjvar.train", fit, prefix="",
+                             write_hint=f"the last checkpoint is intact: free space and continue with "
+                                        f"python -m mjvar.train resume={run_dir}")
+        if status:
+            sys.exit(status)
         print(f"done: {out['generation']} generations, {out['steps']} steps, best post-evaluation "
               f"{out['best_posteval']:.2f}; run directory {run_dir}")
         return out["best_posteval"]
