@@ -51,7 +51,7 @@ class RunLog:
         self.jsonl = self.dir / "progress.jsonl"
         self.csv = self.dir / "progress.csv"
         self.rows = []
-        remove_stale_temporaries(self.dir, ("progress.jsonl", "progress.csv", "checkpoint.pt", "best.npz"))
+        remove_stale_temporaries(self.dir, ("progress.jsonl", "progress.csv", "checkpoint.pt", "best.npz", "run.json"))
         if resume_generation is not None and self.jsonl.exists():
             # a resumed run repeats the generations after its checkpoint: drop their rows
             self.rows = self._kept_rows(resume_generation)

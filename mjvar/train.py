@@ -28,7 +28,7 @@ from mjvar import checkpoint as ckpt
 from mjvar.config import TrainConfig
 from mjvar.cli import run_guarded
 from mjvar.es import OpenAIES
-from mjvar.fileio import RunDirLock
+from mjvar.fileio import RunDirLock, atomic_write
 from mjvar.iv import impact_of_variations, snr
 from mjvar.parallel import BackendLost, make_backend
 from mjvar.policy import MLPPolicy, Normalizer
@@ -271,7 +271,8 @@ def _run_json(cfg: TrainConfig, run_dir: pathlib.Path, overrides):
     import json
     d = cfg.to_dict()
     d["overrides"] = list(overrides)
-    (run_dir / "run.json").write_text(json.dumps(d, indent=2))
+    text = json.dumps(d, indent=2).encode()
+    atomic_write(run_dir / "run.json", lambda f: f.write(text))
 
 
 def check_group_choices(args, conf_dir: pathlib.Path) -> None:
