@@ -12,6 +12,9 @@ from mjvar.variations import NoiseConfig
 
 BACKENDS = ("local", "ray")
 POSTEVAL_SEEDS = ("fixed", "fresh")
+# keys that do not change a run's results (tests/test_parallel.py: the results do not depend
+# on the worker count or the backend)
+RUN_SETTINGS = ("workers", "backend", "address", "ray_tasks", "checkpoint_every", "console", "tensorboard")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,6 +49,17 @@ class TrainConfig:
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+    def same_experiment(self, other: "TrainConfig") -> bool:
+        """Equal in every key that decides the results: the keys of RUN_SETTINGS (how many
+        cores, which backend, what is logged, how often a checkpoint is written) may differ,
+        so a run can be resumed on another machine or re-run as part of a sweep."""
+        def key(c):
+            d = c.to_dict()
+            for k in RUN_SETTINGS:
+                d.pop(k)
+            return d
+        return key(self) == key(other)
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "TrainConfig":

@@ -25,7 +25,7 @@ if __name__ == "__main__":
 import numpy as np
 
 from mjvar import checkpoint as ckpt
-from mjvar.config import TrainConfig
+from mjvar.config import RUN_SETTINGS, TrainConfig
 from mjvar.cli import run_guarded
 from mjvar.es import OpenAIES
 from mjvar.fileio import RunDirLock, atomic_write
@@ -102,8 +102,16 @@ class Trainer:
             self.best_posteval = -math.inf
             self.wall_s = 0.0
             resumed = self._maybe_resume()
-            if run_json is not None:
+            # a finished run (a sweep re-run after a cut) is left as it is: no backend, no
+            # new log files, nothing rewritten
+            self.finished = resumed and self.steps >= cfg.step_budget
+            if run_json is not None and not self.finished:
                 _run_json(cfg, self.dir, run_json)
+            if self.finished:
+                self.log = None
+                return
+            if resumed:
+                print(f"resuming {self.dir} at generation {self.generation}, {self.steps} steps", flush=True)
             if backend is None:
                 backend = make_backend(cfg)
             self.backend = backend
@@ -118,8 +126,10 @@ class Trainer:
     def close(self) -> None:
         """Close the run log and the backend, and unlock the directory."""
         try:
-            self.log.close()
-            self.backend.close()
+            if self.log is not None:
+                self.log.close()
+            if self.backend is not None:
+                self.backend.close()
         finally:
             self._lock.release()
 
@@ -143,10 +153,12 @@ class Trainer:
         if state is None:
             return False
         saved = TrainConfig.from_dict(state["config"])
-        if saved != self.cfg:
-            raise ckpt.CheckpointError(f"{self.dir}/checkpoint.pt was written with another configuration; "
-                                       "resume it with its own (python -m mjvar.train resume=DIR), or give "
-                                       "this run another directory")
+        if not saved.same_experiment(self.cfg):
+            changed = sorted(k for k, v in saved.to_dict().items()
+                             if self.cfg.to_dict()[k] != v and k not in RUN_SETTINGS)
+            raise ckpt.CheckpointError(f"{self.dir}/checkpoint.pt was written with another configuration "
+                                       f"({', '.join(changed)} differ); resume it with its own (python -m "
+                                       "mjvar.train resume=DIR), or give this run another directory")
         self.es.load_state_dict(state["es"])
         self.normalizer.load_state_dict(state["normalizer"])
         self.rng.bit_generator.state = state["rng"]
@@ -220,6 +232,11 @@ class Trainer:
     def run(self, stop_after: Optional[int] = None) -> dict:
         """Train until the step budget is spent (or `stop_after` more generations)."""
         cfg, done_here, row = self.cfg, 0, {}
+        if self.finished:
+            if cfg.console:
+                print(f"{self.dir}: already finished ({self.generation} generations, {self.steps} steps); skipped",
+                      flush=True)
+            return self._result()
         start_steps, t_start = self.steps, time.perf_counter()
         try:
             while self.steps < cfg.step_budget and (stop_after is None or done_here < stop_after):
@@ -232,6 +249,9 @@ class Trainer:
             self.save_checkpoint()
         finally:
             self.log.close()
+        return self._result()
+
+    def _result(self) -> dict:
         return {"generation": self.generation, "steps": self.steps, "best_posteval": self.best_posteval,
                 "center": self.es.center, "run_dir": str(self.dir)}
 
@@ -293,6 +313,15 @@ def check_group_choices(args, conf_dir: pathlib.Path) -> None:
                 raise ValueError(f"{group}={value!r}: there is no {group}/{value}.yaml; allowed: {', '.join(choices)}")
 
 
+def check_scale(args) -> None:
+    """`scale=` chooses the budget of an experiment preset: without one it has nothing to
+    scale (Hydra's own error would be a traceback)."""
+    import re
+    if any(re.match(r"[+~]*scale=", a) for a in args) and not any(re.match(r"\+?experiment=", a) for a in args):
+        raise ValueError("scale= sets the seeds and budget of an experiment preset; add one: "
+                         "+experiment=posture | episodes | action_noise")
+
+
 def check_output_dirs(args) -> None:
     """A `hydra.run.dir` / `hydra.sweep.dir` that cannot be created: ValueError before
     Hydra tries (its own error is a traceback)."""
@@ -314,6 +343,7 @@ def main():
     conf_dir = str(pathlib.Path(__file__).resolve().parents[1] / "conf")
     try:
         check_group_choices(sys.argv[1:], pathlib.Path(conf_dir))
+        check_scale(sys.argv[1:])
         check_output_dirs(sys.argv[1:])
     except ValueError as e:
         print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
@@ -333,7 +363,6 @@ def main():
                 if ignored:
                     print(f"mjvar.train: resume continues with the run's own configuration; "
                           f"ignoring {' '.join(ignored)}", file=sys.stderr)
-                print(f"resuming {run_dir} at generation {state['generation']}, {state['steps']} steps")
             else:
                 tcfg = from_hydra(cfg)
                 run_dir = pathlib.Path(HydraConfig.get().runtime.output_dir)

@@ -3,3 +3,4 @@ name: hopper
 pop_size: 40
 hidden: 50
 max_steps: 50000000
+small_steps: 5000000   # scale=small budget

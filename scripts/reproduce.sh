@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# The reproduction at one machine's scale (REPRODUCTION.md), stage by stage:
+#   nohup bash scripts/reproduce.sh > outputs/reproduce.log 2>&1 &
+#   bash scripts/reproduce.sh exp3_hopper exp1_hopper      # only these stages
+# Every stage is a training sweep into a fixed directory under outputs/experiments/, then
+# `scripts/reproduction.py collect`, which post-evaluates and robustness-tests each finished
+# run (mjvar.evaluate) and writes the compact results under docs/reproduction/<stage>/.
+# Re-running resumes: finished runs are skipped, unfinished ones continue from their
+# checkpoints, evaluated runs are not evaluated again. JOBS (default 2) runs that many jobs
+# at once with one physics thread each (joblib launcher).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+JOBS=${JOBS:-2}
+export MUJOCO_GL=${MUJOCO_GL:-egl}
+LAUNCH=(hydra/launcher=joblib hydra.launcher.n_jobs="$JOBS" parallel.workers=1 log.console=false)
+E=outputs/experiments
+
+stage_args() {
+  case "$1" in
+    iv_order_short) echo "+experiment=iv_order scale=small es.seed=0,1,2 es.max_steps=1000000 hydra.sweep.dir=$E/iv_order_short" ;;
+    exp3_hopper)    echo "+experiment=action_noise scale=small task=hopper" ;;
+    exp1_hopper)    echo "+experiment=posture scale=small task=hopper noise.init=0.1" ;;
+    exp1_halfcheetah) echo "+experiment=posture scale=small task=halfcheetah" ;;
+    exp2_hopper)    echo "+experiment=episodes scale=small task=hopper es.episodes=1,3,5" ;;
+    exp1_humanoid)  echo "+experiment=posture scale=small task=humanoid reward=ea es.seed=0,1,2" ;;
+    exp2_halfcheetah) echo "+experiment=episodes scale=small task=halfcheetah es.episodes=1,3,5" ;;
+    *) echo "unknown stage $1" >&2; return 2 ;;
+  esac
+}
+stage_dir() {
+  case "$1" in
+    iv_order_short) echo "$E/iv_order_short" ;;
+    exp3_*) echo "$E/action_noise_small" ;;
+    exp1_*) echo "$E/posture_small" ;;
+    exp2_*) echo "$E/episodes_small" ;;
+  esac
+}
+
+STAGES=("$@")
+[ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short exp3_hopper exp1_hopper exp1_halfcheetah exp2_hopper exp1_humanoid exp2_halfcheetah)
+for s in "${STAGES[@]}"; do
+  args=$(stage_args "$s")
+  echo "== $s: python -m mjvar.train -m $args ($(date -u +%FT%TZ))"
+  # shellcheck disable=SC2086
+  $PY -m mjvar.train -m $args "${LAUNCH[@]}"
+  $PY scripts/reproduction.py collect sweep="$(stage_dir "$s")" out="docs/reproduction/$(basename "$(stage_dir "$s")")"
+  echo "== $s done ($(date -u +%FT%TZ))"
+done

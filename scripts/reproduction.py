@@ -1,0 +1,126 @@
+"""The reproduction's compact results: what outlives `outputs/` (REPRODUCTION.md).
+
+    python scripts/reproduction.py collect sweep=outputs/experiments/action_noise_small \
+        out=docs/reproduction/action_noise_small
+
+`collect` post-evaluates and robustness-tests (mjvar.evaluate, its default protocol) every
+finished run of the sweep that has no evaluation yet, then writes to `out`:
+- `runs.csv`: one row per run (finished or not): its condition (task, reward, noise
+  preset/levels, episodes, seed), budget, generations, steps, wall time, the training's best
+  post-evaluation, IV and SNR means over the generations, the standard post-evaluation
+  (10 episodes) mean and std, the robustness test's overall mean and its ten per-level means;
+- `curves.csv`: per run, one row per 100 k steps (and the last generation): steps, best
+  post-evaluation so far, the generation's IV;
+- `evaluations/<run>.json`: the run's evaluation.json (every episode's return and seed).
+Runs still training are listed with `finished=0` and not evaluated.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import pathlib
+import sys
+
+import numpy as np
+
+THIN_STEPS = 100_000
+
+
+def _kv(argv):
+    out = {}
+    for a in argv:
+        k, sep, v = a.partition("=")
+        if not sep:
+            raise SystemExit(f"reproduction.py: {a!r} is not key=value")
+        out[k] = v
+    return out
+
+
+def sweep_runs(sweep: pathlib.Path):
+    return sorted(rj.parent for rj in sweep.rglob("run.json") if (rj.parent / "progress.jsonl").exists())
+
+
+def _rows(d: pathlib.Path):
+    return [json.loads(x) for x in (d / "progress.jsonl").read_text().splitlines() if x.strip()]
+
+
+def _noise_choice(overrides):
+    for o in overrides:
+        if o.startswith("noise="):
+            return o.split("=", 1)[1]
+    return ""
+
+
+def _finished(cfg: dict, rows) -> bool:
+    return bool(rows) and rows[-1]["steps"] >= cfg["max_steps"] * cfg["episodes"]
+
+
+def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
+    from mjvar.evaluate import EvalSettings, evaluate_run
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "evaluations").mkdir(exist_ok=True)
+    table, curves = [], []
+    for d in sweep_runs(sweep):
+        cfg = json.loads((d / "run.json").read_text())
+        rows = _rows(d)
+        done = _finished(cfg, rows)
+        ev_path = d / "evaluation.json"
+        if done and (not ev_path.exists() or ev_path.stat().st_mtime < (d / "best.npz").stat().st_mtime):
+            evaluate_run(d, EvalSettings(workers=workers))
+            print(f"evaluated {d}", flush=True)
+        ev = json.loads(ev_path.read_text()) if done and ev_path.exists() else None
+        iv = np.array([r["iv"] for r in rows], dtype=float)
+        snr = np.array([r["snr"] for r in rows], dtype=float)
+        n = cfg["noise"]
+        row = dict(run=d.name, task=cfg["task"], reward=cfg["reward"], noise=_noise_choice(cfg["overrides"]),
+                   init_noise=n["init"], action_noise=n["action"], schedule=n["schedule"],
+                   action_max="" if n["action_max"] is None else n["action_max"], episodes=cfg["episodes"],
+                   seed=cfg["seed"], max_steps=cfg["max_steps"], finished=int(done),
+                   generations=rows[-1]["generation"] if rows else 0, steps=rows[-1]["steps"] if rows else 0,
+                   wall_s=round(rows[-1]["wall_s"], 1) if rows else 0,
+                   best_posteval=round(rows[-1]["best_posteval"], 2) if rows else "",
+                   iv_mean=round(float(np.nanmean(iv)), 5) if np.isfinite(iv).any() else "",
+                   snr_mean=round(float(np.nanmean(snr)), 5) if np.isfinite(snr).any() else "",
+                   posteval_mean="", posteval_std="", robustness_mean="")
+        for i in range(10):
+            row[f"robust_{i}"] = ""
+        if ev is not None:
+            row.update(posteval_mean=round(ev["post_evaluation"]["mean"], 2),
+                       posteval_std=round(ev["post_evaluation"]["std"], 2),
+                       robustness_mean=round(ev["robustness"]["overall_mean"], 2))
+            for i, m in enumerate(ev["robustness"]["mean"]):
+                row[f"robust_{i}"] = round(m, 2)
+            ev = dict(ev, run=d.name)
+            (out / "evaluations" / f"{d.name}.json").write_text(json.dumps(ev, separators=(",", ":")))
+        table.append(row)
+        last = -THIN_STEPS
+        for r in rows:
+            if r["steps"] - last >= THIN_STEPS or r is rows[-1]:
+                curves.append(dict(run=d.name, generation=r["generation"], steps=r["steps"],
+                                   best_posteval=round(r["best_posteval"], 2),
+                                   iv="" if not np.isfinite(r["iv"]) else round(r["iv"], 5)))
+                last = r["steps"]
+    if not table:
+        raise SystemExit(f"reproduction.py: no runs under {sweep}")
+    write_csv(out / "runs.csv", table)
+    write_csv(out / "curves.csv", curves)
+    print(f"{out}: {len(table)} runs, {sum(r['finished'] for r in table)} finished")
+
+
+def write_csv(path: pathlib.Path, rows):
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def main(argv):
+    if not argv or argv[0] not in ("collect",):
+        raise SystemExit("usage: python scripts/reproduction.py collect sweep=DIR out=DIR [workers=N]")
+    kv = _kv(argv[1:])
+    if argv[0] == "collect":
+        collect(pathlib.Path(kv["sweep"]), pathlib.Path(kv["out"]), int(kv.get("workers", 0)))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
