@@ -11,7 +11,10 @@ finished run of the sweep that has no evaluation yet, then writes to `out`:
   (10 episodes) mean and std, the robustness test's overall mean and its ten per-level means;
 - `curves.csv`: per run, one row per 100 k steps (and the last generation): steps, best
   post-evaluation so far, the generation's IV;
-- `evaluations/<run>.json`: the run's evaluation.json (every episode's return and seed).
+- `evaluations/<run>.json`: the run's evaluation.json (every episode's return and seed),
+  with `without_variations`: one episode of the best controller with no posture and no
+  action noise (deterministic): its return, length and the distance its floor position
+  moved forward (m). A controller lasting 1000 steps while moving under 2 m stands still.
 Runs still training are listed with `finished=0` and not evaluated.
 """
 from __future__ import annotations
@@ -24,6 +27,7 @@ import sys
 import numpy as np
 
 THIN_STEPS = 100_000
+CONTROL_DT = 0.0165     # seconds per control step (PyBullet's frame skip 4 x 4.125 ms)
 
 
 def _kv(argv):
@@ -55,6 +59,24 @@ def _finished(cfg: dict, rows) -> bool:
     return bool(rows) and rows[-1]["steps"] >= cfg["max_steps"] * cfg["episodes"]
 
 
+def without_variations(run: pathlib.Path) -> dict:
+    """One noiseless episode of the run's best controller in its dm_control environment."""
+    from mjvar.checkpoint import load_controller
+    c = load_controller(run / "best.npz")
+    env = c.environment(init_noise=0.0, action_noise=0.0, schedule="fixed", action_max=None)
+    env.task.next_episode_seed = 0
+    ts = env.reset()
+    x0 = float(env.physics.quantities().body_xy[0, 0])
+    ret, steps = 0.0, 0
+    while not ts.last():
+        ts = env.step(c.act(ts.observation["observations"]))
+        ret += float(ts.reward)
+        steps += 1
+    dx = float(env.physics.quantities().body_xy[0, 0]) - x0
+    return {"return": round(ret, 3), "length": steps, "distance_m": round(dx, 3),
+            "speed_m_s": round(dx / (steps * CONTROL_DT), 4)}
+
+
 def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
     from mjvar.evaluate import EvalSettings, evaluate_run
     out.mkdir(parents=True, exist_ok=True)
@@ -66,7 +88,9 @@ def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
         done = _finished(cfg, rows)
         ev_path = d / "evaluation.json"
         if done and (not ev_path.exists() or ev_path.stat().st_mtime < (d / "best.npz").stat().st_mtime):
-            evaluate_run(d, EvalSettings(workers=workers))
+            ev = evaluate_run(d, EvalSettings(workers=workers))
+            ev["without_variations"] = without_variations(d)
+            ev_path.write_text(json.dumps(ev, indent=2))
             print(f"evaluated {d}", flush=True)
         ev = json.loads(ev_path.read_text()) if done and ev_path.exists() else None
         iv = np.array([r["iv"] for r in rows], dtype=float)
@@ -81,13 +105,16 @@ def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
                    best_posteval=round(rows[-1]["best_posteval"], 2) if rows else "",
                    iv_mean=round(float(np.nanmean(iv)), 5) if np.isfinite(iv).any() else "",
                    snr_mean=round(float(np.nanmean(snr)), 5) if np.isfinite(snr).any() else "",
-                   posteval_mean="", posteval_std="", robustness_mean="")
+                   posteval_mean="", posteval_std="", robustness_mean="", novar_return="", novar_length="",
+                   novar_distance_m="")
         for i in range(10):
             row[f"robust_{i}"] = ""
         if ev is not None:
             row.update(posteval_mean=round(ev["post_evaluation"]["mean"], 2),
                        posteval_std=round(ev["post_evaluation"]["std"], 2),
                        robustness_mean=round(ev["robustness"]["overall_mean"], 2))
+            nv = ev["without_variations"]
+            row.update(novar_return=nv["return"], novar_length=nv["length"], novar_distance_m=nv["distance_m"])
             for i, m in enumerate(ev["robustness"]["mean"]):
                 row[f"robust_{i}"] = round(m, 2)
             ev = dict(ev, run=d.name)
