@@ -174,7 +174,7 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
             try:
                 probe[name] = v
             except OmegaConfBaseException:
-                shown = o.get_value_element_as_str() if len(values) == 1 and not is_list else v
+                shown = o.value() if len(values) == 1 and not is_list else v
                 raise UsageError(f"{name}={shown!r} is not allowed: it must be {_kind(hints[name])}") from None
         choices[name] = values
 

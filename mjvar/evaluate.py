@@ -12,16 +12,19 @@ evolved under; the posture-noise distribution (uniform or Gaussian) is the run's
 seeds come from `seed` only, not from the run, so every controller of a sweep meets the
 same variations (common random numbers) and an evaluation is reproducible bit for bit.
 
-Usage::
+Usage (a Hydra app, see mjvar.cli; `--help` lists the keys, `--cfg job` prints the
+config, `-m` runs one job per value of a swept key)::
 
     python -m mjvar.evaluate run=<run dir>                 # or run=[dir1,dir2], run=dir1,dir2
     python -m mjvar.evaluate sweep=<multirun dir>          # every run (dir with run.json) in it
     python -m mjvar.evaluate run=DIR init_noise=0.03 action_noise=0.3 episodes=20 seed=1
+    python -m mjvar.evaluate -m run=DIR1,DIR2              # one job per run
 
-Keys: `run`, `sweep` (one or more directories; at least one of the two), `episodes`
-(post-evaluation episodes, 10), `init_noise` (post-evaluation posture noise, rad; default
-the run's `noise.init`), `action_noise` (post-evaluation action-noise sigma, 0.01), `seed`
-(episode seeds, 0), `workers` (physics threads, 0 = all cores), `tensorboard` (true).
+Keys (:class:`EvaluateConfig`): `run`, `sweep` (one or more directories; at least one of
+the two), `episodes` (post-evaluation episodes, 10), `init_noise` (post-evaluation posture
+noise, rad; default the run's `noise.init`), `action_noise` (post-evaluation action-noise
+sigma, 0.01), `seed` (episode seeds, 0), `workers` (physics threads, 0 = all cores),
+`tensorboard` (true).
 
 Writes, per run:
 
@@ -55,11 +58,12 @@ import math
 import pathlib
 import sys
 import time
-from typing import Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from mjvar import checkpoint as ckpt
+from mjvar.cli import UsageError, hydra_app, key
 from mjvar.fileio import atomic_write
 from mjvar.variations import NoiseConfig
 
@@ -75,7 +79,7 @@ TB_TAGS = ("eval/posteval_mean", "eval/posteval_std", "eval/robustness_mean",
            "eval/robustness/sigma_<level>", "eval/robustness_curve")
 
 
-class EvaluationError(ValueError):
+class EvaluationError(UsageError):
     """Bad input a user can fix: the message names the path and what is wrong."""
 
 
@@ -91,63 +95,14 @@ class EvalSettings:
     def __post_init__(self):
         if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) or self.episodes < 1:
             raise EvaluationError(f"episodes={self.episodes!r} is not allowed: it must be an integer >= 1")
-        for key in ("init_noise", "action_noise"):
-            v = getattr(self, key)
+        for name in ("init_noise", "action_noise"):
+            v = getattr(self, name)
             if v is not None and (not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0):
-                raise EvaluationError(f"{key}={v!r} is not allowed: it must be a finite number >= 0")
-        for key in ("seed", "workers"):
-            v = getattr(self, key)
+                raise EvaluationError(f"{name}={v!r} is not allowed: it must be a finite number >= 0")
+        for name in ("seed", "workers"):
+            v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise EvaluationError(f"{key}={v!r} is not allowed: it must be an integer >= 0")
-
-
-# -- command-line key=value parsing (shared with mjvar.report) ------------------------------
-def _split_list(value: str) -> List[str]:
-    value = value.strip()
-    if value.startswith("[") and value.endswith("]"):
-        value = value[1:-1]
-    return [v.strip().strip("'\"") for v in value.split(",") if v.strip()]
-
-
-def _bool(key: str, value: str) -> bool:
-    v = value.strip().lower()
-    if v in ("true", "1", "yes", "on"):
-        return True
-    if v in ("false", "0", "no", "off"):
-        return False
-    raise EvaluationError(f"{key}={value!r} is not allowed: it must be true or false")
-
-
-def parse_cli(argv: Sequence[str], kinds: Dict[str, str], prog: str) -> Dict[str, object]:
-    """Parse `key=value` arguments. kinds maps each allowed key to `list` (paths, which
-    may repeat or be given as [a,b] / a,b), `int`, `float`, `bool` or `str`."""
-    out: Dict[str, object] = {}
-    for arg in argv:
-        if "=" not in arg:
-            raise EvaluationError(f"argument {arg!r} is not key=value; allowed keys: {', '.join(kinds)}")
-        key, value = arg.split("=", 1)
-        key = key.strip().lstrip("+")
-        if key not in kinds:
-            raise EvaluationError(f"unknown key {key!r}; allowed keys: {', '.join(kinds)}")
-        kind = kinds[key]
-        try:
-            if kind == "list":
-                out.setdefault(key, [])
-                out[key] += _split_list(value)
-            elif kind == "int":
-                out[key] = int(value)
-            elif kind == "float":
-                out[key] = float(value)
-            elif kind == "bool":
-                out[key] = _bool(key, value)
-            else:
-                out[key] = value
-        except ValueError as e:
-            if isinstance(e, EvaluationError):
-                raise
-            raise EvaluationError(f"{key}={value!r} is not allowed: it must be {'an' if kind == 'int' else 'a'} "
-                                  f"{kind}") from None
-    return out
+                raise EvaluationError(f"{name}={v!r} is not allowed: it must be an integer >= 0")
 
 
 # -- finding runs -----------------------------------------------------------------------------
@@ -346,43 +301,57 @@ def resolve_runs(runs: Iterable = (), sweeps: Iterable = ()) -> List[pathlib.Pat
     return unique
 
 
-CLI_KEYS = {"run": "list", "sweep": "list", "episodes": "int", "init_noise": "float",
-            "action_noise": "float", "seed": "int", "workers": "int", "tensorboard": "bool"}
+@dataclasses.dataclass
+class EvaluateConfig:
+    """The command line (`python -m mjvar.evaluate --help`)."""
+    run: List[str] = key([], "run directories holding best.npz: run=DIR, run=[a,b], run=a,b (-m: one job each)")
+    sweep: List[str] = key([], "multirun directories: every run (a directory with run.json) below them")
+    episodes: int = key(POSTEVAL_EPISODES, "post-evaluation episodes")
+    init_noise: Optional[float] = key(None, "post-evaluation posture noise, rad (null: the run's noise.init)")
+    action_noise: float = key(POSTEVAL_ACTION_NOISE, "post-evaluation action-noise sigma")
+    seed: int = key(0, "episode seeds (the same for every run: common random numbers)")
+    workers: int = key(0, "physics threads (0 = all cores)")
+    tensorboard: bool = key(True, "write eval/* scalars into <run>/tb")
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if any(a in ("-h", "--help", "help") for a in argv):
-        print(__doc__)
-        return 0
-    try:
-        args = parse_cli(argv, CLI_KEYS, "mjvar.evaluate")
-        if not args.get("run") and not args.get("sweep"):
-            raise EvaluationError("nothing to evaluate: give run=<run dir> and/or sweep=<multirun dir>")
-        settings = EvalSettings(**{k: v for k, v in args.items() if k not in ("run", "sweep")})
-        runs = resolve_runs(args.get("run", []), args.get("sweep", []))
-        controllers = [check_run(r) for r in runs]   # every input is checked before any compute
-    except EvaluationError as e:
-        print(f"mjvar.evaluate: error: {e}", file=sys.stderr)
-        return 2
-    from mjvar.cli import run_guarded
+ABOUT = """python -m mjvar.evaluate: post-evaluate and robustness-test evolved controllers.
+
+    python -m mjvar.evaluate run=<run dir>            # or run=[dir1,dir2], run=dir1,dir2
+    python -m mjvar.evaluate sweep=<multirun dir>     # every run (dir with run.json) in it
+    python -m mjvar.evaluate run=DIR init_noise=0.03 action_noise=0.3 episodes=20 seed=1
+    python -m mjvar.evaluate -m run=DIR1,DIR2 seed=0,1   # one job per run and seed
+
+Writes <run>/evaluation.json, <run>/evaluation.csv and eval/* TensorBoard scalars."""
+
+
+def plan(cfg: EvaluateConfig):
+    """(settings, runs, controllers) of the command line; EvaluationError naming the
+    first bad input (every run is checked before any episode runs)."""
+    if not cfg.run and not cfg.sweep:
+        raise EvaluationError("nothing to evaluate: give run=<run dir> and/or sweep=<multirun dir>")
+    settings = EvalSettings(episodes=cfg.episodes, init_noise=cfg.init_noise, action_noise=cfg.action_noise,
+                            seed=cfg.seed, workers=cfg.workers, tensorboard=cfg.tensorboard)
+    runs = resolve_runs(cfg.run, cfg.sweep)
+    return settings, runs, [check_run(r) for r in runs]
+
+
+def evaluate_all(cfg: EvaluateConfig) -> int:
+    settings, runs, controllers = plan(cfg)
     t0, backends = time.perf_counter(), {}
-
-    def evaluate_all():
-        try:
-            for run, controller in zip(runs, controllers):
-                result = evaluate_run(run, settings, controller=controller, backends=backends)
-                print(summary_line(result), flush=True)
-        finally:
-            for b in backends.values():
-                b.close()
-        return 0
-    status = run_guarded("mjvar.evaluate", evaluate_all)
-    if status:
-        return status
+    try:
+        for run, controller in zip(runs, controllers):
+            result = evaluate_run(run, settings, controller=controller, backends=backends)
+            print(summary_line(result), flush=True)
+    finally:
+        for b in backends.values():
+            b.close()
     print(f"evaluated {len(runs)} run{'s' if len(runs) != 1 else ''} in {time.perf_counter() - t0:.1f} s "
           f"(seed {settings.seed}); results in <run>/evaluation.json and evaluation.csv")
     return 0
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    return hydra_app("mjvar.evaluate", EvaluateConfig, evaluate_all, argv, about=ABOUT, check=plan)
 
 
 if __name__ == "__main__":

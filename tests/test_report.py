@@ -19,6 +19,9 @@ import scipy.stats
 
 from mjvar import evaluate as E
 from mjvar import report as R
+from mjvar import report_figures as RF
+from mjvar import stats
+from mjvar import sweep as S
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 TINY = ["es.max_steps=3000", "es.pop_size=6", "task.hidden=8", "log.console=false", "parallel.workers=1"]
@@ -56,7 +59,7 @@ def read_csv(path):
 def test_report_writes_every_figure_as_png_and_pdf_and_every_table(sweep, report):
     out = sweep / "report"                       # the default out=
     assert report["out"] == out
-    for name in R.FIGURES:
+    for name in RF.FIGURES:
         png, pdf = out / f"{name}.png", out / f"{name}.pdf"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
         assert pdf.read_bytes()[:5] == b"%PDF-", pdf
@@ -64,7 +67,7 @@ def test_report_writes_every_figure_as_png_and_pdf_and_every_table(sweep, report
     for table in R.TABLES:
         assert (out / table).is_file(), table
     md = (out / "report.md").read_text()
-    for name in R.FIGURES:
+    for name in RF.FIGURES:
         assert f"]({name}.png)" in md
     assert "Kruskal-Wallis" in md and "| task | reward | measure |" in md
     assert report["warnings"] == []
@@ -87,11 +90,11 @@ def test_conditions_are_the_overrides_other_than_task_reward_and_seed(sweep, rep
 
 
 def test_equal_condition_values_written_differently_are_one_condition():
-    runs = [R.Run(path=pathlib.Path(f"r{i}"), config={"task": "hopper", "reward": "ea", "seed": i,
+    runs = [S.Run(path=pathlib.Path(f"r{i}"), config={"task": "hopper", "reward": "ea", "seed": i,
                                                       "noise": {"action": 0.3}, "max_steps": 3000},
                   overrides=[f"noise.action={spelled}", "es.max_steps=3000", f"es.seed={i}", "log.console=false"])
             for i, spelled in enumerate(["0.3", "0.30", "3e-1"])]
-    common = R.assign_conditions(runs)
+    common = S.assign_conditions(runs)
     assert {r.condition for r in runs} == {()}
     assert common == [("es.max_steps", "3000"), ("noise.action", "0.3")]
 
@@ -143,7 +146,7 @@ def test_kruskal_wallis_equals_scipy_with_and_without_ties(seed):
         groups = [np.round(g) for g in groups]
     if sum(len(g) for g in groups) < 3 or np.ptp(np.concatenate(groups)) == 0:
         groups[0] = np.append(groups[0], [10.0, -10.0])
-    h, df, p = R.kruskal_wallis(groups)
+    h, df, p = stats.kruskal_wallis(groups)
     expected = scipy.stats.kruskal(*groups)
     assert df == k - 1
     assert h == pytest.approx(expected.statistic, rel=1e-10, abs=1e-12)
@@ -151,11 +154,35 @@ def test_kruskal_wallis_equals_scipy_with_and_without_ties(seed):
 
 
 def test_kruskal_wallis_edge_cases():
-    h, df, p = R.kruskal_wallis([[1.0, 1.0], [1.0]])
+    h, df, p = stats.kruskal_wallis([[1.0, 1.0], [1.0]])
     assert np.isnan(h) and np.isnan(p) and df == 1
     with pytest.raises(ValueError, match="two non-empty groups"):
-        R.kruskal_wallis([[1.0, 2.0], []])
-    np.testing.assert_array_equal(R.average_ranks([3, 1, 3, 2]), [3.5, 1, 3.5, 2])
+        stats.kruskal_wallis([[1.0, 2.0], []])
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_mann_whitney_is_scipys_two_sided_test_exact_for_small_samples_without_ties(seed):
+    rng = np.random.default_rng(seed)
+    a, b = rng.normal(0, 1, int(rng.integers(2, 12))), rng.normal(0.5, 1, int(rng.integers(2, 12)))
+    if seed % 3 == 0:     # ties: the normal approximation with tie and continuity corrections
+        a, b = np.round(a), np.round(b)
+    u, p = stats.mann_whitney(a, b)
+    ties = len(np.unique(np.concatenate([a, b]))) < len(a) + len(b)
+    method = "exact" if min(len(a), len(b)) <= 8 and not ties else "asymptotic"
+    expected = scipy.stats.mannwhitneyu(a, b, alternative="two-sided", method=method)
+    assert u == pytest.approx(expected.statistic) and p == pytest.approx(expected.pvalue, rel=1e-12)
+    assert np.isnan(stats.mann_whitney([2.0, 2.0], [2.0])).all()
+    assert stats.bonferroni(0.2, 3) == pytest.approx(0.6) and stats.bonferroni(0.5, 3) == 1.0
+
+
+def test_the_test_tables_have_the_documented_columns(sweep, report):
+    out = sweep / "report"
+    for table, columns in (("kruskal_wallis.csv", R.KW_COLUMNS), ("pairwise.csv", R.PAIR_COLUMNS)):
+        with open(out / table, newline="") as f:
+            assert next(csv.reader(f)) == columns
+    assert R.KW_COLUMNS == ["task", "reward", "measure", "conditions", "n", "group_sizes", "H", "df", "p"]
+    assert R.PAIR_COLUMNS == ["task", "reward", "measure", "condition_a", "condition_b", "n_a", "n_b", "U",
+                              "p", "p_bonferroni", "comparisons"]
 
 
 def _synthetic_sweep(n_conditions=3, reps=5):
@@ -168,12 +195,12 @@ def _synthetic_sweep(n_conditions=3, reps=5):
                                   "action_noise": 0.01},
               "robustness": {"action_noise_levels": E.ROBUSTNESS_ACTION_NOISE.tolist(),
                              "mean": (score - np.arange(10)).tolist(), "overall_mean": score - 4.5}}
-        runs.append(R.Run(path=pathlib.Path(f"run{c}_{seed}"),
+        runs.append(S.Run(path=pathlib.Path(f"run{c}_{seed}"),
                           config={"task": "hopper", "reward": "ea", "seed": seed, "noise": {"action": 0.1 * c}},
                           overrides=[f"noise.action={0.1 * c:g}", f"es.seed={seed}"], evaluation=ev,
                           steps=np.arange(1, 6) * 100.0, iv=np.full(5, 0.1 + 0.01 * c)))
-    common = R.assign_conditions(runs)
-    return R.Sweep(runs, common)
+    common = S.assign_conditions(runs)
+    return S.Sweep(runs, common)
 
 
 def test_pairwise_mann_whitney_with_bonferroni_when_more_than_two_conditions():
@@ -195,10 +222,10 @@ def test_pairwise_mann_whitney_with_bonferroni_when_more_than_two_conditions():
 
 def test_spread_is_sample_std_or_t_confidence_interval():
     v = [1.0, 2.0, 4.0, 7.0]
-    assert R.spread_of(v, "std") == pytest.approx(np.std(v, ddof=1))
+    assert stats.spread_of(v, "std") == pytest.approx(np.std(v, ddof=1))
     lo, hi = scipy.stats.t.interval(0.95, len(v) - 1, loc=np.mean(v), scale=scipy.stats.sem(v))
-    assert R.spread_of(v, "ci95") == pytest.approx((hi - lo) / 2)
-    assert R.spread_of([3.0], "std") == 0.0
+    assert stats.spread_of(v, "ci95") == pytest.approx((hi - lo) / 2)
+    assert stats.spread_of([3.0], "std") == 0.0
 
 
 def test_synthetic_report_with_three_conditions_and_ci95(tmp_path):
@@ -206,10 +233,10 @@ def test_synthetic_report_with_three_conditions_and_ci95(tmp_path):
     sw = _synthetic_sweep()
     files = []
     kw, _ = R.statistical_tests(sw)
-    R.fig_iv_bars(sw, "ci95", tmp_path, files)
-    R.fig_iv_curves(sw, "ci95", 3, tmp_path, files)
-    R.fig_box(sw, "posteval", kw, tmp_path, files)
-    R.fig_robustness_curves(sw, "ci95", tmp_path, files)
+    RF.fig_iv_bars(sw, "ci95", tmp_path, files)
+    RF.fig_iv_curves(sw, "ci95", 3, tmp_path, files)
+    RF.fig_box(sw, "posteval", kw, tmp_path, files)
+    RF.fig_robustness_curves(sw, "ci95", tmp_path, files)
     assert len(files) == 8 and all(f.stat().st_size > 1000 for f in files)
 
 
