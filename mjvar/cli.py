@@ -153,6 +153,8 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
         if o.is_delete():
             raise UsageError(f"{arg!r}: keys cannot be removed; give {name}=<value>")
         is_list = _is_list(hints[name])
+        if name in choices and not is_list:
+            raise UsageError(f"key {name!r} given twice")
         if o.is_sweep_override():
             if not o.is_discrete_sweep():
                 raise UsageError(f"{arg!r}: only lists of values (a,b) and range() can be swept here")

@@ -14,7 +14,7 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from mjvar import render
+from mjvar import render, video
 from mjvar.checkpoint import Controller, save_controller
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
@@ -160,7 +160,7 @@ def test_write_video_round_trips_frame_count_and_size(tmp_path, suffix):
     t = np.arange(6)[:, None, None, None]
     frames = np.broadcast_to((t * 40 + np.arange(W)[None, None, :, None]) % 256,
                              (6, H, W, 3)).astype(np.uint8)
-    path = render.write_video(frames, tmp_path / f"v{suffix}", fps=10)
+    path = video.write_video(frames, tmp_path / f"v{suffix}", fps=10)
     back = read_mp4(path)[0] if suffix == ".mp4" else np.stack(imageio.mimread(path))[..., :3]
     assert back.shape == frames.shape
     assert np.abs(back.astype(float) - frames).mean() < 8  # lossy codecs, same picture
@@ -180,11 +180,11 @@ def test_parse_args_gives_typed_values_and_rejects_bad_ones():
 
 def test_a_video_cut_short_on_disk_is_an_error_not_a_silent_stub(tmp_path):
     frames = np.random.default_rng(0).integers(0, 255, (12, 32, 48, 3), dtype=np.uint8)
-    path = render.write_video(frames, tmp_path / "ok.mp4", fps=30)
-    render.check_mp4(path, 12)                       # the whole video is there
+    path = video.write_video(frames, tmp_path / "ok.mp4", fps=30)
+    video.check_mp4(path, 12)                       # the whole video is there
     data = path.read_bytes()
     (tmp_path / "stub.mp4").write_bytes(data[:len(data) // 3])   # what a full disk leaves
-    with pytest.raises(render.VideoWriteError, match="is the disk full"):
-        render.check_mp4(tmp_path / "stub.mp4", 12)
-    with pytest.raises(render.VideoWriteError, match="holds 12 of the 13 rendered frames"):
-        render.check_mp4(path, 13)
+    with pytest.raises(video.VideoWriteError, match="is the disk full"):
+        video.check_mp4(tmp_path / "stub.mp4", 12)
+    with pytest.raises(video.VideoWriteError, match="holds 12 of the 13 rendered frames"):
+        video.check_mp4(path, 13)
