@@ -19,27 +19,55 @@ peak resident memory through the evaluator measurement: the memory training need
 `peak_rss_bench_mb` adds the replay's recording buffers). Ratios:
 `ratio_to_ceiling` = a/b, `speedup_vs_dm_control` = (a per core)/c.
 
+A Hydra app (see mjvar.cli): `--help` lists the keys (:class:`BenchConfig`), `--cfg job`
+prints the config.
+
     python -m mjvar.bench                       # all five robots
-    python -m mjvar.bench task=hopper,ant out=bench.json
+    python -m mjvar.bench task=hopper,ant out=bench.json      # also task=[hopper,ant]
     python -m mjvar.bench task=hopper curves=true   # cost vs population size and episodes
     python -m mjvar.bench task=hopper controller=outputs/runs/.../best.npz   # around an evolved controller
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import resource
 import subprocess
 import sys
 import time
+from typing import List, Optional
 
 import numpy as np
+
+from mjvar.cli import UsageError, hydra_app, key
 
 ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
 KEYS = ("steps_per_s", "ceiling_steps_per_s", "dm_control_steps_per_s", "ratio_to_ceiling",
         "speedup_vs_dm_control", "scaling_2_workers", "peak_rss_mb")
-DEFAULTS = dict(task=",".join(ROBOTS), out=None, workers=0, min_steps=40000, dm_steps=4000,
-                curves=False, seed=0, reward="ea", iv=True, controller=None)
+
+
+@dataclasses.dataclass
+class BenchConfig:
+    """The command line (`python -m mjvar.bench --help`)."""
+    task: List[str] = key(list(ROBOTS), "robots, each in its own process: task=hopper, task=hopper,ant")
+    out: Optional[str] = key(None, "write the results as JSON here")
+    workers: int = key(0, "evaluator threads (0 = all cores)")
+    min_steps: int = key(40000, "environment steps the evaluator measurement runs at least")
+    dm_steps: int = key(4000, "environment steps of the dm_control loop")
+    curves: bool = key(False, "instead: cost vs population size and episodes per evaluation")
+    seed: int = key(0, "population and episode seeds")
+    reward: str = key("ea", "reward set: ea | rl")
+    iv: bool = key(True, "each generation also re-evaluates the population for IV, as training does")
+    controller: Optional[str] = key(None, "a controller file: measure the population the ES draws around it")
+
+
+ABOUT = """python -m mjvar.bench: throughput of the evaluator against its physics ceiling and
+against dm_control, per robot, measured side by side.
+
+    python -m mjvar.bench                       # all five robots
+    python -m mjvar.bench task=hopper,ant out=bench.json
+    python -m mjvar.bench task=hopper curves=true   # cost vs population size and episodes"""
 
 
 def _population(task: str, seed: int, controller=None):
@@ -206,21 +234,20 @@ def cost_curves(task: str, workers: int = 0, seed: int = 0, reward: str = "ea") 
     return out
 
 
-def _parse(argv):
-    from mjvar.cli import key_values
-    opts = dict(DEFAULTS)
-    for k, v in key_values(argv, DEFAULTS).items():
-        if k in ("workers", "min_steps", "dm_steps", "seed"):
-            v = int(v)
-        elif k in ("curves", "iv"):
-            v = v.lower() in ("1", "true", "yes")
-        opts[k] = v
-    tasks = opts["task"].split(",")
+def check_config(cfg: BenchConfig) -> None:
+    from mjvar.rewards import check_reward_set
     from mjvar.tasks import get_spec
-    for t in tasks:
-        get_spec(t)
-    opts["task"] = tasks
-    return opts
+    try:
+        for t in cfg.task:
+            get_spec(t)
+        check_reward_set(cfg.reward)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    for name in ("workers", "min_steps", "dm_steps", "seed"):
+        if getattr(cfg, name) < 0:
+            raise UsageError(f"{name}={getattr(cfg, name)} is not allowed: it must be an integer >= 0")
+    if cfg.controller is not None and not os.path.isfile(cfg.controller):
+        raise UsageError(f"controller file {cfg.controller} does not exist")
 
 
 def _table(results) -> str:
@@ -237,36 +264,21 @@ def _table(results) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None):
-    argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["--one"]:   # child process: one robot, JSON on the last stdout line
-        from mjvar.cli import run_guarded
-        kw = json.loads(argv[1])
-        fn = cost_curves if kw.pop("curves") else bench_one
-
-        def one():
-            print(json.dumps(fn(**kw)))
-            return 0
-        sys.exit(run_guarded("mjvar.bench", one, prefix=""))
-    try:
-        opts = _parse(argv)
-    except ValueError as e:
-        print(f"mjvar.bench: {e}", file=sys.stderr)
-        sys.exit(2)
+def bench(opts: BenchConfig) -> int:
     results, curves = [], {}
-    for task in opts["task"]:
-        kw = dict(task=task, workers=opts["workers"], seed=opts["seed"], reward=opts["reward"],
-                  curves=False, min_steps=opts["min_steps"], dm_steps=opts["dm_steps"], iv=opts["iv"],
-                  controller=opts["controller"])
-        if opts["curves"]:
-            kw = dict(task=task, workers=opts["workers"], seed=opts["seed"], reward=opts["reward"], curves=True)
+    for task in opts.task:
+        kw = dict(task=task, workers=opts.workers, seed=opts.seed, reward=opts.reward,
+                  curves=False, min_steps=opts.min_steps, dm_steps=opts.dm_steps, iv=opts.iv,
+                  controller=opts.controller)
+        if opts.curves:
+            kw = dict(task=task, workers=opts.workers, seed=opts.seed, reward=opts.reward, curves=True)
         out = subprocess.run([sys.executable, "-m", "mjvar.bench", "--one", json.dumps(kw)],
                              capture_output=True, text=True)
         if out.returncode != 0:
             print(out.stderr[-3000:], file=sys.stderr)
-            sys.exit(out.returncode)
+            return out.returncode
         res = json.loads(out.stdout.strip().splitlines()[-1])
-        if opts["curves"]:
+        if opts.curves:
             curves[task] = res
             for row in res["population"]:
                 print(f"{task:12s} pop {row['pop_size']:4d}: {row['s_per_generation']:7.3f} s/generation, "
@@ -280,13 +292,28 @@ def main(argv=None):
     if results:
         print()
         print(_table(results))
-    if opts["out"]:
-        with open(opts["out"], "w") as f:
-            json.dump(curves if opts["curves"] else {r["task"]: r for r in results}, f, indent=2)
-        print(f"wrote {opts['out']}")
+    if opts.out:
+        with open(opts.out, "w") as f:
+            json.dump(curves if opts.curves else {r["task"]: r for r in results}, f, indent=2)
+        print(f"wrote {opts.out}")
+    return 0
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--one"]:   # child process: one robot, JSON on the last stdout line
+        from mjvar.cli import run_guarded
+        kw = json.loads(argv[1])
+        fn = cost_curves if kw.pop("curves") else bench_one
+
+        def one():
+            print(json.dumps(fn(**kw)))
+            return 0
+        return run_guarded("mjvar.bench", one, prefix="")
+    return hydra_app("mjvar.bench", BenchConfig, bench, argv, about=ABOUT, check=check_config, prefix="")
 
 
 if __name__ == "__main__":
     # nothing here renders: without a display, letting dm_control probe GLFW only prints a warning
     os.environ.setdefault("MUJOCO_GL", "disable")
-    main()
+    sys.exit(main())

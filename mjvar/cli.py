@@ -207,8 +207,8 @@ def hydra_app(prog: str, schema, job: Callable[[Any], int], argv: Optional[Seque
     returns the exit status (the largest of a multirun's jobs).
 
     `check(config)`, if given, runs on every job's config before any job starts (and
-    not for --cfg/--help): a UsageError there ends the command with status 2 as well.
-    `job` runs inside :func:`run_guarded` (with `prefix` and `write_hint`)."""
+    not for --cfg/--help): a UsageError there, as in `job`, is one line `<prog>: error: ...`
+    and status 2. `job` runs inside :func:`run_guarded` (with `prefix` and `write_hint`)."""
     import hydra
     from hydra._internal.utils import get_args_parser
     from hydra.core.config_store import ConfigStore
@@ -224,7 +224,7 @@ def hydra_app(prog: str, schema, job: Callable[[Any], int], argv: Optional[Seque
             for cfg in line.jobs:
                 check(cfg)
     except UsageError as e:
-        print(f"{prog}: {prefix}{e}", file=sys.stderr)
+        print(f"{prog}: error: {e}", file=sys.stderr)
         return 2
     overrides = set(ns.overrides)
     args = [a for a in argv if a not in overrides] + (line.overrides if line else list(ns.overrides))
@@ -253,7 +253,7 @@ def hydra_app(prog: str, schema, job: Callable[[Any], int], argv: Optional[Seque
             try:
                 return job(obj)
             except UsageError as e:
-                print(f"{prog}: {prefix}{e}", file=sys.stderr)
+                print(f"{prog}: error: {e}", file=sys.stderr)
                 return 2
         statuses.append(run_guarded(prog, one, prefix=prefix, write_hint=write_hint))
 

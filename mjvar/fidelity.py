@@ -3,6 +3,9 @@
     python -m mjvar.fidelity                      # all five robots, the table
     python -m mjvar.fidelity task=hopper,ant out=fidelity.json seeds=10
 
+A Hydra app (see mjvar.cli): `--help` lists the keys (:class:`FidelityConfig`), `--cfg
+job` prints the config.
+
 The reference (`mjvar/data/pybullet_locomotion.json`) holds what PyBullet 3.2 really
 simulates, measured through its own API: per robot the total and per-link masses, the
 actuated joints in action order with their ranges and torque per unit of action, and
@@ -21,13 +24,16 @@ models differ too much for centimetres to mean anything).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import pathlib
 import sys
-from typing import Dict, List, Sequence
+from typing import Dict, List, Optional, Sequence
 
 import mujoco
 import numpy as np
+
+from mjvar.cli import UsageError, hydra_app, key
 
 REFERENCE = pathlib.Path(__file__).with_name("data") / "pybullet_locomotion.json"
 MASS_TOL = 0.01          # relative
@@ -198,43 +204,44 @@ def format_report(results: Dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-KEYS = ("task", "out", "seeds")
+@dataclasses.dataclass
+class FidelityConfig:
+    """The command line (`python -m mjvar.fidelity --help`)."""
+    task: List[str] = key(["hopper", "walker2d", "halfcheetah", "ant", "humanoid"],
+                          "robots: task=hopper, task=hopper,ant")
+    out: Optional[str] = key(None, "write the results as JSON here")
+    seeds: int = key(10, "episode seeds 0..seeds-1 of each protocol (1 to 10: the reference has 0-9)")
 
 
-def parse_args(argv: Sequence[str]) -> dict:
-    from mjvar.tasks import ROBOTS, get_spec
-    from mjvar.cli import key_values
-    opts = dict(task=",".join(ROBOTS), out=None, seeds=10)
-    opts.update(key_values(argv, KEYS))
-    tasks = [t for t in str(opts["task"]).split(",") if t]
-    for t in tasks:
-        get_spec(t)
+ABOUT = """python -m mjvar.fidelity: our robots beside PyBullet's measured bodies (masses,
+torques, joint ranges, open-loop protocols), with a verdict against the targets.
+
+    python -m mjvar.fidelity                      # all five robots, the table
+    python -m mjvar.fidelity task=hopper,ant out=fidelity.json seeds=10"""
+
+
+def check_config(cfg: FidelityConfig) -> None:
+    from mjvar.tasks import get_spec
     try:
-        seeds = int(opts["seeds"])
-    except ValueError:
-        raise ValueError(f"seeds={opts['seeds']!r} is not an integer; allowed: 1 to 10") from None
-    if not 1 <= seeds <= 10:
-        raise ValueError(f"seeds={seeds}: allowed 1 to 10 (the reference has seeds 0-9)")
-    return dict(task=tasks, out=opts["out"], seeds=seeds)
+        for t in cfg.task:
+            get_spec(t)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    if not 1 <= cfg.seeds <= 10:
+        raise UsageError(f"seeds={cfg.seeds}: allowed 1 to 10 (the reference has seeds 0-9)")
+
+
+def check(cfg: FidelityConfig) -> int:
+    results = {t: check_robot(t, seeds=range(cfg.seeds)) for t in cfg.task}
+    print(format_report(results))
+    if cfg.out:
+        pathlib.Path(cfg.out).write_text(json.dumps(results, indent=1, default=float))
+        print(f"wrote {cfg.out}")
+    return 0 if all(r["ok"] for r in results.values()) else 1
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    try:
-        opts = parse_args(argv)
-    except ValueError as e:
-        print(f"mjvar.fidelity: {e}", file=sys.stderr)
-        return 2
-    from mjvar.cli import run_guarded
-
-    def check():
-        results = {t: check_robot(t, seeds=range(opts["seeds"])) for t in opts["task"]}
-        print(format_report(results))
-        if opts["out"]:
-            pathlib.Path(opts["out"]).write_text(json.dumps(results, indent=1, default=float))
-            print(f"wrote {opts['out']}")
-        return 0 if all(r["ok"] for r in results.values()) else 1
-    return run_guarded("mjvar.fidelity", check, prefix="")
+    return hydra_app("mjvar.fidelity", FidelityConfig, check, argv, about=ABOUT, check=check_config, prefix="")
 
 
 if __name__ == "__main__":
