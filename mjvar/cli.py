@@ -261,6 +261,8 @@ def hydra_app(prog: str, schema, job: Callable[[Any], int], argv: Optional[Seque
     sys.argv = [prog, *args]
     try:
         _main()
+    except SystemExit as e:      # Hydra ends --help and its own errors with sys.exit
+        return e.code if isinstance(e.code, int) else 0 if e.code is None else 1
     finally:
         sys.argv = saved
         if sweep_dir is not None:
