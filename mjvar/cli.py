@@ -242,7 +242,7 @@ def hydra_app(prog: str, schema, job: Callable[[Any], int], argv: Optional[Seque
                      {"override hydra/hydra_logging": "none"}, "_self_"],
         "hydra": {"run": {"dir": "."}, "output_subdir": None, "job": {"chdir": False},
                   "help": {"app_name": prog, "header": "", "footer": "",
-                           "template": help_text.replace("${", "$\\{")}}})
+                           "template": help_text.replace("${", "\\${")}}})
     statuses = []
 
     @hydra.main(config_path=None, config_name=name, version_base="1.3")
