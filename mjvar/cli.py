@@ -117,8 +117,7 @@ def _list_text(values) -> str:
 
 @dataclasses.dataclass
 class CommandLine:
-    """The checked command line: the arguments Hydra gets, and every job's typed config."""
-    flags: List[str]
+    """The checked command line: the overrides Hydra gets, and every job's typed config."""
     overrides: List[str]        # as Hydra is to get them
     jobs: List[Any]             # one dataclass instance per job
     multirun: bool
@@ -168,7 +167,9 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
             values = [o.value()]
         if is_list:
             values = [_as_list(v) for v in values]
-            if len(values) == 1 and name in lists:           # run=a run=b: one list
+            if name in lists:                                # run=a run=b: one list
+                if len(values) != 1 or len(lists[name]) != 1:
+                    raise UsageError(f"key {name!r} given twice with a sweep; give one sweep {name}=a,b")
                 values = [lists[name][0] + values[0]]
             lists[name] = values
         for v in values:
@@ -196,7 +197,7 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
         for n, v in zip(names, combo):
             cfg[n] = v
         jobs.append(OmegaConf.to_object(cfg))
-    return CommandLine(flags=[], overrides=translated, jobs=jobs, multirun=multirun)
+    return CommandLine(overrides=translated, jobs=jobs, multirun=multirun)
 
 
 # -- the app -----------------------------------------------------------------------------------

@@ -51,12 +51,14 @@ def test_multirun_sweeps_are_one_job_per_combination():
     (["tensorboard=maybe"], "tensorboard='maybe' is not allowed: it must be true or false"),
     (["seed=1,2"], "needs -m (multirun)"),
     (["seed=1", "seed=2"], "key 'seed' given twice"),
+    (["run=a,b", "run=c"], "key 'run' given twice with a sweep"),
     (["runx"], "argument 'runx' is not key=value"),
     (["~seed"], "is not key=value"),
 ])
 def test_bad_overrides_name_the_key_and_what_is_allowed(args, message):
+    multirun = args == ["run=a,b", "run=c"]
     with pytest.raises(UsageError, match=message.replace("(", r"\(").replace(")", r"\)")):
-        jobs(*args)
+        jobs(*args, multirun=multirun)
 
 
 def _ran(store):
