@@ -19,7 +19,10 @@ E=outputs/experiments
 stage_args() {
   case "$1" in
     iv_order_short) echo "+experiment=iv_order scale=small es.seed=0,1,2 es.max_steps=1000000 hydra.sweep.dir=$E/iv_order_short" ;;
-    exp3_hopper)    echo "+experiment=action_noise scale=small task=hopper" ;;
+    # the incremental schedules' IV is not used by any claim: measured for the fixed levels
+    # only (IV doubles a run's cost); one seed at a time, so a cut leaves every condition
+    exp3_hopper_fixed_seed*) echo "+experiment=action_noise scale=small task=hopper noise=a001,a03,a06 es.seed=${1##*seed}" ;;
+    exp3_hopper_inc_seed*) echo "+experiment=action_noise scale=small task=hopper noise=inc_ep036,inc_ep055,inc_gen055 iv.enabled=false es.seed=${1##*seed}" ;;
     exp1_hopper)    echo "+experiment=posture scale=small task=hopper noise.init=0.1" ;;
     exp1_halfcheetah) echo "+experiment=posture scale=small task=halfcheetah" ;;
     exp2_hopper)    echo "+experiment=episodes scale=small task=hopper es.episodes=1,3,5" ;;
@@ -38,7 +41,9 @@ stage_dir() {
 }
 
 STAGES=("$@")
-[ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short exp3_hopper exp1_hopper exp1_halfcheetah exp2_hopper exp1_humanoid exp2_halfcheetah)
+EXP3_HOPPER=()
+for seed in 0 1 2 3 4; do EXP3_HOPPER+=(exp3_hopper_fixed_seed$seed exp3_hopper_inc_seed$seed); done
+[ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short "${EXP3_HOPPER[@]}" exp1_hopper exp1_halfcheetah exp2_hopper exp1_humanoid exp2_halfcheetah)
 for s in "${STAGES[@]}"; do
   args=$(stage_args "$s")
   echo "== $s: python -m mjvar.train -m $args ($(date -u +%FT%TZ))"

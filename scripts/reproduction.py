@@ -2,6 +2,12 @@
 
     python scripts/reproduction.py collect sweep=outputs/experiments/action_noise_small \
         out=docs/reproduction/action_noise_small
+    python scripts/reproduction.py claims            # docs/reproduction/claims.{md,json} + figures
+
+`claims` reads only the committed results (docs/reproduction/*/runs.csv and
+docs/learning/summary.csv) and writes, for every claim of the paper that those results
+bear on, the numbers and tests REPRODUCTION.md quotes (scipy.stats: Kruskal-Wallis across
+conditions, two-sided Mann-Whitney U between two), and the figures it shows.
 
 `collect` post-evaluates and robustness-tests (mjvar.evaluate, its default protocol) every
 finished run of the sweep that has no evaluation yet, then writes to `out`:
@@ -141,12 +147,221 @@ def write_csv(path: pathlib.Path, rows):
         w.writerows(rows)
 
 
+# ---- claims ---------------------------------------------------------------------------------
+
+DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs"
+ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
+EXP3 = ("a001", "a03", "a06", "inc_ep036", "inc_ep055", "inc_gen055")
+EXP3_LABEL = {"a001": "fixed .01", "a03": "fixed .3", "a06": "fixed .6", "inc_ep036": "inc-ep .36",
+              "inc_ep055": "inc-ep .55", "inc_gen055": "inc-gen .55"}
+STILL_METRES = 2.0
+
+
+def read_runs(name: str):
+    path = DOCS / "reproduction" / name / "runs.csv"
+    if not path.exists():
+        return []
+    with open(path) as f:
+        rows = [r for r in csv.DictReader(f) if r["finished"] == "1" and r["posteval_mean"] != ""]
+    for r in rows:
+        for k, v in r.items():
+            try:
+                r[k] = float(v)
+            except ValueError:
+                pass
+    return rows
+
+
+def _vals(rows, key, **where):
+    return [r[key] for r in rows if all(r[k] == v for k, v in where.items())]
+
+
+def _kw(groups):
+    from scipy.stats import kruskal
+    groups = [g for g in groups if len(g)]
+    if len(groups) < 2 or len({x for g in groups for x in g}) < 2:
+        return None
+    h, p = kruskal(*groups)
+    return {"H": round(float(h), 3), "df": len(groups) - 1, "p": float(f"{p:.3g}")}
+
+
+def _mwu(a, b):
+    from scipy.stats import mannwhitneyu
+    if not a or not b or len(set(a) | set(b)) < 2:
+        return None
+    u, p = mannwhitneyu(a, b, alternative="two-sided")
+    return {"U": float(u), "n": [len(a), len(b)], "p": float(f"{p:.3g}")}
+
+
+def _stat(v):
+    v = np.asarray(v, float)
+    if not len(v):
+        return None
+    return {"n": int(len(v)), "median": round(float(np.median(v)), 2), "mean": round(float(v.mean()), 2),
+            "min": round(float(v.min()), 2), "max": round(float(v.max()), 2)}
+
+
+def _still(rows):
+    return sum(1 for r in rows if r["novar_length"] == 1000 and abs(r["novar_distance_m"]) < STILL_METRES)
+
+
+def claims() -> dict:
+    out = {}
+    iv = read_runs("iv_order_short")
+    if iv:
+        per = {t: {"iv": _stat(_vals(iv, "iv_mean", task=t)), "snr_percent": _stat([100 * x for x in _vals(iv, "snr_mean", task=t)]),
+                   "best_posteval": _stat(_vals(iv, "best_posteval", task=t)), "steps": _stat(_vals(iv, "steps", task=t))}
+               for t in ROBOTS if _vals(iv, "iv_mean", task=t)}
+        from scipy.stats import spearmanr
+        xs = [ROBOTS.index(r["task"]) for r in iv]
+        rho, p = spearmanr(xs, [r["iv_mean"] for r in iv])
+        out["iv_order"] = {"per_robot": per, "kruskal_wallis_iv": _kw([_vals(iv, "iv_mean", task=t) for t in ROBOTS]),
+                           "spearman_robot_order_vs_iv": {"rho": round(float(rho), 3), "p": float(f"{p:.3g}")}}
+    ex3 = [r for r in read_runs("action_noise_small") if r["task"] == "hopper"]
+    ex1 = [r for r in read_runs("posture_small") if r["task"] == "hopper"]
+    if ex3:
+        a = {}
+        for reward in ("ea", "rl"):
+            rr = [r for r in ex3 if r["reward"] == reward]
+            cond = {c: {"posteval": _stat(_vals(rr, "posteval_mean", noise=c)),
+                        "robustness": _stat(_vals(rr, "robustness_mean", noise=c)),
+                        "without_variations": _stat(_vals(rr, "novar_return", noise=c)),
+                        "iv": _stat(_vals(rr, "iv_mean", noise=c)),
+                        "snr_percent": _stat([100 * x for x in _vals(rr, "snr_mean", noise=c)]),
+                        "standing_still": _still([r for r in rr if r["noise"] == c])}
+                    for c in EXP3 if _vals(rr, "posteval_mean", noise=c)}
+            tests = {"kruskal_wallis_posteval": _kw([_vals(rr, "posteval_mean", noise=c) for c in EXP3]),
+                     "kruskal_wallis_robustness": _kw([_vals(rr, "robustness_mean", noise=c) for c in EXP3])}
+            for c in ("a03", "a06"):
+                for key in ("posteval_mean", "robustness_mean", "novar_return"):
+                    tests[f"{c}_vs_a001_{key}"] = _mwu(_vals(rr, key, noise=c), _vals(rr, key, noise="a001"))
+            for c in ("inc_ep036", "inc_ep055", "inc_gen055"):
+                for ref in ("a001", "a03"):
+                    for key in ("posteval_mean", "robustness_mean"):
+                        tests[f"{c}_vs_{ref}_{key}"] = _mwu(_vals(rr, key, noise=c), _vals(rr, key, noise=ref))
+            a[reward] = {"conditions": cond, "tests": tests}
+        out["action_noise_hopper"] = a
+    if ex1 and ex3:
+        p = {}
+        for reward in ("ea", "rl"):
+            hi = [r for r in ex1 if r["reward"] == reward and r["init_noise"] == 0.1]
+            lo = [r for r in ex3 if r["reward"] == reward and r["noise"] == "a001"]   # posture 0.03, action 0.01
+            a03 = [r for r in ex3 if r["reward"] == reward and r["noise"] == "a03"]
+            p[reward] = {
+                "posture_0.1": {"posteval": _stat(_vals(hi, "posteval_mean")), "robust_posture0.1_action0.01": _stat(_vals(hi, "robust_0")),
+                                "iv": _stat(_vals(hi, "iv_mean")), "snr_percent": _stat([100 * x for x in _vals(hi, "snr_mean")]),
+                                "standing_still": _still(hi)},
+                "posture_0.03": {"posteval": _stat(_vals(lo, "posteval_mean")), "robust_posture0.1_action0.01": _stat(_vals(lo, "robust_0")),
+                                 "iv": _stat(_vals(lo, "iv_mean")), "snr_percent": _stat([100 * x for x in _vals(lo, "snr_mean")]),
+                                 "standing_still": _still(lo)},
+                "mwu_posteval": _mwu(_vals(hi, "posteval_mean"), _vals(lo, "posteval_mean")),
+                "mwu_robust_posture0.1_action0.01": _mwu(_vals(hi, "robust_0"), _vals(lo, "robust_0")),
+                # the two modalities side by side: posture 0.1 (action 0.01) against action 0.3 (posture 0.03)
+                "iv_posture0.1_vs_iv_action0.3": _mwu(_vals(hi, "iv_mean"), _vals(a03, "iv_mean")),
+                "robust_0_posture0.1_vs_action0.3": _mwu(_vals(hi, "robust_0"), _vals(a03, "robust_0")),
+                "novar_posture0.1_vs_action0.3": _mwu(_vals(hi, "novar_return"), _vals(a03, "novar_return")),
+            }
+        out["posture_hopper"] = p
+    ex2 = read_runs("episodes_small")
+    if ex2:
+        out["episodes"] = {t: {"per_episodes": {int(k): _stat(_vals(ex2, "posteval_mean", task=t, episodes=k))
+                                                for k in sorted({r["episodes"] for r in ex2 if r["task"] == t})},
+                               "kruskal_wallis": _kw([_vals(ex2, "posteval_mean", task=t, episodes=k)
+                                                      for k in sorted({r["episodes"] for r in ex2 if r["task"] == t})])}
+                           for t in ROBOTS if any(r["task"] == t for r in ex2)}
+    post = read_runs("posture_small")
+    others = sorted({r["task"] for r in post} - {"hopper"})
+    if others:
+        out["posture_other"] = {t: {rw: {str(x): _stat(_vals(post, "posteval_mean", task=t, reward=rw, init_noise=x)) for x in (0.1, 0.03)}
+                                    | {"mwu": _mwu(_vals(post, "posteval_mean", task=t, reward=rw, init_noise=0.1),
+                                                   _vals(post, "posteval_mean", task=t, reward=rw, init_noise=0.03))}
+                                    for rw in ("ea", "rl")} for t in others}
+    learn = DOCS / "learning" / "summary.csv"
+    if learn.exists():
+        with open(learn) as f:
+            ls = list(csv.DictReader(f))
+        out["standing_still_learning"] = {f"{t}_{rw}": {"runs": len(sel), "standing_still": sum(int(r["standing_still"]) for r in sel)}
+                                          for t in ROBOTS for rw in ("ea", "rl")
+                                          for sel in [[r for r in ls if r["task"] == t and r["reward"] == rw]] if sel}
+    return out
+
+
+def figures(c: dict, out: pathlib.Path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    if "iv_order" in c:
+        iv = read_runs("iv_order_short")
+        fig, ax = plt.subplots(figsize=(6, 3.2))
+        for i, t in enumerate(ROBOTS):
+            v = [100 * x for x in _vals(iv, "snr_mean", task=t)]
+            ax.bar(i, np.mean(v) if v else 0, color="C0", alpha=0.5)
+            ax.plot([i] * len(v), v, "k.", ms=5)
+        ax.plot([0, 4], [25, 3], "rx", ms=9, label="paper (Hopper 25%, Humanoid 3%)")
+        ax.axhline(0, color="k", lw=0.6)
+        ax.set_xticks(range(5), ROBOTS)
+        ax.set_ylabel("SNR % (mean over generations)")
+        ax.set_title("R-EA, posture 0.1, action 0.01: 1 M steps, 3 seeds", fontsize=9)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "iv_order.png", dpi=80)
+        plt.close(fig)
+    if "action_noise_hopper" in c:
+        ex3 = [r for r in read_runs("action_noise_small") if r["task"] == "hopper"]
+        fig, axes = plt.subplots(2, 4, figsize=(15, 6.4))
+        for i, reward in enumerate(("ea", "rl")):
+            rr = [r for r in ex3 if r["reward"] == reward]
+            for j, (key, title) in enumerate((("posteval_mean", "post-evaluation (posture .03, action .01)"),
+                                              ("robustness_mean", "robustness test (posture .1, action .01-.55)"),
+                                              ("novar_return", "without variations"), ("snr_mean", "SNR % over generations"))):
+                ax = axes[i, j]
+                data = [[(100 * x if key == "snr_mean" else x) for x in _vals(rr, key, noise=cn)] for cn in EXP3]
+                ax.boxplot(data, tick_labels=[EXP3_LABEL[cn] for cn in EXP3], widths=0.6)
+                for k, d in enumerate(data):
+                    ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=3, alpha=0.6)
+                ax.tick_params(axis="x", labelsize=7, rotation=30)
+                ax.set_title(f"R-{reward.upper()}: {title}", fontsize=9)
+                ax.grid(alpha=0.3)
+        fig.suptitle("Experiment 3 on Hopper (5 M steps per run, 5 seeds per condition)", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(out / "action_noise_hopper.png", dpi=72)
+        plt.close(fig)
+        fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), sharey=False)
+        levels = np.round(0.01 + 0.06 * np.arange(10), 2)
+        for ax, reward in zip(axes, ("ea", "rl")):
+            rr = [r for r in ex3 if r["reward"] == reward]
+            for cn in EXP3:
+                m = [np.mean([r[f"robust_{i}"] for r in rr if r["noise"] == cn]) for i in range(10)]
+                ax.plot(levels, m, marker=".", label=EXP3_LABEL[cn])
+            ax.set_xlabel("action noise in the robustness test (posture 0.1)")
+            ax.set_ylabel("mean return")
+            ax.set_title(f"Hopper, R-{reward.upper()}", fontsize=9)
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / "robustness_hopper.png", dpi=72)
+        plt.close(fig)
+
+
+def _md(c: dict) -> str:
+    return "# Numbers behind REPRODUCTION.md\n\nWritten by `python scripts/reproduction.py claims` from the committed " \
+           "results; p values from scipy.stats.\n\n```json\n" + json.dumps(c, indent=1) + "\n```\n"
+
+
 def main(argv):
-    if not argv or argv[0] not in ("collect",):
-        raise SystemExit("usage: python scripts/reproduction.py collect sweep=DIR out=DIR [workers=N]")
+    if not argv or argv[0] not in ("collect", "claims"):
+        raise SystemExit("usage: python scripts/reproduction.py collect sweep=DIR out=DIR [workers=N] | claims")
     kv = _kv(argv[1:])
     if argv[0] == "collect":
         collect(pathlib.Path(kv["sweep"]), pathlib.Path(kv["out"]), int(kv.get("workers", 0)))
+    else:
+        out = pathlib.Path(kv.get("out", DOCS / "reproduction"))
+        out.mkdir(parents=True, exist_ok=True)
+        c = claims()
+        (out / "claims.json").write_text(json.dumps(c, indent=1))
+        (out / "claims.md").write_text(_md(c))
+        figures(c, out)
+        print(f"{out}: claims.json, claims.md and figures for {', '.join(c)}")
 
 
 if __name__ == "__main__":
