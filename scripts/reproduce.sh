@@ -23,7 +23,9 @@ stage_args() {
     # only (IV doubles a run's cost); one seed at a time, so a cut leaves every condition
     exp3_hopper_fixed_seed*) echo "+experiment=action_noise scale=small task=hopper noise=a001,a03,a06 es.seed=${1##*seed}" ;;
     exp3_hopper_inc_seed*) echo "+experiment=action_noise scale=small task=hopper noise=inc_ep036,inc_ep055,inc_gen055 iv.enabled=false es.seed=${1##*seed}" ;;
+    # posture 0.03 with action 0.01 is exp. 3's a001: only posture 0.1 is run here
     exp1_hopper)    echo "+experiment=posture scale=small task=hopper noise.init=0.1" ;;
+    exp1_hopper_seed*) echo "+experiment=posture scale=small task=hopper noise.init=0.1 es.seed=${1##*seed}" ;;
     exp1_halfcheetah) echo "+experiment=posture scale=small task=halfcheetah" ;;
     exp2_hopper)    echo "+experiment=episodes scale=small task=hopper es.episodes=1,3,5" ;;
     exp1_humanoid)  echo "+experiment=posture scale=small task=humanoid reward=ea es.seed=0,1,2" ;;
@@ -41,9 +43,13 @@ stage_dir() {
 }
 
 STAGES=("$@")
-EXP3_HOPPER=()
-for seed in 0 1 2 3 4; do EXP3_HOPPER+=(exp3_hopper_fixed_seed$seed exp3_hopper_inc_seed$seed); done
-[ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short "${EXP3_HOPPER[@]}" exp1_hopper exp1_halfcheetah exp2_hopper exp1_humanoid exp2_halfcheetah)
+# exp. 3 and exp. 1 on Hopper, seed by seed: seeds 0-2 of exp. 3, then seeds 0-2 of exp. 1,
+# then seeds 3-4 of both (a cut then leaves both experiments at three seeds or more)
+HOPPER=()
+for seed in 0 1 2; do HOPPER+=(exp3_hopper_fixed_seed$seed exp3_hopper_inc_seed$seed); done
+for seed in 0 1 2; do HOPPER+=(exp1_hopper_seed$seed); done
+for seed in 3 4; do HOPPER+=(exp3_hopper_fixed_seed$seed exp3_hopper_inc_seed$seed exp1_hopper_seed$seed); done
+[ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short "${HOPPER[@]}" exp1_halfcheetah exp2_hopper exp1_humanoid exp2_halfcheetah)
 for s in "${STAGES[@]}"; do
   args=$(stage_args "$s")
   echo "== $s: python -m mjvar.train -m $args ($(date -u +%FT%TZ))"
