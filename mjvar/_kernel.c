@@ -12,18 +12,31 @@
  * MuJoCo is not linked: the caller passes the addresses of mj_resetData, mj_forward,
  * mj_step, mj_step1 and mj_step2 from the libmujoco the Python bindings loaded, and
  * the addresses of each MjData's arrays. Compiled without FMA contraction or fast-math,
- * every result is a fixed sequence of IEEE operations.
+ * every result is a fixed sequence of IEEE operations. MuJoCo's headers (the `mujoco`
+ * package's include/) give its version and its warning counters' layout.
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <time.h>
 #include <stdint.h>
 #include <string.h>
+#include <stddef.h>
+#include <mujoco/mujoco.h>
 
 #define MAXJ 32
 #define MAXC 8
 #define MAXP 48
 #define NWARN 7
+
+/* the digest of this file, given by the build (setup.py or mjvar/_native.py) */
+#ifndef MJVAR_SOURCE_DIGEST
+#define MJVAR_SOURCE_DIGEST ""
+#endif
+
+/* Sim.warning is read as MuJoCo's mjWarningStat[mjNWARNING] (C99 has no static_assert:
+ * an array of negative size stops the compile) */
+typedef char mjv_check_nwarn[(mjNWARNING == NWARN) ? 1 : -1];
+typedef char mjv_check_warning_stat[(sizeof(mjWarningStat) == 2 * sizeof(int)) ? 1 : -1];
 
 enum { RL = 0, EA_PROGRESS = 1, EA_HALFCHEETAH = 2, EA_ANT = 3, EA_HUMANOID = 4 };
 
@@ -339,3 +352,48 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
   }
   return 0;
 }
+
+/* ---- what this library was built from: mjvar/_native.py checks it before any call --- */
+
+#define LAYOUT(T, n) (int)sizeof(T), n
+#define F(T, f) (int)offsetof(T, f)
+/* every struct that crosses the ctypes boundary: its size, its number of fields, then
+ * each field's offset, in the order of the ctypes Structures' _fields_ */
+static const int layout[] = {
+  LAYOUT(Robot, 34),
+    F(Robot, nq), F(Robot, nbody), F(Robot, nu), F(Robot, obs_size), F(Robot, torso),
+    F(Robot, s_z), F(Robot, s_linvel), F(Robot, ncontact), F(Robot, nbad),
+    F(Robot, s_contact), F(Robot, bad), F(Robot, jq), F(Robot, jv), F(Robot, jmid),
+    F(Robot, jhalf), F(Robot, has_z), F(Robot, has_pitch), F(Robot, upright_z),
+    F(Robot, pitch_limit), F(Robot, reward_kind), F(Robot, rl_ends_early),
+    F(Robot, alive_bonus), F(Robot, electricity_cost), F(Robot, stall_cost), F(Robot, dt),
+    F(Robot, target_x), F(Robot, target_y), F(Robot, obs_clip), F(Robot, joint_limit),
+    F(Robot, nparts), F(Robot, part_site), F(Robot, has_z0), F(Robot, z0),
+    F(Robot, runaway_speed),
+  LAYOUT(Sim, 8),
+    F(Sim, data), F(Sim, qpos), F(Sim, qvel), F(Sim, ctrl), F(Sim, sensordata),
+    F(Sim, site_xpos), F(Sim, xmat), F(Sim, warning),
+  LAYOUT(Ctx, 13),
+    F(Ctx, model), F(Ctx, reset), F(Ctx, forward), F(Ctx, step), F(Ctx, step1),
+    F(Ctx, step2), F(Ctx, nsub), F(Ctx, hidden), F(Ctx, norm_mean), F(Ctx, norm_std),
+    F(Ctx, norm_clip), F(Ctx, sigma), F(Ctx, timing),
+  LAYOUT(Episode, 14),
+    F(Episode, W1), F(Episode, b1), F(Episode, W2), F(Episode, b2), F(Episode, obs_log),
+    F(Episode, ctrl_log), F(Episode, z0), F(Episode, dist), F(Episode, angle),
+    F(Episode, ret), F(Episode, t), F(Episode, done), F(Episode, diverged),
+    F(Episode, physics_s),
+};
+#undef F
+#undef LAYOUT
+
+/* copies up to cap entries of the layout table into out; returns its full length */
+int mjv_layout(int *out, int cap) {
+  int n = (int)(sizeof layout / sizeof layout[0]);
+  for (int i = 0; i < n && i < cap; i++) out[i] = layout[i];
+  return n;
+}
+
+/* the MuJoCo whose headers this library was compiled with (mjVERSION_HEADER, e.g. 4000001) */
+int mjv_mujoco_version(void) { return mjVERSION_HEADER; }
+
+const char *mjv_source_digest(void) { return MJVAR_SOURCE_DIGEST; }

@@ -1,13 +1,19 @@
-"""The compiled kernel (`_kernel.c`): built on first use with the system's C compiler.
+"""The compiled kernel (`_kernel.c`), loaded with ctypes.
 
-The library is compiled once per source version into a cache folder (`$MJVAR_CACHE`,
-default `~/.cache/mjvar`) and loaded with ctypes; ctypes releases the GIL during every
-call, so several Python threads run episodes at once. MuJoCo's functions are passed in as
-the addresses of the `libmujoco` that the `mujoco` package loaded, so the kernel steps
-the very MjData objects the bindings created.
+An installed mjvar carries the kernel built with the package (`mjvar/_kernel_lib*.so`, a
+setuptools extension compiled by `pip install` / `pip wheel`): no compiler is needed at
+run time. A checkout (the source beside this file) uses the built library while it was
+built from that very source against this MuJoCo, and otherwise compiles `_kernel.c` on
+demand with the system's C compiler into a cache folder (`$MJVAR_CACHE`, default
+`~/.cache/mjvar`; `MJVAR_BUILD_KERNEL=1` always does). `_kernel_build` holds the one
+compile recipe.
 
-Flags: `-O3 -ffp-contract=off` and no `-ffast-math`/`-march`: the kernel's floating point
-is a fixed sequence of IEEE operations, the same on every x86-64 or arm64 machine.
+ctypes releases the GIL during every call, so several Python threads run episodes at
+once. MuJoCo's functions are passed in as the addresses of the `libmujoco` that the
+`mujoco` package loaded, so the kernel steps the very MjData objects the bindings
+created. Before any call, loading checks what the library was built from: the size and
+field offsets of every struct passed through ctypes (the `Structure`s below against the
+C structs) and the MuJoCo version of the headers it was compiled with.
 """
 from __future__ import annotations
 
@@ -20,14 +26,19 @@ import shutil
 import stat
 import subprocess
 import sys
+import sysconfig
 import tempfile
 import threading
 
 import mujoco
 import numpy as np
 
-SOURCE = pathlib.Path(__file__).with_name("_kernel.c")
-CFLAGS = ["-O3", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-shared", "-std=c99"]
+from mjvar import _kernel_build as build
+
+PACKAGE = pathlib.Path(__file__).resolve().parent
+SOURCE = build.SOURCE
+BUILT = PACKAGE / (build.EXTENSION.rpartition(".")[2] + sysconfig.get_config_var("EXT_SUFFIX"))
+CFLAGS = [*build.COMPILE_FLAGS, "-fPIC", "-shared"]
 MAXJ, MAXC, MAXP, NWARN = 32, 8, 48, 7
 KINDS = {"rl": 0, "progress": 1, "halfcheetah": 2, "ant": 3, "humanoid": 4}
 # the names of the reward terms the kernel fills, in its order (mjvar.rewards' order)
@@ -41,7 +52,8 @@ TERM_NAMES = {
 
 class KernelError(RuntimeError):
     """The compiled kernel cannot be built or may not be loaded (no compiler, a cache
-    folder that is not private, a failed compile, no libmujoco)."""
+    folder that is not private, a failed compile, no libmujoco, a library built for
+    other structs or another MuJoCo)."""
 
 
 _lock = threading.Lock()
@@ -127,13 +139,40 @@ def _compiler() -> str:
     for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
         if cc and shutil.which(cc):
             return cc
-    raise KernelError("mjvar compiles its evaluation kernel (mjvar/_kernel.c) on first use and "
-                       "found no C compiler: install one (Debian: apt-get install gcc) or set CC")
+    raise KernelError("mjvar compiles its evaluation kernel (mjvar/_kernel.c) on first use in a checkout "
+                       "and found no C compiler: install one (Debian: apt-get install gcc) or set CC, or "
+                       "install mjvar's wheel, which carries the kernel built")
 
 
 def library_path() -> pathlib.Path:
-    """The compiled kernel for this source and these flags, built if missing."""
-    digest = hashlib.sha256(SOURCE.read_bytes() + " ".join(CFLAGS).encode()).hexdigest()[:16]
+    """The kernel to load: an installed package's built library; in a checkout, the built
+    library while it matches the source and MuJoCo, else the on-demand build."""
+    if not SOURCE.exists():   # an installed wheel: its built library is the only kernel
+        if not BUILT.exists():
+            raise KernelError(f"this mjvar installation has no compiled kernel ({BUILT} is missing): "
+                               "reinstall mjvar (pip install --force-reinstall <mjvar wheel>)")
+        return BUILT
+    if BUILT.exists() and os.environ.get("MJVAR_BUILD_KERNEL") != "1" and _built_from_here(BUILT):
+        return BUILT
+    return cached_library()
+
+
+def _built_from_here(path: pathlib.Path) -> bool:
+    """Whether a checkout's built library (`pip install -e .` builds it in place) was
+    built from the `_kernel.c` beside it, against the MuJoCo installed now."""
+    so = ctypes.CDLL(str(path))
+    if not hasattr(so, "mjv_source_digest"):
+        return False
+    so.mjv_source_digest.restype = ctypes.c_char_p
+    return (so.mjv_source_digest().decode() == build.source_digest()
+            and so.mjv_mujoco_version() == mujoco.mj_version())
+
+
+def cached_library() -> pathlib.Path:
+    """The on-demand build of a checkout's `_kernel.c` for these flags and this MuJoCo,
+    compiled into the cache folder if missing."""
+    key = SOURCE.read_bytes() + " ".join(CFLAGS).encode() + str(mujoco.mj_version()).encode()
+    digest = hashlib.sha256(key).hexdigest()[:16]
     folder = _cache_dir()
     try:
         folder.mkdir(mode=0o700, parents=True, exist_ok=True)
@@ -146,11 +185,17 @@ def library_path() -> pathlib.Path:
         _check_private(out, "library")
         return out
     cc = _compiler()
+    try:
+        include = build.mujoco_include()
+    except FileNotFoundError as e:
+        raise KernelError(f"mjvar cannot compile its kernel: {e}") from None
+    macros = [f"-D{k}={v}" for k, v in build.defines()]
     # build beside the target and rename: concurrent processes never load a partial file
     fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".so.tmp")
     os.close(fd)
     try:
-        res = subprocess.run([cc, *CFLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True)
+        res = subprocess.run([cc, *CFLAGS, f"-I{include}", *macros, "-o", tmp, str(SOURCE), "-lm"],
+                             capture_output=True, text=True)
         if res.returncode != 0:
             raise KernelError(f"compiling {SOURCE} with {cc} failed:\n{res.stderr}")
         os.replace(tmp, out)
@@ -160,23 +205,87 @@ def library_path() -> pathlib.Path:
     return out
 
 
+STRUCTS = (Robot, Sim, Ctx, Episode)   # in the order of the kernel's layout table
+
+
+def expected_layout(structs=STRUCTS) -> list[int]:
+    """The kernel's layout table as the ctypes Structures see it: per struct its size,
+    its number of fields, then each field's offset."""
+    out = []
+    for s in structs:
+        out += [ctypes.sizeof(s), len(s._fields_), *(getattr(s, f[0]).offset for f in s._fields_)]
+    return out
+
+
+def _version_name(v: int) -> str:
+    return f"{v // 1000000}.{v // 1000 % 1000}.{v % 1000}"
+
+
+def check_build(so: ctypes.CDLL, path, structs=STRUCTS) -> None:
+    """Refuse a library whose structs differ from the ctypes Structures here, or that was
+    compiled against another MuJoCo than the one installed."""
+    rebuild = ("reinstall mjvar (pip install --force-reinstall <mjvar wheel>, or pip install -e . in a "
+               "checkout)")
+    if not hasattr(so, "mjv_layout"):
+        raise KernelError(f"mjvar's kernel {path} predates its layout check: {rebuild}")
+    so.mjv_layout.argtypes = [ctypes.c_void_p, ctypes.c_int]
+    so.mjv_layout.restype = ctypes.c_int
+    n = so.mjv_layout(None, 0)
+    have = (ctypes.c_int * n)()
+    so.mjv_layout(have, n)
+    have, want = list(have), expected_layout(structs)
+    if have != want:
+        raise KernelError(f"mjvar's kernel {path} does not match mjvar/_native.py's ctypes structs "
+                           f"({_layout_difference(have, structs)}): calling it would corrupt memory; {rebuild}")
+    so.mjv_mujoco_version.restype = ctypes.c_int
+    built, installed = so.mjv_mujoco_version(), mujoco.mj_version()
+    if built != installed:
+        raise KernelError(f"mjvar's kernel {path} was built against MuJoCo {_version_name(built)}, but MuJoCo "
+                           f"{_version_name(installed)} is installed: {rebuild} against this MuJoCo, or "
+                           f"pip install mujoco=={_version_name(built)}")
+
+
+def _layout_difference(have: list[int], structs) -> str:
+    """The first struct, and field, whose size or offset differs."""
+    i = 0
+    for s in structs:
+        names = [f[0] for f in s._fields_]
+        size, count = ctypes.sizeof(s), len(names)
+        if i + 2 > len(have):
+            return f"the kernel has no {s.__name__}"
+        if (have[i], have[i + 1]) != (size, count):
+            return (f"{s.__name__}: {have[i]} bytes and {have[i + 1]} fields in C, "
+                    f"{size} bytes and {count} fields in ctypes")
+        for name, off in zip(names, have[i + 2:i + 2 + count]):
+            if off != getattr(s, name).offset:
+                return f"{s.__name__}.{name} at offset {off} in C, {getattr(s, name).offset} in ctypes"
+        i += 2 + count
+    return f"the kernel describes {len(have) - i} more values than mjvar's {len(structs)} structs"
+
+
+def load(path) -> ctypes.CDLL:
+    """The kernel library at `path`, checked, with its functions' signatures."""
+    so = ctypes.CDLL(str(path))
+    check_build(so, path)
+    vp, ip, dp = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
+    so.mjv_observe.argtypes = [vp, vp, dp, vp, vp, vp]
+    so.mjv_observe.restype = None
+    so.mjv_reward.argtypes = [vp, vp, dp, vp, vp, vp, vp, vp]
+    so.mjv_reward.restype = dp
+    so.mjv_policy.argtypes = [ip, ip, ip, ip, vp, vp, ctypes.c_long, vp, vp, vp]
+    so.mjv_policy.restype = None
+    so.mjv_episode_begin.argtypes = [vp, vp, vp, vp, vp]
+    so.mjv_episode_begin.restype = None
+    so.mjv_episode_steps.argtypes = [vp, vp, vp, vp, ip, vp, vp]
+    so.mjv_episode_steps.restype = ip
+    return so
+
+
 def lib() -> ctypes.CDLL:
     global _lib
     with _lock:
         if _lib is None:
-            so = ctypes.CDLL(str(library_path()))
-            vp, ip, dp = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
-            so.mjv_observe.argtypes = [vp, vp, dp, vp, vp, vp]
-            so.mjv_observe.restype = None
-            so.mjv_reward.argtypes = [vp, vp, dp, vp, vp, vp, vp, vp]
-            so.mjv_reward.restype = dp
-            so.mjv_policy.argtypes = [ip, ip, ip, ip, vp, vp, ctypes.c_long, vp, vp, vp]
-            so.mjv_policy.restype = None
-            so.mjv_episode_begin.argtypes = [vp, vp, vp, vp, vp]
-            so.mjv_episode_begin.restype = None
-            so.mjv_episode_steps.argtypes = [vp, vp, vp, vp, ip, vp, vp]
-            so.mjv_episode_steps.restype = ip
-            _lib = so
+            _lib = load(library_path())
         return _lib
 
 

@@ -32,6 +32,7 @@ from mjvar.fileio import RunDirLock, atomic_write
 from mjvar.iv import impact_of_variations, snr
 from mjvar.parallel import BackendLost, make_backend
 from mjvar.policy import MLPPolicy, Normalizer
+from mjvar.resources import resource
 from mjvar.runlog import RunLog
 from mjvar.tasks import get_spec
 from mjvar.variations import EPISODE_STEPS, action_sigma
@@ -311,7 +312,7 @@ def main():
     from hydra.core.hydra_config import HydraConfig
     from mjvar.config import from_hydra
 
-    conf_dir = str(pathlib.Path(__file__).resolve().parents[1] / "conf")
+    conf_dir = str(resource("conf"))
     try:
         check_group_choices(sys.argv[1:], pathlib.Path(conf_dir))
         check_output_dirs(sys.argv[1:])

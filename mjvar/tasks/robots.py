@@ -20,9 +20,10 @@ from typing import Tuple
 import mujoco
 import numpy as np
 
+from mjvar.resources import resource
 from mjvar.rewards import RewardParams
 
-ASSETS = pathlib.Path(__file__).resolve().parents[2] / "assets"
+ASSETS = resource("assets")
 CONTROL_DT = 0.0165       # one control step, seconds of simulated time (the original's)
 N_SUBSTEPS = 4            # physics substeps per control step (timestep 0.004125 s)
 TARGET = (1000.0, 0.0)    # the walking target on the floor
