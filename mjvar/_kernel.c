@@ -355,36 +355,42 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
 
 /* ---- what this library was built from: mjvar/_native.py checks it before any call --- */
 
-#define LAYOUT(T, n) (int)sizeof(T), n
-#define F(T, f) (int)offsetof(T, f)
-/* every struct that crosses the ctypes boundary: its size, its number of fields, then
- * each field's offset, in the order of the ctypes Structures' _fields_ */
+/* every struct that crosses the ctypes boundary, field by field (X-macros: one list
+ * gives the offsets, the counts and the names) */
+#define ROBOT_FIELDS(X) \
+  X(Robot, nq) X(Robot, nbody) X(Robot, nu) X(Robot, obs_size) X(Robot, torso) \
+  X(Robot, s_z) X(Robot, s_linvel) X(Robot, ncontact) X(Robot, nbad) \
+  X(Robot, s_contact) X(Robot, bad) X(Robot, jq) X(Robot, jv) X(Robot, jmid) \
+  X(Robot, jhalf) X(Robot, has_z) X(Robot, has_pitch) X(Robot, upright_z) \
+  X(Robot, pitch_limit) X(Robot, reward_kind) X(Robot, rl_ends_early) \
+  X(Robot, alive_bonus) X(Robot, electricity_cost) X(Robot, stall_cost) X(Robot, dt) \
+  X(Robot, target_x) X(Robot, target_y) X(Robot, obs_clip) X(Robot, joint_limit) \
+  X(Robot, nparts) X(Robot, part_site) X(Robot, has_z0) X(Robot, z0) \
+  X(Robot, runaway_speed)
+#define SIM_FIELDS(X) \
+  X(Sim, data) X(Sim, qpos) X(Sim, qvel) X(Sim, ctrl) X(Sim, sensordata) \
+  X(Sim, site_xpos) X(Sim, xmat) X(Sim, warning)
+#define CTX_FIELDS(X) \
+  X(Ctx, model) X(Ctx, reset) X(Ctx, forward) X(Ctx, step) X(Ctx, step1) X(Ctx, step2) \
+  X(Ctx, nsub) X(Ctx, hidden) X(Ctx, norm_mean) X(Ctx, norm_std) X(Ctx, norm_clip) \
+  X(Ctx, sigma) X(Ctx, timing)
+#define EPISODE_FIELDS(X) \
+  X(Episode, W1) X(Episode, b1) X(Episode, W2) X(Episode, b2) X(Episode, obs_log) \
+  X(Episode, ctrl_log) X(Episode, z0) X(Episode, dist) X(Episode, angle) \
+  X(Episode, ret) X(Episode, t) X(Episode, done) X(Episode, diverged) \
+  X(Episode, physics_s)
+
+#define OFFSET(T, f) (int)offsetof(T, f),
+#define ONE(T, f) + 1
+#define NAME(T, f) #f ","
+#define STRUCT(T, FIELDS) (int)sizeof(T), 0 FIELDS(ONE), FIELDS(OFFSET)
+/* per struct: its size, its number of fields, then each field's offset */
 static const int layout[] = {
-  LAYOUT(Robot, 34),
-    F(Robot, nq), F(Robot, nbody), F(Robot, nu), F(Robot, obs_size), F(Robot, torso),
-    F(Robot, s_z), F(Robot, s_linvel), F(Robot, ncontact), F(Robot, nbad),
-    F(Robot, s_contact), F(Robot, bad), F(Robot, jq), F(Robot, jv), F(Robot, jmid),
-    F(Robot, jhalf), F(Robot, has_z), F(Robot, has_pitch), F(Robot, upright_z),
-    F(Robot, pitch_limit), F(Robot, reward_kind), F(Robot, rl_ends_early),
-    F(Robot, alive_bonus), F(Robot, electricity_cost), F(Robot, stall_cost), F(Robot, dt),
-    F(Robot, target_x), F(Robot, target_y), F(Robot, obs_clip), F(Robot, joint_limit),
-    F(Robot, nparts), F(Robot, part_site), F(Robot, has_z0), F(Robot, z0),
-    F(Robot, runaway_speed),
-  LAYOUT(Sim, 8),
-    F(Sim, data), F(Sim, qpos), F(Sim, qvel), F(Sim, ctrl), F(Sim, sensordata),
-    F(Sim, site_xpos), F(Sim, xmat), F(Sim, warning),
-  LAYOUT(Ctx, 13),
-    F(Ctx, model), F(Ctx, reset), F(Ctx, forward), F(Ctx, step), F(Ctx, step1),
-    F(Ctx, step2), F(Ctx, nsub), F(Ctx, hidden), F(Ctx, norm_mean), F(Ctx, norm_std),
-    F(Ctx, norm_clip), F(Ctx, sigma), F(Ctx, timing),
-  LAYOUT(Episode, 14),
-    F(Episode, W1), F(Episode, b1), F(Episode, W2), F(Episode, b2), F(Episode, obs_log),
-    F(Episode, ctrl_log), F(Episode, z0), F(Episode, dist), F(Episode, angle),
-    F(Episode, ret), F(Episode, t), F(Episode, done), F(Episode, diverged),
-    F(Episode, physics_s),
+  STRUCT(Robot, ROBOT_FIELDS) STRUCT(Sim, SIM_FIELDS) STRUCT(Ctx, CTX_FIELDS) STRUCT(Episode, EPISODE_FIELDS)
 };
-#undef F
-#undef LAYOUT
+/* the same structs' names and field names: "Robot:nq,nbody,...;Sim:...;" */
+static const char layout_names[] = "Robot:" ROBOT_FIELDS(NAME) ";Sim:" SIM_FIELDS(NAME) ";Ctx:" CTX_FIELDS(NAME)
+                                   ";Episode:" EPISODE_FIELDS(NAME) ";";
 
 /* copies up to cap entries of the layout table into out; returns its full length */
 int mjv_layout(int *out, int cap) {
@@ -392,6 +398,8 @@ int mjv_layout(int *out, int cap) {
   for (int i = 0; i < n && i < cap; i++) out[i] = layout[i];
   return n;
 }
+
+const char *mjv_layout_names(void) { return layout_names; }
 
 /* the MuJoCo whose headers this library was compiled with (mjVERSION_HEADER, e.g. 4000001) */
 int mjv_mujoco_version(void) { return mjVERSION_HEADER; }

@@ -205,16 +205,50 @@ def cached_library() -> pathlib.Path:
     return out
 
 
-STRUCTS = (Robot, Sim, Ctx, Episode)   # in the order of the kernel's layout table
+STRUCTS = (Robot, Sim, Ctx, Episode)   # every struct passed through ctypes
 
 
-def expected_layout(structs=STRUCTS) -> list[int]:
-    """The kernel's layout table as the ctypes Structures see it: per struct its size,
-    its number of fields, then each field's offset."""
-    out = []
-    for s in structs:
-        out += [ctypes.sizeof(s), len(s._fields_), *(getattr(s, f[0]).offset for f in s._fields_)]
+def kernel_layout(so: ctypes.CDLL) -> dict:
+    """The library's structs as it was compiled: {name: (size, {field: offset})}."""
+    so.mjv_layout.argtypes = [ctypes.c_void_p, ctypes.c_int]
+    so.mjv_layout.restype = ctypes.c_int
+    so.mjv_layout_names.restype = ctypes.c_char_p
+    n = so.mjv_layout(None, 0)
+    table = (ctypes.c_int * n)()
+    so.mjv_layout(table, n)
+    numbers, out = iter(table), {}
+    for entry in so.mjv_layout_names().decode().split(";")[:-1]:
+        name, fields = entry.split(":")
+        size, count = next(numbers), next(numbers)
+        fields = fields.split(",")[:-1]
+        assert len(fields) == count, "the kernel's layout table and its names disagree"
+        out[name] = (size, {f: next(numbers) for f in fields})
     return out
+
+
+def expected_layout(structs=STRUCTS) -> dict:
+    """The same description from the ctypes Structures."""
+    return {s.__name__: (ctypes.sizeof(s), {f[0]: getattr(s, f[0]).offset for f in s._fields_}) for s in structs}
+
+
+def _layout_difference(have: dict, want: dict) -> str | None:
+    """The first struct, and field, whose size or offset differs (None: the same)."""
+    for name, (size, fields) in want.items():
+        if name not in have:
+            return f"the kernel has no struct {name}"
+        csize, cfields = have[name]
+        for field, offset in fields.items():
+            if field not in cfields:
+                return f"{name}.{field} is not in the C struct"
+            if cfields[field] != offset:
+                return f"{name}.{field} at offset {cfields[field]} in C, {offset} in ctypes"
+        extra = [f for f in cfields if f not in fields]
+        if extra:
+            return f"{name}.{extra[0]} is in the C struct, not in ctypes"
+        if csize != size:
+            return f"{name}: {csize} bytes in C, {size} bytes in ctypes"
+    extra = [n for n in have if n not in want]
+    return f"the C struct {extra[0]} has no ctypes Structure" if extra else None
 
 
 def _version_name(v: int) -> str:
@@ -226,41 +260,18 @@ def check_build(so: ctypes.CDLL, path, structs=STRUCTS) -> None:
     compiled against another MuJoCo than the one installed."""
     rebuild = ("reinstall mjvar (pip install --force-reinstall <mjvar wheel>, or pip install -e . in a "
                "checkout)")
-    if not hasattr(so, "mjv_layout"):
+    if not hasattr(so, "mjv_layout_names"):
         raise KernelError(f"mjvar's kernel {path} predates its layout check: {rebuild}")
-    so.mjv_layout.argtypes = [ctypes.c_void_p, ctypes.c_int]
-    so.mjv_layout.restype = ctypes.c_int
-    n = so.mjv_layout(None, 0)
-    have = (ctypes.c_int * n)()
-    so.mjv_layout(have, n)
-    have, want = list(have), expected_layout(structs)
-    if have != want:
-        raise KernelError(f"mjvar's kernel {path} does not match mjvar/_native.py's ctypes structs "
-                           f"({_layout_difference(have, structs)}): calling it would corrupt memory; {rebuild}")
+    diff = _layout_difference(kernel_layout(so), expected_layout(structs))
+    if diff:
+        raise KernelError(f"mjvar's kernel {path} does not match mjvar/_native.py's ctypes structs ({diff}): "
+                           f"calling it would corrupt memory; {rebuild}")
     so.mjv_mujoco_version.restype = ctypes.c_int
     built, installed = so.mjv_mujoco_version(), mujoco.mj_version()
     if built != installed:
         raise KernelError(f"mjvar's kernel {path} was built against MuJoCo {_version_name(built)}, but MuJoCo "
                            f"{_version_name(installed)} is installed: {rebuild} against this MuJoCo, or "
                            f"pip install mujoco=={_version_name(built)}")
-
-
-def _layout_difference(have: list[int], structs) -> str:
-    """The first struct, and field, whose size or offset differs."""
-    i = 0
-    for s in structs:
-        names = [f[0] for f in s._fields_]
-        size, count = ctypes.sizeof(s), len(names)
-        if i + 2 > len(have):
-            return f"the kernel has no {s.__name__}"
-        if (have[i], have[i + 1]) != (size, count):
-            return (f"{s.__name__}: {have[i]} bytes and {have[i + 1]} fields in C, "
-                    f"{size} bytes and {count} fields in ctypes")
-        for name, off in zip(names, have[i + 2:i + 2 + count]):
-            if off != getattr(s, name).offset:
-                return f"{s.__name__}.{name} at offset {off} in C, {getattr(s, name).offset} in ctypes"
-        i += 2 + count
-    return f"the kernel describes {len(have) - i} more values than mjvar's {len(structs)} structs"
 
 
 def load(path) -> ctypes.CDLL:

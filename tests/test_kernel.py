@@ -115,7 +115,7 @@ def test_weights_that_are_not_views_of_one_matrix_give_the_same_actions():
 
 
 def test_the_kernel_is_built_into_the_cache_folder_once(tmp_path):
-    code = "from mjvar import _native; print(_native.library_path())"
+    code = "from mjvar import _native; print(_native.cached_library())"
     env = dict(os.environ, MJVAR_CACHE=str(tmp_path))
     first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     path = first.stdout.strip()
@@ -127,7 +127,7 @@ def test_the_kernel_is_built_into_the_cache_folder_once(tmp_path):
 
 
 def test_a_missing_compiler_is_a_clear_error(tmp_path):
-    code = "from mjvar import _native; _native.library_path()"
+    code = "from mjvar import _native; _native.cached_library()"
     env = dict(os.environ, MJVAR_CACHE=str(tmp_path), PATH=str(tmp_path), CC="")
     res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert res.returncode != 0

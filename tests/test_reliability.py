@@ -137,6 +137,8 @@ def test_resume_from_a_damaged_checkpoint_exits_2_with_one_line(tmp_path):
 
 
 # ---- the kernel cache: no code is loaded from where someone else could have put it -----
+# (a checkout's on-demand build; the subprocesses below set MJVAR_BUILD_KERNEL=1 so that
+# they take it even where `pip install -e .` built the kernel in place)
 
 def _kernel_path_in(folder, monkeypatch):
     from mjvar import _native
@@ -150,42 +152,42 @@ def test_a_cache_folder_others_can_write_is_refused(tmp_path, monkeypatch):
     folder.chmod(0o777)
     native = _kernel_path_in(folder, monkeypatch)
     with pytest.raises(RuntimeError, match=r"cache folder .*open is writable by others \(mode 777\).*MJVAR_CACHE"):
-        native.library_path()
+        native.cached_library()
     assert not list(folder.iterdir())   # nothing built there either
 
 
 def test_a_planted_library_that_others_can_write_is_not_loaded(tmp_path, monkeypatch):
     folder = tmp_path / "cache"
     native = _kernel_path_in(folder, monkeypatch)
-    path = native.library_path()              # builds the real one
+    path = native.cached_library()              # builds the real one
     path.chmod(0o666)
     with pytest.raises(RuntimeError, match="library .* is writable by others"):
-        native.library_path()
+        native.cached_library()
 
 
 def test_a_library_through_a_symlink_is_not_loaded(tmp_path, monkeypatch):
     folder = tmp_path / "cache"
     native = _kernel_path_in(folder, monkeypatch)
-    path = native.library_path()
+    path = native.cached_library()
     real = tmp_path / "elsewhere.so"
     path.rename(real)
     path.symlink_to(real)
     with pytest.raises(RuntimeError, match="symbolic link"):
-        native.library_path()
+        native.cached_library()
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="handing a file to another user needs root")
 def test_a_library_or_folder_of_another_user_is_not_loaded(tmp_path, monkeypatch):
     folder = tmp_path / "cache"
     native = _kernel_path_in(folder, monkeypatch)
-    path = native.library_path()
+    path = native.cached_library()
     os.chown(path, 12345, 12345)
     with pytest.raises(RuntimeError, match=r"belongs to uid 12345, not to you"):
-        native.library_path()
+        native.cached_library()
     os.chown(path, os.getuid(), os.getgid())
     os.chown(folder, 12345, 12345)
     with pytest.raises(RuntimeError, match=r"cache folder .* belongs to uid 12345"):
-        native.library_path()
+        native.cached_library()
 
 
 # ---- the run log at resume --------------------------------------------------------------
@@ -302,7 +304,7 @@ def test_the_kernels_errors_are_one_line_exits_of_train(tmp_path):
     folder = tmp_path / "open"
     folder.mkdir()
     folder.chmod(0o777)
-    env = dict(os.environ, MUJOCO_GL="disable", MJVAR_CACHE=str(folder))
+    env = dict(os.environ, MUJOCO_GL="disable", MJVAR_CACHE=str(folder), MJVAR_BUILD_KERNEL="1")
     proc = subprocess.run([sys.executable, "-m", "mjvar.train", f"hydra.run.dir={tmp_path / 'run'}", "es.pop_size=4",
                            "task.hidden=4", "es.max_steps=2000", "log.console=false"], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=120)
@@ -413,7 +415,8 @@ def test_kill_9_during_any_write_then_resume_gives_the_uninterrupted_run(tmp_pat
 
 
 def test_no_compiler_is_a_one_line_exit_of_train(tmp_path):
-    env = dict(os.environ, MUJOCO_GL="disable", MJVAR_CACHE=str(tmp_path / "fresh"), PATH=str(tmp_path), CC="")
+    env = dict(os.environ, MUJOCO_GL="disable", MJVAR_CACHE=str(tmp_path / "fresh"), PATH=str(tmp_path), CC="",
+               MJVAR_BUILD_KERNEL="1")
     proc = subprocess.run([sys.executable, "-m", "mjvar.train", f"hydra.run.dir={tmp_path / 'run'}", "es.pop_size=4",
                            "task.hidden=4", "es.max_steps=2000"], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=120)
@@ -453,7 +456,8 @@ def test_every_entry_point_ends_a_kernel_error_in_one_line(tmp_path, module, arg
     folder = tmp_path / "open"
     folder.mkdir()
     folder.chmod(0o777)
-    env = dict(os.environ, MUJOCO_GL="egl" if module == "mjvar.render" else "disable", MJVAR_CACHE=str(folder))
+    env = dict(os.environ, MUJOCO_GL="egl" if module == "mjvar.render" else "disable", MJVAR_CACHE=str(folder),
+               MJVAR_BUILD_KERNEL="1")
     proc = subprocess.run([sys.executable, "-m", module, *args], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2, proc.stderr

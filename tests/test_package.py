@@ -1,0 +1,197 @@
+"""mjvar as a package: the data folders are found in a checkout and in an installed wheel,
+the kernel library is checked against the ctypes structs and the installed MuJoCo before
+any call, and the wheel carries models, configs and the built kernel."""
+import ctypes
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import zipfile
+
+import pytest
+
+from mjvar import _kernel_build, _native, resources
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+
+
+# ---- the data folders ---------------------------------------------------------------------
+
+def test_a_checkout_reads_its_top_level_assets_and_conf():
+    assert resources.resource("assets") == REPO / "assets"
+    assert resources.resource("conf") == REPO / "conf"
+    assert (resources.resource("assets") / "hopper.xml").is_file()
+    assert (resources.resource("conf") / "config.yaml").is_file()
+
+
+def test_an_installed_package_reads_its_own_copies(tmp_path, monkeypatch):
+    package = tmp_path / "site-packages" / "mjvar"
+    (package / "assets").mkdir(parents=True)
+    (package / "conf").mkdir()
+    (tmp_path / "site-packages" / "assets").mkdir()   # somebody else's folder of that name
+    monkeypatch.setattr(resources, "PACKAGE", package)
+    assert resources.resource("assets") == package / "assets"
+    assert resources.resource("conf") == package / "conf"
+
+
+def test_a_folder_beside_an_installed_package_is_not_mistaken_for_its_own(tmp_path, monkeypatch):
+    # the original failure: an install without models read site-packages/assets
+    package = tmp_path / "site-packages" / "mjvar"
+    package.mkdir(parents=True)
+    (tmp_path / "site-packages" / "assets").mkdir()
+    monkeypatch.setattr(resources, "PACKAGE", package)
+    with pytest.raises(FileNotFoundError, match=r"assets/ folder is missing.*reinstall mjvar"):
+        resources.resource("assets")
+
+
+def test_only_the_known_data_folders_are_looked_up():
+    with pytest.raises(ValueError, match="no data folder 'models'.*assets, conf"):
+        resources.resource("models")
+
+
+# ---- the kernel's build checks ------------------------------------------------------------
+
+def _compile(tmp_path, name, digest):
+    """_kernel.c compiled by the recipe, with the source digest `digest`."""
+    out = tmp_path / name
+    subprocess.run(["cc", *_native.CFLAGS, f"-I{_kernel_build.mujoco_include()}",
+                    f'-DMJVAR_SOURCE_DIGEST="{digest}"', "-o", str(out), str(_native.SOURCE), "-lm"], check=True)
+    return out
+
+
+def test_the_kernel_describes_the_same_structs_as_ctypes():
+    so = _native.lib()
+    have = _native.kernel_layout(so)
+    assert list(have) == ["Robot", "Sim", "Ctx", "Episode"]
+    assert have == _native.expected_layout()
+    assert have["Sim"] == (64, {f[0]: 8 * i for i, f in enumerate(_native.Sim._fields_)})   # 8 pointers
+    _native.check_build(so, "the loaded kernel")   # and the check agrees
+
+
+def _like(struct, fields):
+    """A ctypes Structure of `struct`'s name with other fields: what a _native.py that
+    drifted from _kernel.c would hold."""
+    return type(struct.__name__, (ctypes.Structure,), {"_fields_": fields})
+
+
+SIM, EPISODE, CTX = _native.Sim._fields_, _native.Episode._fields_, _native.Ctx._fields_
+SWAPPED_SIM = _like(_native.Sim, [SIM[0], SIM[2], SIM[1], *SIM[3:]])   # qpos, qvel exchanged: same size
+WIDER_EPISODE = _like(_native.Episode, [(n, ctypes.c_double if n == "t" else t) for n, t in EPISODE])
+SHORT_CTX = _like(_native.Ctx, CTX[:-1])
+LONG_CTX = _like(_native.Ctx, CTX + [("extra", ctypes.c_int)])
+
+
+@pytest.mark.parametrize("structs,message", [
+    ((_native.Robot, SWAPPED_SIM, _native.Ctx, _native.Episode), r"Sim\.qvel at offset 16 in C, 8 in ctypes"),
+    ((_native.Robot, _native.Sim, _native.Ctx, WIDER_EPISODE), r"Episode\.done at offset 84 in C, 88 in ctypes"),
+    ((_native.Robot, _native.Sim, SHORT_CTX, _native.Episode), r"Ctx\.timing is in the C struct, not in ctypes"),
+    ((_native.Robot, _native.Sim, LONG_CTX, _native.Episode), r"Ctx\.extra is not in the C struct"),
+    ((_native.Robot, _native.Sim, _native.Episode), r"the C struct Ctx has no ctypes Structure"),
+])
+def test_a_library_whose_structs_differ_from_ctypes_is_refused(structs, message):
+    with pytest.raises(_native.KernelError, match=message + r".*would corrupt memory.*reinstall mjvar"):
+        _native.check_build(_native.lib(), "the loaded kernel", structs=structs)
+
+
+def test_a_library_built_against_another_mujoco_is_refused(monkeypatch):
+    so = _native.lib()
+    built = so.mjv_mujoco_version()
+    monkeypatch.setattr(_native.mujoco, "mj_version", lambda: built + 1)
+    name = _native._version_name(built)
+    with pytest.raises(_native.KernelError, match=rf"built against MuJoCo {name}, but MuJoCo "
+                                                  rf"{_native._version_name(built + 1)} is installed.*reinstall mjvar"
+                                                  rf".*pip install mujoco=={name}"):
+        _native.check_build(so, "the loaded kernel")
+
+
+def test_the_recorded_mujoco_version_is_the_installed_one():
+    import mujoco
+    assert _native.lib().mjv_mujoco_version() == mujoco.mj_version()
+    assert _native._version_name(mujoco.mj_version()) == mujoco.__version__.split("+")[0]
+
+
+def test_a_checkout_uses_its_built_kernel_only_while_it_matches_the_source(tmp_path, monkeypatch):
+    monkeypatch.setenv("MJVAR_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delenv("MJVAR_BUILD_KERNEL", raising=False)
+    current = _compile(tmp_path, "current.so", _kernel_build.source_digest())
+    monkeypatch.setattr(_native, "BUILT", current)
+    assert _native.library_path() == current
+    monkeypatch.setenv("MJVAR_BUILD_KERNEL", "1")   # asked for the on-demand build
+    assert _native.library_path() == _native.cached_library()
+    monkeypatch.delenv("MJVAR_BUILD_KERNEL")
+    stale = _compile(tmp_path, "stale.so", "0123456789abcdef")   # built from an older _kernel.c
+    monkeypatch.setattr(_native, "BUILT", stale)
+    assert _native.library_path() == _native.cached_library()
+
+
+def test_an_installed_package_loads_its_built_kernel_and_never_compiles(tmp_path, monkeypatch):
+    built = _compile(tmp_path, "built.so", _kernel_build.source_digest())
+    monkeypatch.setattr(_native, "SOURCE", tmp_path / "absent.c")   # a wheel carries no source
+    monkeypatch.setattr(_native, "BUILT", built)
+
+    def no_compiler():
+        raise AssertionError("an installed mjvar looked for a compiler")
+    monkeypatch.setattr(_native, "_compiler", no_compiler)
+    monkeypatch.setenv("MJVAR_BUILD_KERNEL", "1")
+    assert _native.library_path() == built
+    monkeypatch.setattr(_native, "BUILT", tmp_path / "missing.so")
+    with pytest.raises(_native.KernelError, match=r"has no compiled kernel .*missing\.so is missing.*reinstall"):
+        _native.library_path()
+
+
+# ---- the wheel ----------------------------------------------------------------------------
+
+def _source_copy(tmp_path) -> pathlib.Path:
+    """The checkout's tracked and new files (no build folders, no in-place kernel)."""
+    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=REPO, capture_output=True,
+                           text=True, check=True).stdout.split()
+    src = tmp_path / "src"
+    for f in files:
+        if (REPO / f).is_file():
+            (src / f).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(REPO / f, src / f)
+    return src
+
+
+def _pip_wheel(src, out, **env):
+    pytest.importorskip("setuptools")
+    return subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+                           "-w", str(out), str(src)], env=dict(os.environ, **env), capture_output=True, text=True,
+                          timeout=300)
+
+
+@pytest.mark.wheel
+def test_the_wheel_carries_models_configs_reference_data_and_the_built_kernel(tmp_path):
+    res = _pip_wheel(_source_copy(tmp_path), tmp_path / "dist")
+    assert res.returncode == 0, res.stdout + res.stderr
+    (wheel,) = (tmp_path / "dist").glob("mjvar-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for robot in ("hopper", "walker2d", "halfcheetah", "ant", "humanoid"):
+        assert f"mjvar/assets/{robot}.xml" in names
+    conf = {f"mjvar/conf/{p.relative_to(REPO / 'conf')}" for p in (REPO / "conf").rglob("*.yaml")}
+    assert "mjvar/conf/config.yaml" in conf and conf <= names        # every config group, every option
+    assert "mjvar/data/pybullet_locomotion.json" in names
+    (kernel,) = [n for n in names if n.startswith("mjvar/_kernel_lib") and n.endswith(".so")]
+    assert not [n for n in names if n.endswith(".c")]                # nothing an install could compile
+    # the shipped library is the kernel this mjvar expects: its structs and this MuJoCo
+    so_path = tmp_path / "unpacked" / kernel
+    so_path.parent.mkdir(parents=True)
+    so_path.write_bytes(zipfile.ZipFile(wheel).read(kernel))
+    so = ctypes.CDLL(str(so_path))
+    _native.check_build(so, so_path)
+    so.mjv_source_digest.restype = ctypes.c_char_p
+    assert so.mjv_source_digest().decode() == _kernel_build.source_digest()
+    import mujoco
+    meta = zipfile.ZipFile(wheel).read("mjvar-0.1.0.dist-info/METADATA").decode()
+    assert f"Requires-Dist: mujoco=={mujoco.__version__}" in meta     # the MuJoCo it was built against
+
+
+@pytest.mark.wheel
+def test_a_source_build_without_a_compiler_says_what_to_install(tmp_path):
+    res = _pip_wheel(_source_copy(tmp_path), tmp_path / "dist", CC=str(tmp_path / "no-such-cc"))
+    out = res.stdout + res.stderr
+    assert res.returncode != 0
+    assert "needs a C compiler" in out and "no-such-cc" in out and "apt-get install gcc" in out, out
+    assert "Traceback" not in out, out
+    assert not list((tmp_path / "dist").glob("*.whl"))
