@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Sets up what is missing on a fresh Debian machine: Mesa's EGL/OSMesa (off-screen
 # rendering without a GPU), ffmpeg, a C compiler (for the evaluation kernel), a virtual
-# environment with the CPU build of PyTorch, mjvar with its extras, and the compiled kernel. Safe to run again: each step is skipped when already done.
+# environment with the CPU build of PyTorch, mjvar with its extras (the editable install
+# compiles the kernel in place), and a check that the kernel loads. Safe to run again:
+# each step is skipped when already done.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${VENV:-.venv}
@@ -22,7 +24,7 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PYTHON" -m venv "$VENV"
 fi
 stamp="$VENV/.mjvar-installed"
-if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ setup.py -nt "$stamp" ]; then
   echo "setup: installing Python packages into $VENV"
   "$VENV/bin/pip" install -q --upgrade pip
   # the CPU wheel first: a plain `torch` requirement would pull a multi-GB CUDA build
@@ -30,5 +32,6 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   "$VENV/bin/pip" install -q -e ".[ray,launchers,test]"
   touch "$stamp"
 fi
-# mjvar/_kernel.c is compiled on first use into $MJVAR_CACHE (~/.cache/mjvar); build it now
-"$VENV/bin/python" -c "from mjvar import _native; _native.library_path()"
+# the kernel `pip install -e .` built in place (mjvar/_kernel_lib*.so), or, after an edit
+# of mjvar/_kernel.c, its on-demand build in $MJVAR_CACHE (~/.cache/mjvar): load it now
+"$VENV/bin/python" -c "from mjvar import _native; _native.lib()"

@@ -143,10 +143,15 @@ def test_an_installed_package_loads_its_built_kernel_and_never_compiles(tmp_path
 # ---- the wheel ----------------------------------------------------------------------------
 
 def _source_copy(tmp_path) -> pathlib.Path:
-    """The checkout's tracked and new files (no build folders, no in-place kernel)."""
-    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=REPO, capture_output=True,
-                           text=True, check=True).stdout.split()
+    """The checkout's source files: no build folders, no in-place kernel, no venv."""
     src = tmp_path / "src"
+    try:
+        files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=REPO, capture_output=True,
+                               text=True, check=True).stdout.splitlines()
+    except (OSError, subprocess.CalledProcessError):   # not a git checkout (an unpacked sdist)
+        shutil.copytree(REPO, src, ignore=shutil.ignore_patterns(
+            ".git", ".venv", "venv", "build", "dist", "*.egg-info", "*.so", "__pycache__", "outputs", "multirun"))
+        return src
     for f in files:
         if (REPO / f).is_file():
             (src / f).parent.mkdir(parents=True, exist_ok=True)
@@ -155,7 +160,9 @@ def _source_copy(tmp_path) -> pathlib.Path:
 
 
 def _pip_wheel(src, out, **env):
-    pytest.importorskip("setuptools")
+    setuptools = pytest.importorskip("setuptools")
+    if tuple(int(x) for x in setuptools.__version__.split(".")[:2]) < (70, 1):
+        pytest.skip("building a wheel without isolation needs setuptools >= 70.1 (mjvar's `test` extra)")
     return subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
                            "-w", str(out), str(src)], env=dict(os.environ, **env), capture_output=True, text=True,
                           timeout=300)
