@@ -9,6 +9,7 @@ import subprocess
 import sys
 import zipfile
 
+import numpy as np
 import pytest
 
 from mjvar import _kernel_build, _native, resources
@@ -189,6 +190,19 @@ def test_the_wheel_carries_models_configs_reference_data_and_the_built_kernel(tm
     _native.check_build(so, so_path)
     so.mjv_source_digest.restype = ctypes.c_char_p
     assert so.mjv_source_digest().decode() == _kernel_build.source_digest()
+    # and computes the same bits as the kernel this test process loaded (same flags)
+    so = _native.load(so_path)
+    o, h, a, batch = 22, 50, 6, 5
+    rng = np.random.default_rng(0)
+    x, params = rng.standard_normal((batch, o)), rng.standard_normal((batch, o * h + h + h * a + a))
+    rows = np.arange(batch, dtype=np.int64)
+    outs = []
+    for lib in (so, _native.lib()):
+        out, hid = np.empty((batch, a)), np.empty(h)
+        lib.mjv_policy(batch, o, h, a, x.ctypes.data, params.ctypes.data, params.shape[1], rows.ctypes.data,
+                       hid.ctypes.data, out.ctypes.data)
+        outs.append(out)
+    assert outs[0].tobytes() == outs[1].tobytes()
     import mujoco
     meta = zipfile.ZipFile(wheel).read("mjvar-0.1.0.dist-info/METADATA").decode()
     assert f"Requires-Dist: mujoco=={mujoco.__version__}" in meta     # the MuJoCo it was built against
