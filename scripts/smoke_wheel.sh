@@ -26,7 +26,7 @@ tar -tzf "$sdist" >"$work/sdist.txt"
 for f in assets/hopper.xml conf/config.yaml mjvar/_kernel.c setup.py MANIFEST.in tests/conftest.py; do
   grep -q "^mjvar-[^/]*/$f\$" "$work/sdist.txt" || fail "the sdist lacks $f"
 done
-echo "smoke_wheel: $(basename "$wheel"): $(du -k "$wheel" | cut -f1) KiB"
+echo "smoke_wheel: $(basename "$wheel"): $(( $(stat -c %s "$wheel") / 1024 )) KiB, sdist $(( $(stat -c %s "$sdist") / 1024 )) KiB"
 
 echo "smoke_wheel: installing it into a fresh venv"
 # the CPU build of PyTorch first: a plain `torch` requirement would pull a CUDA build
