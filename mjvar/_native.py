@@ -165,13 +165,13 @@ def _built_from_here(path: pathlib.Path) -> bool:
         return False
     so.mjv_source_digest.restype = ctypes.c_char_p
     return (so.mjv_source_digest().decode() == build.source_digest()
-            and so.mjv_mujoco_version() == mujoco.mj_version())
+            and so.mjv_mujoco_version() == installed_mujoco_version())
 
 
 def cached_library() -> pathlib.Path:
     """The on-demand build of a checkout's `_kernel.c` for these flags and this MuJoCo,
     compiled into the cache folder if missing."""
-    key = SOURCE.read_bytes() + " ".join(CFLAGS).encode() + str(mujoco.mj_version()).encode()
+    key = SOURCE.read_bytes() + " ".join(CFLAGS).encode() + str(installed_mujoco_version()).encode()
     digest = hashlib.sha256(key).hexdigest()[:16]
     folder = _cache_dir()
     try:
@@ -226,8 +226,9 @@ def kernel_layout(so: ctypes.CDLL) -> dict:
     return out
 
 
-def expected_layout(structs=STRUCTS) -> dict:
-    """The same description from the ctypes Structures."""
+def expected_layout(structs=None) -> dict:
+    """The same description from the ctypes Structures (default: STRUCTS)."""
+    structs = STRUCTS if structs is None else structs
     return {s.__name__: (ctypes.sizeof(s), {f[0]: getattr(s, f[0]).offset for f in s._fields_}) for s in structs}
 
 
@@ -251,11 +252,16 @@ def _layout_difference(have: dict, want: dict) -> str | None:
     return f"the C struct {extra[0]} has no ctypes Structure" if extra else None
 
 
+def installed_mujoco_version() -> int:
+    """The version of the libmujoco the bindings loaded (mjVERSION_HEADER's form: 4000001)."""
+    return mujoco.mj_version()
+
+
 def _version_name(v: int) -> str:
     return f"{v // 1000000}.{v // 1000 % 1000}.{v % 1000}"
 
 
-def check_build(so: ctypes.CDLL, path, structs=STRUCTS) -> None:
+def check_build(so: ctypes.CDLL, path, structs=None) -> None:
     """Refuse a library whose structs differ from the ctypes Structures here, or that was
     compiled against another MuJoCo than the one installed."""
     rebuild = ("reinstall mjvar (pip install --force-reinstall <mjvar wheel>, or pip install -e . in a "
@@ -267,7 +273,7 @@ def check_build(so: ctypes.CDLL, path, structs=STRUCTS) -> None:
         raise KernelError(f"mjvar's kernel {path} does not match mjvar/_native.py's ctypes structs ({diff}): "
                            f"calling it would corrupt memory; {rebuild}")
     so.mjv_mujoco_version.restype = ctypes.c_int
-    built, installed = so.mjv_mujoco_version(), mujoco.mj_version()
+    built, installed = so.mjv_mujoco_version(), installed_mujoco_version()
     if built != installed:
         raise KernelError(f"mjvar's kernel {path} was built against MuJoCo {_version_name(built)}, but MuJoCo "
                            f"{_version_name(installed)} is installed: {rebuild} against this MuJoCo, or "

@@ -4,6 +4,7 @@ any call, and the wheel carries models, configs and the built kernel."""
 import ctypes
 import os
 import pathlib
+import re
 import shutil
 import subprocess
 import sys
@@ -98,12 +99,31 @@ def test_a_library_whose_structs_differ_from_ctypes_is_refused(structs, message)
 def test_a_library_built_against_another_mujoco_is_refused(monkeypatch):
     so = _native.lib()
     built = so.mjv_mujoco_version()
-    monkeypatch.setattr(_native.mujoco, "mj_version", lambda: built + 1)
+    monkeypatch.setattr(_native, "installed_mujoco_version", lambda: built + 1)
     name = _native._version_name(built)
     with pytest.raises(_native.KernelError, match=rf"built against MuJoCo {name}, but MuJoCo "
                                                   rf"{_native._version_name(built + 1)} is installed.*reinstall mjvar"
                                                   rf".*pip install mujoco=={name}"):
         _native.check_build(so, "the loaded kernel")
+
+
+@pytest.mark.parametrize("patch,message", [
+    ("from mjvar import _native; _native.installed_mujoco_version = lambda: 9009009",
+     "built against MuJoCo .* but MuJoCo 9.9.9 is installed"),
+    ("import ctypes; from mjvar import _native as n\n"
+     "n.STRUCTS = (n.Robot, type('Sim', (ctypes.Structure,), {'_fields_': n.Sim._fields_[:-1]}), n.Ctx, n.Episode)",
+     r"Sim\.warning is in the C struct, not in ctypes"),
+])
+def test_a_refused_kernel_is_a_one_line_exit_of_train(tmp_path, patch, message):
+    code = patch + "\nimport runpy, sys; sys.argv = ['mjvar.train'] + sys.argv[1:]\n" \
+                   "runpy.run_module('mjvar.train', run_name='__main__')\n"
+    env = dict(os.environ, MUJOCO_GL="disable", MJVAR_CACHE=str(tmp_path / "cache"))
+    proc = subprocess.run([sys.executable, "-c", code, f"hydra.run.dir={tmp_path / 'run'}", "es.pop_size=4",
+                           "task.hidden=4", "es.max_steps=2000", "log.console=false"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+    assert re.search(message, lines[0]) and "reinstall mjvar" in lines[0], lines[0]
 
 
 def test_the_recorded_mujoco_version_is_the_installed_one():
