@@ -12,18 +12,31 @@
  * MuJoCo is not linked: the caller passes the addresses of mj_resetData, mj_forward,
  * mj_step, mj_step1 and mj_step2 from the libmujoco the Python bindings loaded, and
  * the addresses of each MjData's arrays. Compiled without FMA contraction or fast-math,
- * every result is a fixed sequence of IEEE operations.
+ * every result is a fixed sequence of IEEE operations. MuJoCo's headers (the `mujoco`
+ * package's include/) give its version and its warning counters' layout.
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <time.h>
 #include <stdint.h>
 #include <string.h>
+#include <stddef.h>
+#include <mujoco/mujoco.h>
 
 #define MAXJ 32
 #define MAXC 8
 #define MAXP 48
 #define NWARN 7
+
+/* the digest of this file, given by the build (setup.py or mjvar/_native.py) */
+#ifndef MJVAR_SOURCE_DIGEST
+#define MJVAR_SOURCE_DIGEST ""
+#endif
+
+/* Sim.warning is read as MuJoCo's mjWarningStat[mjNWARNING] (C99 has no static_assert:
+ * an array of negative size stops the compile) */
+typedef char mjv_check_nwarn[(mjNWARNING == NWARN) ? 1 : -1];
+typedef char mjv_check_warning_stat[(sizeof(mjWarningStat) == 2 * sizeof(int)) ? 1 : -1];
 
 enum { RL = 0, EA_PROGRESS = 1, EA_HALFCHEETAH = 2, EA_ANT = 3, EA_HUMANOID = 4 };
 
@@ -339,3 +352,56 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
   }
   return 0;
 }
+
+/* ---- what this library was built from: mjvar/_native.py checks it before any call --- */
+
+/* every struct that crosses the ctypes boundary, field by field (X-macros: one list
+ * gives the offsets, the counts and the names) */
+#define ROBOT_FIELDS(X) \
+  X(Robot, nq) X(Robot, nbody) X(Robot, nu) X(Robot, obs_size) X(Robot, torso) \
+  X(Robot, s_z) X(Robot, s_linvel) X(Robot, ncontact) X(Robot, nbad) \
+  X(Robot, s_contact) X(Robot, bad) X(Robot, jq) X(Robot, jv) X(Robot, jmid) \
+  X(Robot, jhalf) X(Robot, has_z) X(Robot, has_pitch) X(Robot, upright_z) \
+  X(Robot, pitch_limit) X(Robot, reward_kind) X(Robot, rl_ends_early) \
+  X(Robot, alive_bonus) X(Robot, electricity_cost) X(Robot, stall_cost) X(Robot, dt) \
+  X(Robot, target_x) X(Robot, target_y) X(Robot, obs_clip) X(Robot, joint_limit) \
+  X(Robot, nparts) X(Robot, part_site) X(Robot, has_z0) X(Robot, z0) \
+  X(Robot, runaway_speed)
+#define SIM_FIELDS(X) \
+  X(Sim, data) X(Sim, qpos) X(Sim, qvel) X(Sim, ctrl) X(Sim, sensordata) \
+  X(Sim, site_xpos) X(Sim, xmat) X(Sim, warning)
+#define CTX_FIELDS(X) \
+  X(Ctx, model) X(Ctx, reset) X(Ctx, forward) X(Ctx, step) X(Ctx, step1) X(Ctx, step2) \
+  X(Ctx, nsub) X(Ctx, hidden) X(Ctx, norm_mean) X(Ctx, norm_std) X(Ctx, norm_clip) \
+  X(Ctx, sigma) X(Ctx, timing)
+#define EPISODE_FIELDS(X) \
+  X(Episode, W1) X(Episode, b1) X(Episode, W2) X(Episode, b2) X(Episode, obs_log) \
+  X(Episode, ctrl_log) X(Episode, z0) X(Episode, dist) X(Episode, angle) \
+  X(Episode, ret) X(Episode, t) X(Episode, done) X(Episode, diverged) \
+  X(Episode, physics_s)
+
+#define OFFSET(T, f) (int)offsetof(T, f),
+#define ONE(T, f) + 1
+#define NAME(T, f) #f ","
+#define STRUCT(T, FIELDS) (int)sizeof(T), 0 FIELDS(ONE), FIELDS(OFFSET)
+/* per struct: its size, its number of fields, then each field's offset */
+static const int layout[] = {
+  STRUCT(Robot, ROBOT_FIELDS) STRUCT(Sim, SIM_FIELDS) STRUCT(Ctx, CTX_FIELDS) STRUCT(Episode, EPISODE_FIELDS)
+};
+/* the same structs' names and field names: "Robot:nq,nbody,...;Sim:...;" */
+static const char layout_names[] = "Robot:" ROBOT_FIELDS(NAME) ";Sim:" SIM_FIELDS(NAME) ";Ctx:" CTX_FIELDS(NAME)
+                                   ";Episode:" EPISODE_FIELDS(NAME) ";";
+
+/* copies up to cap entries of the layout table into out; returns its full length */
+int mjv_layout(int *out, int cap) {
+  int n = (int)(sizeof layout / sizeof layout[0]);
+  for (int i = 0; i < n && i < cap; i++) out[i] = layout[i];
+  return n;
+}
+
+const char *mjv_layout_names(void) { return layout_names; }
+
+/* the MuJoCo whose headers this library was compiled with (mjVERSION_HEADER, e.g. 4000001) */
+int mjv_mujoco_version(void) { return mjVERSION_HEADER; }
+
+const char *mjv_source_digest(void) { return MJVAR_SOURCE_DIGEST; }
