@@ -43,11 +43,12 @@ stage_dir() {
 }
 
 STAGES=("$@")
-# exp. 3 and exp. 1 on Hopper, seed by seed: seeds 0-2 of exp. 3, then seeds 0-2 of exp. 1,
-# then seeds 3-4 of both (a cut then leaves both experiments at three seeds or more)
+# exp. 3 and exp. 1 on Hopper, seed by seed: seeds 0-1 of exp. 3, seeds 0-2 of exp. 1, then
+# seeds 2-4 of both (a cut leaves every condition of both experiments with seeds)
 HOPPER=()
-for seed in 0 1 2; do HOPPER+=(exp3_hopper_fixed_seed$seed exp3_hopper_inc_seed$seed); done
+for seed in 0 1; do HOPPER+=(exp3_hopper_fixed_seed$seed exp3_hopper_inc_seed$seed); done
 for seed in 0 1 2; do HOPPER+=(exp1_hopper_seed$seed); done
+HOPPER+=(exp3_hopper_fixed_seed2 exp3_hopper_inc_seed2)
 for seed in 3 4; do HOPPER+=(exp3_hopper_fixed_seed$seed exp3_hopper_inc_seed$seed exp1_hopper_seed$seed); done
 [ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short "${HOPPER[@]}" exp1_halfcheetah exp2_hopper exp1_humanoid exp2_halfcheetah)
 for s in "${STAGES[@]}"; do
