@@ -27,7 +27,7 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   "$VENV/bin/pip" install -q --upgrade pip
   # the CPU wheel first: a plain `torch` requirement would pull a multi-GB CUDA build
   "$VENV/bin/pip" install -q torch==2.13.0
-  "$VENV/bin/pip" install -q -e ".[ray,launchers,test]"
+  "$VENV/bin/pip" install -q -e ".[ray,launchers,test,gym]"
   touch "$stamp"
 fi
 # mjvar/_kernel.c is compiled on first use into $MJVAR_CACHE (~/.cache/mjvar); build it now

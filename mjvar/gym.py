@@ -1,0 +1,198 @@
+"""The five robots as Gymnasium environments (the optional `gym` extra: gymnasium>=1.0).
+
+    import gymnasium, mjvar.gym        # importing mjvar.gym registers the ids
+    env = gymnasium.make("mjvar/Hopper-v0", reward="rl", init_noise=0.1, action_noise=0.01)
+    obs, info = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+Each environment wraps the dm_control task of `mjvar.tasks.load` (the same physics,
+observation, reward, variations and termination; nothing is re-implemented here), so an
+episode is the dm_control episode of the same episode seed step for step. Gymnasium 1.x
+no longer loads the `gymnasium.envs` entry point that pyproject.toml declares (older
+Gymnasium and Gym did), hence the import; `gymnasium.make("mjvar.gym:mjvar/Hopper-v0")`
+imports it for you.
+
+This module imports neither dm_control nor mjvar.tasks until an environment is made, so
+registering (on import, or through the entry point) never fixes the OpenGL backend.
+"""
+from __future__ import annotations
+
+import numbers
+from typing import Any, Optional
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from mjvar.rewards import check_reward_set
+from mjvar.variations import EPISODE_STEPS, NoiseConfig
+
+# Gymnasium id -> mjvar robot
+IDS = {"mjvar/Hopper-v0": "hopper", "mjvar/Walker2d-v0": "walker2d",
+       "mjvar/HalfCheetah-v0": "halfcheetah", "mjvar/Ant-v0": "ant",
+       "mjvar/Humanoid-v0": "humanoid"}
+OBS_BOUND = 5.0               # the task clips every observation entry to [-5, 5]
+SEED_MAX = 2**32 - 1          # the task's generator (numpy RandomState) takes seeds up to this
+EPISODE_SEED_MAX = 2**31 - 1  # episode seeds, as the task draws them
+RENDER_FPS = 1.0 / 0.0165     # one frame per control step plays in real time
+# the noise keywords and the NoiseConfig fields they set (its errors name the field)
+_NOISE_KWARGS = {"init_noise": "init", "init_dist": "init_dist", "action_noise": "action",
+                 "schedule": "schedule", "action_max": "action_max"}
+
+
+def _seed(name: str, value, hi: int) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) \
+            or not 0 <= value <= hi:
+        raise ValueError(f"{name}={value!r} is not allowed: it must be an integer in [0, {hi}]")
+    return int(value)
+
+
+class LocomotionEnv(gymnasium.Env):
+    """One robot of mjvar under morphological variations, with the Gymnasium API.
+
+    robot: hopper, walker2d, halfcheetah, ant or humanoid (the registered ids set it).
+    reward: "ea" (the paper's evolution reward) or "rl" (PyBullet's, used for PPO).
+    init_noise, init_dist, action_noise, schedule, action_max: the variations, as in
+        `mjvar.tasks.load` (the task adds the action noise to every action it is given).
+    render_mode: None or "rgb_array" (off-screen, the robots' "track" camera, as
+        `mjvar.render`); width, height: the frame size in pixels.
+
+    Observation: the task's flat observation vector (float64, in [-5, 5]). Action:
+    [-1, 1]^n (float32 space; an action is used at the precision it is given, as float64).
+    `terminated`: the task ended the episode (a fall, by the reward set's rule, or a
+    physics divergence: then `info["diverged"]` says why, the reward is 0 and the
+    observation is the last finite one); `truncated`: the 1000-step limit.
+    `reset(seed=s)` reseeds the task's generator as `load(..., seed=s)` does, so the
+    episodes after it are that environment's episodes in order; `reset(options=
+    {"episode_seed": e})` replays episode e (the task's `next_episode_seed`). `info`
+    holds the `episode_seed` and, after a step, the weighted `reward_terms`.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
+
+    def __init__(self, robot: str, reward: str = "ea", init_noise: float = 0.1,
+                 init_dist: str = "uniform", action_noise: float = 0.01, schedule: str = "fixed",
+                 action_max: Optional[float] = None, render_mode: Optional[str] = None,
+                 width: int = 640, height: int = 480, **unknown):
+        if unknown:
+            allowed = ("reward", *_NOISE_KWARGS, "render_mode", "width", "height")
+            raise TypeError(f"unknown keyword {', '.join(map(repr, unknown))} for {robot!r}; "
+                            f"allowed: {', '.join(allowed)}")
+        check_reward_set(reward)
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode={render_mode!r} is not allowed; allowed: None, "
+                             f"{', '.join(map(repr, self.metadata['render_modes']))}")
+        given = dict(init_noise=init_noise, init_dist=init_dist, action_noise=action_noise,
+                     schedule=schedule, action_max=action_max)
+        try:
+            NoiseConfig(**{_NOISE_KWARGS[k]: v for k, v in given.items()})
+        except ValueError as e:   # the same rules as training's, named by these keywords
+            msg = str(e)
+            for kwarg, field in _NOISE_KWARGS.items():
+                msg = msg.replace(f"noise.{field}=", f"{kwarg}=")
+            raise ValueError(msg) from None
+        self.render_mode, self.width, self.height = render_mode, width, height
+        if render_mode is not None:
+            from mjvar import render
+            for name, v in (("width", width), ("height", height)):
+                if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral) \
+                        or not 2 <= v <= render.MAX_SIDE:
+                    raise ValueError(f"{name}={v!r} is not allowed: it must be an integer in "
+                                     f"[2, {render.MAX_SIDE}]")
+            # chooses the OpenGL backend before mjvar.tasks imports dm_control (if it has
+            # not been imported already: then its backend stays)
+            self._gl = render._import_gl()
+        from mjvar.tasks import get_spec, load
+        self.robot_spec = get_spec(robot)
+        self._env = load(robot, reward=reward, **given)
+        n_obs, n_act = self.robot_spec.obs_size, self.robot_spec.act_size
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (n_obs,), np.float64)
+        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        self._obs = None
+        self._camera = None
+        self._needs_reset = True
+
+    @property
+    def task(self):
+        """The dm_control task (episode_seed, reward_terms, progress for inc_generation)."""
+        return self._env.task
+
+    @property
+    def dm_env(self):
+        """The wrapped dm_control Environment."""
+        return self._env
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        if seed is not None:
+            seed = _seed("seed", seed, SEED_MAX)
+        super().reset(seed=seed)
+        if seed is not None:
+            self.task.random.seed(seed)
+        options = dict(options or {})
+        if "episode_seed" in options:
+            self.task.next_episode_seed = _seed("episode_seed", options.pop("episode_seed"),
+                                                EPISODE_SEED_MAX)
+        if options:
+            raise ValueError(f"unknown reset option {', '.join(map(repr, options))}; "
+                             "allowed: 'episode_seed'")
+        ts = self._env.reset()
+        self._obs = ts.observation["observations"]
+        self._needs_reset = False
+        return self._obs.copy(), {"episode_seed": self.task.episode_seed}
+
+    def step(self, action):
+        if self._needs_reset:
+            raise RuntimeError("step() before reset(), or after the episode ended: call reset()")
+        from dm_control.rl.control import PhysicsError
+        try:
+            ts = self._env.step(np.asarray(action, dtype=np.float64))
+        except PhysicsError as e:
+            # the evaluator ends a diverged episode with the return earned before it
+            self._needs_reset = True
+            return self._obs.copy(), 0.0, True, False, {"episode_seed": self.task.episode_seed,
+                                                        "diverged": str(e)}
+        self._obs = ts.observation["observations"]
+        terminated = truncated = False
+        if ts.last():
+            self._needs_reset = True
+            terminated = ts.discount == 0.0
+            truncated = not terminated     # dm_control ends with discount 1 at the time limit
+        info = {"episode_seed": self.task.episode_seed,
+                "reward_terms": {k: float(v) for k, v in self.task.reward_terms.items()}}
+        return self._obs.copy(), float(ts.reward), terminated, truncated, info
+
+    def render(self):
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() without render_mode: make the environment with "
+                                  "render_mode='rgb_array'")
+            return None
+        from mjvar import render
+        if self._camera is None:
+            import mujoco
+            physics = self._env.physics
+            render._fit_view(physics.model, self.width, self.height)
+            try:
+                self._camera = self._gl.Camera(physics, height=self.height, width=self.width,
+                                               camera_id=render.CAMERA)
+                self._camera.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+                return self._camera.render().copy()
+            except Exception as e:
+                self._camera = None
+                raise render.RenderBackendError(render._cannot_render(e)) from e
+        return self._camera.render().copy()   # render() returns a reused buffer
+
+    def close(self):
+        if self._camera is not None:
+            self._camera = None
+            self._env.physics.free()   # the GL contexts now, not at exit
+
+
+def register_envs() -> None:
+    """Register the five ids (the `gymnasium.envs` entry point; also run on import)."""
+    for env_id, robot in IDS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point="mjvar.gym:LocomotionEnv",
+                               kwargs={"robot": robot}, max_episode_steps=EPISODE_STEPS)
+
+
+register_envs()
