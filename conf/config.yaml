@@ -30,6 +30,7 @@ log:
   checkpoint_every: 10  # generations between checkpoints (also written at the end)
   console: true         # one progress line per generation
   tensorboard: true
+  video_every: 0        # generations between clips of best.npz in TensorBoard (videos/best; also at the end); 0 = off
 
 resume: null            # path of a run directory to continue
 

@@ -34,6 +34,7 @@ class TrainConfig:
     checkpoint_every: int = 10
     console: bool = True
     tensorboard: bool = True
+    video_every: int = 0
 
     @property
     def step_budget(self) -> int:
@@ -112,6 +113,11 @@ def from_hydra(cfg) -> TrainConfig:
     if e["posteval_seeds"] not in POSTEVAL_SEEDS:
         raise ValueError(f"es.posteval_seeds={e['posteval_seeds']!r} is unknown; allowed: {', '.join(POSTEVAL_SEEDS)}")
     p, lg = c["parallel"], c["log"]
+    video_every = _int("log.video_every", lg.get("video_every", 0), 0)
+    tensorboard = _bool("log.tensorboard", lg["tensorboard"])
+    if video_every and not tensorboard:
+        raise ValueError(f"log.video_every={video_every} is not allowed with log.tensorboard=false: "
+                         "the clips go into TensorBoard; set log.video_every=0 or log.tensorboard=true")
     if p["backend"] not in BACKENDS:
         raise ValueError(f"parallel.backend={p['backend']!r} is unknown; allowed: {', '.join(BACKENDS)}")
     return TrainConfig(
@@ -122,5 +128,5 @@ def from_hydra(cfg) -> TrainConfig:
         iv_enabled=_bool("iv.enabled", c["iv"]["enabled"]), workers=_int("parallel.workers", p["workers"], 0),
         backend=p["backend"], address=p["address"], ray_tasks=_int("parallel.ray_tasks", p.get("ray_tasks", 0), 0),
         checkpoint_every=_int("log.checkpoint_every", lg["checkpoint_every"], 1),
-        console=_bool("log.console", lg["console"]), tensorboard=_bool("log.tensorboard", lg["tensorboard"]),
+        console=_bool("log.console", lg["console"]), tensorboard=tensorboard, video_every=video_every,
     )

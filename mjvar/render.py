@@ -307,14 +307,18 @@ class GifEncoder:
     a third of its RGB size. GIF delays are whole centiseconds and players slow down
     delays under 0.02 s, so playback is at most 50 frames/s (a 60.6 frames/s clip plays
     at 0.83x). Pillow merges identical consecutive frames into one longer frame.
+    fast: palettise with Pillow's fast octree instead (about 10x quicker, slightly coarser
+    colours; the training's clips use it).
     """
 
-    def __init__(self):
+    def __init__(self, fast: bool = False):
+        from PIL import Image
         self._images = []
+        self._method = Image.Quantize.FASTOCTREE if fast else Image.Quantize.MEDIANCUT
 
     def append(self, frame: np.ndarray) -> None:
         from PIL import Image
-        self._images.append(Image.fromarray(frame).quantize(256, method=Image.Quantize.MEDIANCUT))
+        self._images.append(Image.fromarray(frame).quantize(256, method=self._method))
 
     def to_bytes(self, fps: float) -> bytes:
         if not self._images:

@@ -35,6 +35,7 @@ from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.runlog import RunLog
 from mjvar.tasks import get_spec
 from mjvar.variations import EPISODE_STEPS, action_sigma
+from mjvar.video import VideoRecorder, VideoUnavailable
 
 SEED_HIGH = 2**31 - 1
 # the trainer's scalar state, saved in and restored from checkpoints
@@ -102,6 +103,10 @@ class Trainer:
             self.best_posteval = -math.inf
             self.wall_s = 0.0
             resumed = self._maybe_resume()
+            self.video = None
+            if cfg.video_every:
+                # before any compute: a machine that cannot render stops the run here
+                self.video = VideoRecorder(self.dir / "tb", cfg.task, cfg.reward, cfg.noise).start()
             if run_json is not None:
                 _run_json(cfg, self.dir, run_json)
             if backend is None:
@@ -110,15 +115,19 @@ class Trainer:
             self.log = RunLog(self.dir, self._hparams(), tensorboard=cfg.tensorboard,
                               resume_generation=self.generation if resumed else None)
         except BaseException:
+            if getattr(self, "video", None) is not None:
+                self.video.close()
             if self.backend is not None:
                 self.backend.close()
             self._lock.release()
             raise
 
     def close(self) -> None:
-        """Close the run log and the backend, and unlock the directory."""
+        """Close the run log, the video worker and the backend, and unlock the directory."""
         try:
             self.log.close()
+            if self.video is not None:
+                self.video.close()
             self.backend.close()
         finally:
             self._lock.release()
@@ -227,13 +236,22 @@ class Trainer:
                 done_here += 1
                 if self.generation % cfg.checkpoint_every == 0:
                     self.save_checkpoint()
+                if cfg.video_every and self.generation % cfg.video_every == 0:
+                    self._clip()
                 if cfg.console:
                     print(self._progress_line(row, start_steps, t_start), flush=True)
             self.save_checkpoint()
+            if cfg.video_every and done_here and self.generation % cfg.video_every:
+                self._clip()   # the end of the run
         finally:
             self.log.close()
         return {"generation": self.generation, "steps": self.steps, "best_posteval": self.best_posteval,
                 "center": self.es.center, "run_dir": str(self.dir)}
+
+    def _clip(self) -> None:
+        """A clip of best.npz (the best post-evaluation so far) at the current step, rendered
+        beside the training by the video worker (it reads a copy: nothing flows back)."""
+        self.video.submit(self.dir / "best.npz", self.steps, self.steps / self.cfg.step_budget)
 
     def _progress_line(self, row, start_steps, t_start):
         rate = (self.steps - start_steps) / max(time.perf_counter() - t_start, 1e-9)
@@ -355,6 +373,11 @@ def main():
             except BackendLost as e:
                 print(f"mjvar.train: {e} (python -m mjvar.train resume={run_dir})", file=sys.stderr)
                 return 1
+            except VideoUnavailable as e:
+                print(f"mjvar.train: configuration error: log.video_every={tcfg.video_every} needs off-screen "
+                      f"rendering, and {e}; install Mesa's EGL or OSMesa (scripts/setup.sh), set "
+                      "MUJOCO_GL=egl or osmesa, or set log.video_every=0", file=sys.stderr)
+                return 2
             return 0
         status = run_guarded("mjvar.train", fit, prefix="",
                              write_hint=f"the last checkpoint is intact: free space and continue with "

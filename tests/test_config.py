@@ -42,6 +42,8 @@ CASES = {
     "log.console=maybe": ["log.console", "'maybe'", "true or false"],
     "es.pop_size=10000000": ["es.pop_size=10000000", "GiB", "fits in memory"],
     "noise.init=100": ["noise.init", "100", "[0, 3.1416]"],
+    "log.video_every=-1": ["log.video_every", "-1", "integer >= 0"],
+    "log.video_every=2.5": ["log.video_every", "2.5", "integer >= 0"],
 }
 # through the CLI too (a subprocess each, so not the extra cases above)
 CLI_CASES = [o for o in CASES if o not in ("noise.init_dist=foo", "es.max_steps=0")]
