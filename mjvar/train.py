@@ -105,13 +105,18 @@ class Trainer:
             resumed = self._maybe_resume()
             self.video = None
             if cfg.video_every:
-                # before any compute: a machine that cannot render stops the run here
-                self.video = VideoRecorder(self.dir / "tb", cfg.task, cfg.reward, cfg.noise).start()
-            if run_json is not None:
-                _run_json(cfg, self.dir, run_json)
+                # its start overlaps ours; a machine that cannot render stops the run below,
+                # before any compute and before run.json
+                self.video = VideoRecorder(self.dir / "tb", cfg.task, cfg.reward, cfg.noise).launch()
             if backend is None:
                 backend = make_backend(cfg)
             self.backend = backend
+            if self.video is not None:
+                if cfg.tensorboard:   # the run log's slow import, while the worker starts
+                    import torch.utils.tensorboard  # noqa: F401
+                self.video.wait_ready()
+            if run_json is not None:
+                _run_json(cfg, self.dir, run_json)
             self.log = RunLog(self.dir, self._hparams(), tensorboard=cfg.tensorboard,
                               resume_generation=self.generation if resumed else None)
         except BaseException:
@@ -128,6 +133,9 @@ class Trainer:
             self.log.close()
             if self.video is not None:
                 self.video.close()
+                if self.cfg.console and self.video.clips:
+                    print(f"{self.video.clips} clips in TensorBoard ({self.video.TAG}), "
+                          f"{self.video.render_seconds:.1f} s of rendering beside the training")
             self.backend.close()
         finally:
             self._lock.release()

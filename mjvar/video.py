@@ -36,7 +36,7 @@ from typing import Optional
 
 TAG = "videos/best"
 WIDTH, HEIGHT = 160, 120      # a TensorBoard thumbnail; the per-frame cost barely depends on it
-EVERY = 4                     # 15.2 frames/s of simulated time, 251 frames for 1000 steps
+EVERY = 5                     # 12.1 frames/s of simulated time, 201 frames for 1000 steps
 EPISODE_SEED = 0              # the same episode every time: clips compare across generations
 TB_SUFFIX = ".videos"
 NICE = 10                     # the worker yields the cores to the training's evaluation
@@ -50,6 +50,8 @@ class VideoUnavailable(RuntimeError):
 
 class VideoRecorder:
     """The parent's side: start the worker (`start`), ask for clips (`submit`), `close`."""
+
+    TAG = TAG
 
     def __init__(self, tb_dir, task: str, reward: str, noise, *, width: int = WIDTH,
                  height: int = HEIGHT, every: int = EVERY, warn=None):
@@ -65,17 +67,32 @@ class VideoRecorder:
         self.clips = 0
         self.failed: Optional[str] = None
         self.render_seconds = 0.0
+        self._backends = []
+        self._launch_error: Optional[str] = None
 
     # -- the worker process ------------------------------------------------------------------
     def start(self) -> "VideoRecorder":
-        """Start the worker and wait until it has rendered a first frame; VideoUnavailable
-        (naming every backend tried and why it failed) when no backend renders."""
+        """Start the worker and wait until it has rendered a first frame (`launch`, then
+        `wait_ready`)."""
+        return self.launch().wait_ready()
+
+    def launch(self) -> "VideoRecorder":
+        """Start the worker with the first backend; the caller may work until `wait_ready`
+        (the worker's imports and first frame take a second or two)."""
         requested = os.environ.get("MUJOCO_GL", "").strip().lower()
-        backends = ("egl", "osmesa") if requested in ("", "egl", "disable") else (requested,)
+        self._backends = ["egl", "osmesa"] if requested in ("", "egl", "disable") else [requested]
         self._tmp = pathlib.Path(tempfile.mkdtemp(prefix="mjvar-video-"))
+        self._launch(self._backends[0])
+        return self
+
+    def wait_ready(self) -> "VideoRecorder":
+        """Wait for the worker's first frame, trying the next backend if it fails;
+        VideoUnavailable (naming every backend tried and why it failed) when none renders."""
         failures = []
-        for backend in backends:
-            why = self._start_worker(backend)
+        for i, backend in enumerate(self._backends):
+            if i:
+                self._launch(backend)
+            why = self._ready()
             if why is None:
                 self.backend = backend
                 return self
@@ -83,7 +100,7 @@ class VideoRecorder:
         self._cleanup()
         raise VideoUnavailable("no OpenGL backend renders here (" + "; ".join(failures) + ")")
 
-    def _start_worker(self, backend: str) -> Optional[str]:
+    def _launch(self, backend: str) -> None:
         env = dict(os.environ, MUJOCO_GL=backend)
         if backend in ("egl", "osmesa"):
             env["PYOPENGL_PLATFORM"] = backend     # dm_control refuses a mismatch
@@ -96,8 +113,14 @@ class VideoRecorder:
                                           stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env,
                                           text=True, bufsize=1)
         except OSError as e:
-            return f"cannot start a process ({e})"
+            self._proc, self._launch_error = None, f"cannot start a process ({e})"
+            return
+        self._launch_error = None
         threading.Thread(target=self._read, args=(self._proc, self._lines), daemon=True).start()
+
+    def _ready(self) -> Optional[str]:
+        if self._launch_error is not None:
+            return self._launch_error
         kind, rest = self._reply(START_TIMEOUT_S)
         if kind == "ready":
             return None
