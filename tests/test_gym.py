@@ -3,7 +3,6 @@ import os
 import pathlib
 import subprocess
 import sys
-import tomllib
 import warnings
 
 import numpy as np
@@ -31,6 +30,7 @@ def test_importing_mjvar_gym_registers_the_five_ids_with_the_1000_step_limit():
 
 
 def test_pyproject_declares_the_entry_point_and_the_gym_extra():
+    tomllib = pytest.importorskip("tomllib")   # Python >= 3.11
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     assert project["entry-points"]["gymnasium.envs"]["mjvar"] == "mjvar.gym:register_envs"
     assert any(r.startswith("gymnasium>=1.0") for r in project["optional-dependencies"]["gym"])
