@@ -95,6 +95,9 @@ class VideoRecorder:
             why = self._ready()
             if why is None:
                 self.backend = backend
+                if failures:
+                    self._warn(f"mjvar.train: clips: {'; '.join(failures)}; using MUJOCO_GL={backend}"
+                               + (" (software rendering)" if backend == "osmesa" else ""))
                 return self
             failures.append(f"MUJOCO_GL={backend}: {why}")
         self._cleanup()

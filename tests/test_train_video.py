@@ -117,3 +117,17 @@ def test_cli_without_a_working_renderer_fails_before_any_compute(tmp_path):
     assert "Traceback" not in proc.stderr
     left = sorted(p.name for p in run.rglob("*")) if run.exists() else []
     assert not set(left) & {"progress.jsonl", "checkpoint.pt", "best.npz", "run.json", "tb"}, left
+
+
+def test_without_egl_the_clips_fall_back_to_osmesa_and_say_so(tmp_path, monkeypatch):
+    from mjvar.variations import NoiseConfig
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    # libglvnd finds no EGL driver: EGL cannot start
+    monkeypatch.setenv("__EGL_VENDOR_LIBRARY_FILENAMES", str(tmp_path / "none.json"))
+    said = []
+    rec = video.VideoRecorder(tmp_path / "tb", "hopper", "ea", NoiseConfig(), warn=said.append).start()
+    rec.close()
+    if rec.backend == "egl":
+        pytest.skip("this EGL does not go through libglvnd: it cannot be switched off here")
+    assert rec.backend == "osmesa"
+    assert len(said) == 1 and "MUJOCO_GL=egl:" in said[0] and "using MUJOCO_GL=osmesa" in said[0], said
