@@ -18,7 +18,9 @@ TASK_ORDER = ("hopper", "halfcheetah", "ant", "walker2d", "humanoid")   # the pa
 REWARD_ORDER = ("ea", "rl")
 REWARD_LABEL = {"ea": "R-EA", "rl": "R-RL"}
 AXIS_KEYS = ("task", "reward", "es.seed")
-BOOKKEEPING_PREFIXES = ("log.", "parallel.", "hydra.", "resume")
+# keys that do not make a condition: how a run ran and what it logged (iv.enabled only
+# switches the IV measurement on; a preset's `scale` is its budget, common to all runs)
+BOOKKEEPING_PREFIXES = ("log.", "parallel.", "hydra.", "resume", "iv.enabled", "scale")
 MEASURES = {"posteval": "post-evaluation", "robustness": "robustness test"}
 
 
@@ -110,7 +112,9 @@ def assign_conditions(runs: List[Run]) -> List[Tuple[str, str]]:
         col = []
         for r in runs:
             found, v = _config_value(r.config, k)
-            if found:
+            if found and isinstance(v, dict):     # a config-group choice (noise=a03): its name
+                col.append(_override_pairs(r.overrides).get(k, "(default)"))
+            elif found:
                 col.append(_fmt_value(v))
             else:
                 col.append(_override_pairs(r.overrides).get(k, "(default)"))

@@ -99,6 +99,18 @@ def test_equal_condition_values_written_differently_are_one_condition():
     assert common == [("es.max_steps", "3000"), ("noise.action", "0.3")]
 
 
+def test_a_config_group_choice_is_a_condition_by_its_name_and_iv_enabled_is_not_one():
+    noise = {"a03": {"init": 0.03, "action": 0.3}, "inc_ep055": {"init": 0.03, "action": 0.01}}
+    runs = [S.Run(path=pathlib.Path(f"r{i}"), config={"task": "hopper", "reward": "ea", "seed": 0,
+                                                      "noise": noise[n], "iv_enabled": n == "a03"},
+                  overrides=[f"noise={n}", "+experiment=action_noise", "scale=small", "es.seed=0"]
+                  + ([] if n == "a03" else ["iv.enabled=false"]))
+            for i, n in enumerate(["a03", "inc_ep055"])]
+    common = S.assign_conditions(runs)
+    assert [r.condition for r in runs] == [(("noise", "a03"),), (("noise", "inc_ep055"),)]
+    assert common == [("experiment", "action_noise")]
+
+
 def test_iv_summary_is_the_mean_over_generations_then_over_replications(sweep, report):
     rows = read_csv(sweep / "report" / "iv_summary.csv")
     assert len(rows) == 4
