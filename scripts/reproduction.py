@@ -2,7 +2,8 @@
 
     python scripts/reproduction.py collect sweep=outputs/experiments/action_noise_small \
         out=docs/reproduction/action_noise_small
-    python scripts/reproduction.py claims            # docs/reproduction/claims.{md,json} + figures
+    python scripts/reproduction.py claims            # docs/reproduction/claims.{md,json}, figures,
+                                                     # tables.md, and REPRODUCTION.md's tables
 
 `claims` reads only the committed results (docs/reproduction/*/runs.csv and
 docs/learning/summary.csv) and writes, for every claim of the paper that those results
@@ -173,7 +174,9 @@ def read_runs(name: str):
 
 
 def _vals(rows, key, **where):
-    return [r[key] for r in rows if all(r[k] == v for k, v in where.items())]
+    """The key's values of the rows that match `where`; runs that did not measure it (IV
+    off) are left out."""
+    return [r[key] for r in rows if all(r[k] == v for k, v in where.items()) and r[key] != ""]
 
 
 def _kw(groups):
@@ -197,8 +200,8 @@ def _stat(v):
     v = np.asarray(v, float)
     if not len(v):
         return None
-    return {"n": int(len(v)), "median": round(float(np.median(v)), 2), "mean": round(float(v.mean()), 2),
-            "min": round(float(v.min()), 2), "max": round(float(v.max()), 2)}
+    return {"n": int(len(v)), "median": round(float(np.median(v)), 4), "mean": round(float(v.mean()), 4),
+            "min": round(float(v.min()), 4), "max": round(float(v.max()), 4)}
 
 
 def _still(rows):
@@ -343,6 +346,98 @@ def figures(c: dict, out: pathlib.Path):
         plt.close(fig)
 
 
+def _m(st, digits=0):
+    """median (min-max) of a _stat dict."""
+    if not st:
+        return "-"
+    f = f"{{:.{digits}f}}"
+    return f"{f.format(st['median'])} ({f.format(st['min'])}-{f.format(st['max'])})"
+
+
+def _p(t):
+    return "-" if not t else f"{t['p']:.3g}"
+
+
+PAPER_SNR = {"hopper": "25%", "humanoid": "3%"}
+
+
+def tables(c: dict) -> dict:
+    """The tables REPRODUCTION.md shows, as markdown, by name."""
+    t = {}
+    if "iv_order" in c:
+        rows = ["| robot | runs | steps | IV, mean over generations | SNR % | best post-evaluation in training | paper's SNR |",
+                "|---|---|---|---|---|---|---|"]
+        for r, v in c["iv_order"]["per_robot"].items():
+            rows.append(f"| {r} | {v['iv']['n']} | {v['steps']['median'] / 1e6:.1f} M | {_m(v['iv'], 3)} | "
+                        f"{_m(v['snr_percent'], 1)} | {_m(v['best_posteval'])} | {PAPER_SNR.get(r, '')} |")
+        kw, sp = c["iv_order"]["kruskal_wallis_iv"], c["iv_order"]["spearman_robot_order_vs_iv"]
+        rows.append(f"\nKruskal-Wallis across robots on the runs' mean IV: H({kw['df']}) = {kw['H']}, p = {kw['p']:.3g}. "
+                    f"Spearman correlation of IV with the robot order above: rho = {sp['rho']}, p = {sp['p']:.3g}.")
+        t["iv_order"] = "\n".join(rows)
+    if "action_noise_hopper" in c:
+        for reward, a in c["action_noise_hopper"].items():
+            rows = ["| condition | runs | post-evaluation (posture .03, action .01) | robustness test | without variations | "
+                    "SNR % | standing still |", "|---|---|---|---|---|---|---|"]
+            for cn, v in a["conditions"].items():
+                rows.append(f"| {EXP3_LABEL[cn]} | {v['posteval']['n']} | {_m(v['posteval'])} | {_m(v['robustness'])} | "
+                            f"{_m(v['without_variations'])} | {_m(v['snr_percent'], 1)} | {v['standing_still']}/{v['posteval']['n']} |")
+            ts = a["tests"]
+            kw1, kw2 = ts["kruskal_wallis_posteval"], ts["kruskal_wallis_robustness"]
+            rows.append("")
+            rows.append(f"Kruskal-Wallis across the six conditions: post-evaluation H({kw1['df']}) = {kw1['H']}, "
+                        f"p = {kw1['p']:.3g}; robustness H({kw2['df']}) = {kw2['H']}, p = {kw2['p']:.3g}.")
+            rows.append("")
+            rows.append("| Mann-Whitney p (two-sided) | post-evaluation | robustness test | without variations |")
+            rows.append("|---|---|---|---|")
+            for x in ("a03", "a06"):
+                rows.append(f"| {EXP3_LABEL[x]} vs fixed .01 | {_p(ts[f'{x}_vs_a001_posteval_mean'])} | "
+                            f"{_p(ts[f'{x}_vs_a001_robustness_mean'])} | {_p(ts[f'{x}_vs_a001_novar_return'])} |")
+            for x in ("inc_ep036", "inc_ep055", "inc_gen055"):
+                for ref in ("a001", "a03"):
+                    rows.append(f"| {EXP3_LABEL[x]} vs {EXP3_LABEL[ref]} | {_p(ts[f'{x}_vs_{ref}_posteval_mean'])} | "
+                                f"{_p(ts[f'{x}_vs_{ref}_robustness_mean'])} | |")
+            t[f"action_noise_hopper_{reward}"] = "\n".join(rows)
+    if "posture_hopper" in c:
+        rows = ["| reward | posture noise | runs | post-evaluation (own posture) | robustness set 1 (posture .1, action .01) | "
+                "SNR % | standing still |", "|---|---|---|---|---|---|---|"]
+        for reward, v in c["posture_hopper"].items():
+            for key in ("posture_0.1", "posture_0.03"):
+                x = v[key]
+                if not x["posteval"]:
+                    continue
+                rows.append(f"| R-{reward.upper()} | {key.split('_')[1]} | {x['posteval']['n']} | {_m(x['posteval'])} | "
+                            f"{_m(x['robust_posture0.1_action0.01'])} | {_m(x['snr_percent'], 1)} | "
+                            f"{x['standing_still']}/{x['posteval']['n']} |")
+        rows.append("")
+        rows.append("| Mann-Whitney p (two-sided) | R-EA | R-RL |")
+        rows.append("|---|---|---|")
+        for key, label in (("mwu_posteval", "posture .1 vs .03: post-evaluation"),
+                           ("mwu_robust_posture0.1_action0.01", "posture .1 vs .03: robustness set 1"),
+                           ("iv_posture0.1_vs_iv_action0.3", "IV: posture .1 (action .01) vs action .3 (posture .03)"),
+                           ("robust_0_posture0.1_vs_action0.3", "robustness set 1: posture .1 vs action .3"),
+                           ("novar_posture0.1_vs_action0.3", "without variations: posture .1 vs action .3")):
+            rows.append(f"| {label} | {_p(c['posture_hopper']['ea'][key])} | {_p(c['posture_hopper']['rl'][key])} |")
+        t["posture_hopper"] = "\n".join(rows)
+    if "standing_still_learning" in c:
+        rows = ["| robot | R-EA standing still | R-RL standing still |", "|---|---|---|"]
+        for r in ROBOTS:
+            ea, rl = c["standing_still_learning"].get(f"{r}_ea"), c["standing_still_learning"].get(f"{r}_rl")
+            if ea and rl:
+                rows.append(f"| {r} | {ea['standing_still']}/{ea['runs']} | {rl['standing_still']}/{rl['runs']} |")
+        t["standing_still_learning"] = "\n".join(rows)
+    return t
+
+
+def fill(path: pathlib.Path, t: dict) -> None:
+    """Rewrite the blocks between `<!-- claims:NAME -->` and `<!-- /claims:NAME -->`."""
+    import re
+    text = path.read_text()
+    for name, body in t.items():
+        text = re.sub(rf"(<!-- claims:{name} -->\n).*?(<!-- /claims:{name} -->)",
+                      lambda m: m.group(1) + body + "\n" + m.group(2), text, flags=re.S)
+    path.write_text(text)
+
+
 def _md(c: dict) -> str:
     return "# Numbers behind REPRODUCTION.md\n\nWritten by `python scripts/reproduction.py claims` from the committed " \
            "results; p values from scipy.stats.\n\n```json\n" + json.dumps(c, indent=1) + "\n```\n"
@@ -361,6 +456,11 @@ def main(argv):
         (out / "claims.json").write_text(json.dumps(c, indent=1))
         (out / "claims.md").write_text(_md(c))
         figures(c, out)
+        t = tables(c)
+        (out / "tables.md").write_text("\n\n".join(f"## {k}\n\n{v}" for k, v in t.items()) + "\n")
+        doc = pathlib.Path(kv.get("doc", DOCS.parent / "REPRODUCTION.md"))
+        if doc.exists():
+            fill(doc, t)
         print(f"{out}: claims.json, claims.md and figures for {', '.join(c)}")
 
 
