@@ -286,6 +286,15 @@ def claims() -> dict:
         out["standing_still_learning"] = {f"{t}_{rw}": {"runs": len(sel), "standing_still": sum(int(r["standing_still"]) for r in sel)}
                                           for t in ROBOTS for rw in ("ea", "rl")
                                           for sel in [[r for r in ls if r["task"] == t and r["reward"] == rw]] if sel}
+    runs = []
+    for name in ("iv_order_short", "action_noise_small", "posture_small", "episodes_small"):
+        rr = read_runs(name)
+        if rr:
+            runs.append({"sweep": name, "runs": len(rr), "tasks": sorted({r["task"] for r in rr}),
+                         "seeds": sorted({int(r["seed"]) for r in rr}),
+                         "steps_per_run_M": round(float(np.median([r["steps"] for r in rr])) / 1e6, 2),
+                         "run_wall_h": round(sum(r["wall_s"] for r in rr) / 3600, 2)})
+    out["what_ran"] = runs
     return out
 
 
@@ -364,6 +373,13 @@ PAPER_SNR = {"hopper": "25%", "humanoid": "3%"}
 def tables(c: dict) -> dict:
     """The tables REPRODUCTION.md shows, as markdown, by name."""
     t = {}
+    if c.get("what_ran"):
+        rows = ["| results (docs/reproduction/) | runs, post-evaluated | robots | seeds | steps per run | training wall time, sum over runs |",
+                "|---|---|---|---|---|---|"]
+        for w in c["what_ran"]:
+            rows.append(f"| {w['sweep']} | {w['runs']} | {', '.join(w['tasks'])} | {', '.join(map(str, w['seeds']))} | "
+                        f"{w['steps_per_run_M']} M | {w['run_wall_h']} h |")
+        t["what_ran"] = "\n".join(rows)
     if "iv_order" in c:
         rows = ["| robot | runs | steps | IV, mean over generations | SNR % | best post-evaluation in training | paper's SNR |",
                 "|---|---|---|---|---|---|---|"]
