@@ -28,6 +28,8 @@ stage_args() {
     exp1_hopper_seed*) echo "+experiment=posture scale=small task=hopper noise.init=0.1 es.seed=${1##*seed}" ;;
     exp1_halfcheetah) echo "+experiment=posture scale=small task=halfcheetah" ;;
     exp2_hopper)    echo "+experiment=episodes scale=small task=hopper es.episodes=1,3,5" ;;
+    # what fitted in the sitting: 1 M steps per episode of the evaluation, 2 seeds, IV off
+    exp2_hopper_short) echo "+experiment=episodes scale=small task=hopper es.episodes=1,3,5 es.seed=0,1 es.max_steps=1000000 iv.enabled=false hydra.sweep.dir=$E/episodes_short" ;;
     exp1_humanoid)  echo "+experiment=posture scale=small task=humanoid reward=ea es.seed=0,1,2" ;;
     exp2_halfcheetah) echo "+experiment=episodes scale=small task=halfcheetah es.episodes=1,3,5" ;;
     *) echo "unknown stage $1" >&2; return 2 ;;
@@ -38,6 +40,7 @@ stage_dir() {
     iv_order_short) echo "$E/iv_order_short" ;;
     exp3_*) echo "$E/action_noise_small" ;;
     exp1_*) echo "$E/posture_small" ;;
+    exp2_*_short) echo "$E/episodes_short" ;;
     exp2_*) echo "$E/episodes_small" ;;
   esac
 }
@@ -50,6 +53,7 @@ for seed in 0 1; do HOPPER+=(exp3_hopper_fixed_seed$seed exp3_hopper_inc_seed$se
 for seed in 0 1 2; do HOPPER+=(exp1_hopper_seed$seed); done
 HOPPER+=(exp3_hopper_fixed_seed2 exp3_hopper_inc_seed2)
 for seed in 3 4; do HOPPER+=(exp3_hopper_fixed_seed$seed exp3_hopper_inc_seed$seed exp1_hopper_seed$seed); done
+HOPPER+=(exp2_hopper_short)
 [ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short "${HOPPER[@]}" exp1_halfcheetah exp2_hopper exp1_humanoid exp2_halfcheetah)
 for s in "${STAGES[@]}"; do
   args=$(stage_args "$s")
