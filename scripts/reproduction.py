@@ -265,7 +265,7 @@ def claims() -> dict:
                 "novar_posture0.1_vs_action0.3": _mwu(_vals(hi, "novar_return"), _vals(a03, "novar_return")),
             }
         out["posture_hopper"] = p
-    ex2 = read_runs("episodes_small")
+    ex2 = read_runs("episodes_small") or read_runs("episodes_short")
     if ex2:
         out["episodes"] = {t: {"per_episodes": {int(k): _stat(_vals(ex2, "posteval_mean", task=t, episodes=k))
                                                 for k in sorted({r["episodes"] for r in ex2 if r["task"] == t})},
@@ -287,7 +287,7 @@ def claims() -> dict:
                                           for t in ROBOTS for rw in ("ea", "rl")
                                           for sel in [[r for r in ls if r["task"] == t and r["reward"] == rw]] if sel}
     runs = []
-    for name in ("iv_order_short", "action_noise_small", "posture_small", "episodes_small"):
+    for name in ("iv_order_short", "action_noise_small", "posture_small", "episodes_small", "episodes_short"):
         rr = read_runs(name)
         if rr:
             runs.append({"sweep": name, "runs": len(rr), "tasks": sorted({r["task"] for r in rr}),
@@ -434,6 +434,14 @@ def tables(c: dict) -> dict:
                            ("novar_posture0.1_vs_action0.3", "without variations: posture .1 vs action .3")):
             rows.append(f"| {label} | {_p(c['posture_hopper']['ea'][key])} | {_p(c['posture_hopper']['rl'][key])} |")
         t["posture_hopper"] = "\n".join(rows)
+    if "episodes" in c:
+        rows = ["| robot | episodes per evaluation | runs | post-evaluation (10 episodes) |", "|---|---|---|---|"]
+        for r, v in c["episodes"].items():
+            for k, st in v["per_episodes"].items():
+                rows.append(f"| {r} | {k} | {st['n']} | {_m(st)} |")
+            kw = v["kruskal_wallis"]
+            rows.append(f"| {r} | Kruskal-Wallis | | " + ("-" if not kw else f"H({kw['df']}) = {kw['H']}, p = {kw['p']:.3g}") + " |")
+        t["episodes"] = "\n".join(rows)
     if "standing_still_learning" in c:
         rows = ["| robot | R-EA standing still | R-RL standing still |", "|---|---|---|"]
         for r in ROBOTS:
