@@ -47,13 +47,14 @@ stage_dir() {
 
 STAGES=("$@")
 # exp. 3 and exp. 1 on Hopper, seed by seed: seeds 0-1 of exp. 3, seeds 0-2 of exp. 1, then
-# seeds 2-4 of both (a cut leaves every condition of both experiments with seeds)
+# seeds 2-4 of both, with exp. 2's token run before seed 4 (a cut leaves every condition of
+# both experiments with seeds)
 HOPPER=()
 for seed in 0 1; do HOPPER+=(exp3_hopper_fixed_seed$seed exp3_hopper_inc_seed$seed); done
 for seed in 0 1 2; do HOPPER+=(exp1_hopper_seed$seed); done
 HOPPER+=(exp3_hopper_fixed_seed2 exp3_hopper_inc_seed2)
-for seed in 3 4; do HOPPER+=(exp3_hopper_fixed_seed$seed exp3_hopper_inc_seed$seed exp1_hopper_seed$seed); done
-HOPPER+=(exp2_hopper_short)
+HOPPER+=(exp3_hopper_fixed_seed3 exp3_hopper_inc_seed3 exp1_hopper_seed3 exp2_hopper_short)
+HOPPER+=(exp3_hopper_fixed_seed4 exp3_hopper_inc_seed4 exp1_hopper_seed4)
 [ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short "${HOPPER[@]}" exp1_halfcheetah exp2_hopper exp1_humanoid exp2_halfcheetah)
 for s in "${STAGES[@]}"; do
   args=$(stage_args "$s")
