@@ -51,16 +51,13 @@ class TrainConfig:
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
-    def same_experiment(self, other: "TrainConfig") -> bool:
-        """Equal in every key that decides the results: the keys of RUN_SETTINGS (how many
-        cores, which backend, what is logged, how often a checkpoint is written) may differ,
-        so a run can be resumed on another machine or re-run as part of a sweep."""
-        def key(c):
-            d = c.to_dict()
-            for k in RUN_SETTINGS:
-                d.pop(k)
-            return d
-        return key(self) == key(other)
+    def differences(self, other: "TrainConfig") -> list:
+        """The keys that decide the results and differ between the two configs. The keys of
+        RUN_SETTINGS (how many cores, which backend, what is logged, how often a checkpoint
+        is written) are not among them, so a run can be resumed on another machine or re-run
+        as part of a sweep."""
+        a, b = self.to_dict(), other.to_dict()
+        return sorted(k for k in a if k not in RUN_SETTINGS and a[k] != b[k])
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> "TrainConfig":

@@ -25,7 +25,7 @@ if __name__ == "__main__":
 import numpy as np
 
 from mjvar import checkpoint as ckpt
-from mjvar.config import RUN_SETTINGS, TrainConfig
+from mjvar.config import TrainConfig
 from mjvar.cli import run_guarded
 from mjvar.es import OpenAIES
 from mjvar.fileio import RunDirLock, atomic_write
@@ -171,9 +171,8 @@ class Trainer:
         if state is None:
             return False
         saved = TrainConfig.from_dict(state["config"])
-        if not saved.same_experiment(self.cfg):
-            changed = sorted(k for k, v in saved.to_dict().items()
-                             if self.cfg.to_dict()[k] != v and k not in RUN_SETTINGS)
+        changed = saved.differences(self.cfg)
+        if changed:
             raise ckpt.CheckpointError(f"{self.dir}/checkpoint.pt was written with another configuration "
                                        f"({', '.join(changed)} differ); resume it with its own (python -m "
                                        "mjvar.train resume=DIR), or give this run another directory")
