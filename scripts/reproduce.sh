@@ -26,12 +26,17 @@ stage_args() {
     # posture 0.03 with action 0.01 is exp. 3's a001: only posture 0.1 is run here
     exp1_hopper)    echo "+experiment=posture scale=small task=hopper noise.init=0.1" ;;
     exp1_hopper_seed*) echo "+experiment=posture scale=small task=hopper noise.init=0.1 es.seed=${1##*seed}" ;;
-    exp1_halfcheetah) echo "+experiment=posture scale=small task=halfcheetah" ;;
-    exp2_hopper)    echo "+experiment=episodes scale=small task=hopper es.episodes=1,3,5" ;;
+    # experiments 1 and 2 beyond Hopper's exp. 1 run with IV off: no claim uses their IV
+    # (claim 1's ordering is iv_order's), and IV doubles a run's cost
+    exp1_halfcheetah) echo "+experiment=posture scale=small task=halfcheetah iv.enabled=false" ;;
+    exp1_halfcheetah_seed*) echo "+experiment=posture scale=small task=halfcheetah iv.enabled=false es.seed=${1##*seed}" ;;
+    exp2_hopper)    echo "+experiment=episodes scale=small task=hopper es.episodes=1,3,5 iv.enabled=false" ;;
+    exp2_hopper_seed*) echo "+experiment=episodes scale=small task=hopper es.episodes=1,3,5 iv.enabled=false es.seed=${1##*seed}" ;;
     # what fitted in the sitting: 1 M steps per episode of the evaluation, 2 seeds, IV off
     exp2_hopper_short) echo "+experiment=episodes scale=small task=hopper es.episodes=1,3,5 es.seed=0,1 es.max_steps=1000000 iv.enabled=false hydra.sweep.dir=$E/episodes_short" ;;
-    exp1_humanoid)  echo "+experiment=posture scale=small task=humanoid reward=ea es.seed=0,1,2" ;;
-    exp2_halfcheetah) echo "+experiment=episodes scale=small task=halfcheetah es.episodes=1,3,5" ;;
+    exp1_humanoid)  echo "+experiment=posture scale=small task=humanoid reward=ea iv.enabled=false es.seed=0,1,2" ;;
+    exp1_humanoid_seed*) echo "+experiment=posture scale=small task=humanoid reward=ea iv.enabled=false es.seed=${1##*seed}" ;;
+    exp2_halfcheetah) echo "+experiment=episodes scale=small task=halfcheetah es.episodes=1,3,5 iv.enabled=false" ;;
     *) echo "unknown stage $1" >&2; return 2 ;;
   esac
 }
@@ -55,7 +60,11 @@ for seed in 0 1 2; do HOPPER+=(exp1_hopper_seed$seed); done
 HOPPER+=(exp3_hopper_fixed_seed2 exp3_hopper_inc_seed2)
 HOPPER+=(exp3_hopper_fixed_seed3 exp3_hopper_inc_seed3 exp1_hopper_seed3 exp2_hopper_short)
 HOPPER+=(exp3_hopper_fixed_seed4 exp3_hopper_inc_seed4 exp1_hopper_seed4)
-[ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short "${HOPPER[@]}" exp1_halfcheetah exp2_hopper exp1_humanoid exp2_halfcheetah)
+# then seed by seed: exp. 1 on Humanoid (3 seeds) and HalfCheetah, exp. 2 on Hopper
+REST=()
+for seed in 0 1 2; do REST+=(exp1_humanoid_seed$seed exp1_halfcheetah_seed$seed exp2_hopper_seed$seed); done
+for seed in 3 4; do REST+=(exp1_halfcheetah_seed$seed exp2_hopper_seed$seed); done
+[ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short "${HOPPER[@]}" "${REST[@]}" exp2_halfcheetah)
 for s in "${STAGES[@]}"; do
   args=$(stage_args "$s")
   echo "== $s: python -m mjvar.train -m $args ($(date -u +%FT%TZ))"
