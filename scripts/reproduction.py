@@ -275,10 +275,20 @@ def claims() -> dict:
     post = read_runs("posture_small")
     others = sorted({r["task"] for r in post} - {"hopper"})
     if others:
-        out["posture_other"] = {t: {rw: {str(x): _stat(_vals(post, "posteval_mean", task=t, reward=rw, init_noise=x)) for x in (0.1, 0.03)}
-                                    | {"mwu": _mwu(_vals(post, "posteval_mean", task=t, reward=rw, init_noise=0.1),
-                                                   _vals(post, "posteval_mean", task=t, reward=rw, init_noise=0.03))}
-                                    for rw in ("ea", "rl")} for t in others}
+        po = {}
+        for t in others:
+            for rw in ("ea", "rl"):
+                arms = {x: [r for r in post if r["task"] == t and r["reward"] == rw and r["init_noise"] == x] for x in (0.1, 0.03)}
+                if not any(arms.values()):
+                    continue
+                v = {str(x): {"posteval": _stat(_vals(rr, "posteval_mean")), "robust_posture0.1_action0.01": _stat(_vals(rr, "robust_0")),
+                              "without_variations": _stat(_vals(rr, "novar_return")),
+                              "distance_m_without_variations": _stat(_vals(rr, "novar_distance_m")),
+                              "standing_still": _still(rr)} for x, rr in arms.items()}
+                for key in ("posteval_mean", "robust_0", "novar_return"):
+                    v[f"mwu_{key}"] = _mwu(_vals(arms[0.1], key), _vals(arms[0.03], key))
+                po.setdefault(t, {})[rw] = v
+        out["posture_other"] = po
     learn = DOCS / "learning" / "summary.csv"
     if learn.exists():
         with open(learn) as f:
@@ -352,6 +362,42 @@ def figures(c: dict, out: pathlib.Path):
         axes[0].legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(out / "robustness_hopper.png", dpi=72)
+        plt.close(fig)
+
+
+    if "posture_other" in c:
+        post = read_runs("posture_small")
+        panes = [(t, rw) for t, v in c["posture_other"].items() for rw in v]
+        fig, axes = plt.subplots(1, len(panes), figsize=(3.2 * len(panes), 3.2), squeeze=False)
+        for ax, (t, rw) in zip(axes[0], panes):
+            data = [_vals(post, "posteval_mean", task=t, reward=rw, init_noise=x) for x in (0.1, 0.03)]
+            ax.boxplot(data, tick_labels=["posture .1", "posture .03"], widths=0.6)
+            for k, d in enumerate(data):
+                ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=4, alpha=0.7)
+            steps = _vals(post, "steps", task=t, reward=rw)
+            ax.set_title(f"{t}, R-{rw.upper()} ({np.median(steps) / 1e6:.0f} M steps)", fontsize=9)
+            ax.grid(alpha=0.3)
+        axes[0, 0].set_ylabel("post-evaluation (own posture, action .01)")
+        fig.tight_layout()
+        fig.savefig(out / "posture.png", dpi=72)
+        plt.close(fig)
+    if "episodes" in c:
+        ex2 = read_runs("episodes_small") or read_runs("episodes_short")
+        tasks = list(c["episodes"])
+        fig, axes = plt.subplots(1, len(tasks), figsize=(4 * len(tasks), 3.2), squeeze=False)
+        for ax, t in zip(axes[0], tasks):
+            ks = list(c["episodes"][t]["per_episodes"])
+            data = [_vals(ex2, "posteval_mean", task=t, episodes=float(k)) for k in ks]
+            ax.boxplot(data, tick_labels=[str(k) for k in ks], widths=0.6)
+            for k, d in enumerate(data):
+                ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=4, alpha=0.7)
+            ax.set_xlabel("episodes per evaluation")
+            per = np.median([r["steps"] / r["episodes"] for r in ex2 if r["task"] == t]) / 1e6
+            ax.set_title(f"{t}, R-EA: {per:.0f} M steps x episodes", fontsize=9)
+            ax.grid(alpha=0.3)
+        axes[0, 0].set_ylabel("post-evaluation (10 episodes)")
+        fig.tight_layout()
+        fig.savefig(out / "episodes.png", dpi=72)
         plt.close(fig)
 
 
@@ -442,6 +488,20 @@ def tables(c: dict) -> dict:
             kw = v["kruskal_wallis"]
             rows.append(f"| {r} | Kruskal-Wallis | | " + ("-" if not kw else f"H({kw['df']}) = {kw['H']}, p = {kw['p']:.3g}") + " |")
         t["episodes"] = "\n".join(rows)
+    if "posture_other" in c:
+        rows = ["| robot | reward | posture noise | runs | post-evaluation (own posture) | robustness set 1 (posture .1, action .01) | "
+                "without variations | distance without variations (m) | standing still |", "|---|---|---|---|---|---|---|---|---|"]
+        prow = ["| Mann-Whitney p (two-sided), posture .1 vs .03 | post-evaluation | robustness set 1 | without variations |",
+                "|---|---|---|---|"]
+        for r, rv in c["posture_other"].items():
+            for rw, v in rv.items():
+                for x in ("0.1", "0.03"):
+                    a = v[x]
+                    n = a["posteval"]["n"] if a["posteval"] else 0
+                    rows.append(f"| {r} | R-{rw.upper()} | {x} | {n} | {_m(a['posteval'])} | {_m(a['robust_posture0.1_action0.01'])} | "
+                                f"{_m(a['without_variations'])} | {_m(a['distance_m_without_variations'], 1)} | {a['standing_still']}/{n} |")
+                prow.append(f"| {r}, R-{rw.upper()} | {_p(v['mwu_posteval_mean'])} | {_p(v['mwu_robust_0'])} | {_p(v['mwu_novar_return'])} |")
+        t["posture_other"] = "\n".join(rows + [""] + prow)
     if "standing_still_learning" in c:
         rows = ["| robot | R-EA standing still | R-RL standing still |", "|---|---|---|"]
         for r in ROBOTS:
