@@ -13,8 +13,9 @@ from mjvar.variations import NoiseConfig
 BACKENDS = ("local", "ray")
 POSTEVAL_SEEDS = ("fixed", "fresh")
 # keys that do not change a run's results (tests/test_parallel.py: the results do not depend
-# on the worker count or the backend)
-RUN_SETTINGS = ("workers", "backend", "address", "ray_tasks", "checkpoint_every", "console", "tensorboard")
+# on the worker count or the backend; tests/test_train_video.py: nor on the clips)
+RUN_SETTINGS = ("workers", "backend", "address", "ray_tasks", "checkpoint_every", "console", "tensorboard",
+                "video_every")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -184,3 +184,12 @@ def test_an_unwritable_output_directory_is_a_configuration_error(tmp_path):
         locked.chmod(0o500)
         with pytest.raises(ValueError, match="not a directory you can write"):
             check_output_dirs([f"hydra.sweep.dir={locked}/sweep"])
+
+
+def test_differences_name_the_keys_that_decide_results_and_skip_the_run_settings():
+    base = from_hydra(compose_cfg())
+    settings = from_hydra(compose_cfg("parallel.workers=2", "parallel.backend=ray", "log.checkpoint_every=3",
+                                      "log.console=false", "log.video_every=5"))
+    assert base.differences(settings) == []
+    other = from_hydra(compose_cfg("es.seed=3", "noise.action=0.3", "log.video_every=5"))
+    assert base.differences(other) == ["noise", "seed"]
