@@ -182,6 +182,26 @@ def _test_noise(controller: ckpt.Controller, init: float, action: float) -> Nois
                        schedule="fixed", action_max=None)
 
 
+def gait(controller: ckpt.Controller, seed: int = 0, **overrides) -> dict:
+    """One episode of the controller in its dm_control environment (the controller's own
+    variations, or those in `overrides`, e.g. `init_noise=0.0, action_noise=0.0`), episode
+    seed `seed`: its return, length, how far PyBullet's floor position moved forward (m)
+    and the mean speed (m/s). A controller that lasts 1000 steps while moving under 2 m
+    stands still (the R-RL plateau)."""
+    from mjvar.tasks.robots import CONTROL_DT
+    env = controller.environment(**overrides)
+    env.task.next_episode_seed = seed
+    ts = env.reset()
+    x0 = float(env.physics.quantities().body_xy[0, 0])
+    ret, steps = 0.0, 0
+    while not ts.last():
+        ts = env.step(controller.act(ts.observation["observations"]))
+        ret += float(ts.reward)
+        steps += 1
+    dx = float(env.physics.quantities().body_xy[0, 0]) - x0
+    return {"return": ret, "length": steps, "distance_m": dx, "speed_m_s": dx / (steps * CONTROL_DT)}
+
+
 # -- one run ------------------------------------------------------------------------------------
 def evaluate_run(run_dir, settings: EvalSettings = EvalSettings(), controller=None,
                  backends: Optional[dict] = None) -> dict:

@@ -27,6 +27,8 @@ import sys
 
 import numpy as np
 
+from mjvar.report import write_csv
+
 THIN_STEPS = 50_000
 STILL_METRES = 2.0
 
@@ -49,17 +51,9 @@ def behaviour(d: pathlib.Path):
     """One episode of the run's best controller (its own noise settings, episode seed 0):
     length, displacement of PyBullet's floor position, mean speed."""
     from mjvar.checkpoint import load_controller
-    c = load_controller(d / "best.npz")
-    env = c.environment()
-    env.task.next_episode_seed = 0
-    ts = env.reset()
-    x0 = env.physics.quantities().body_xy[0, 0]
-    steps = 0
-    while not ts.last():
-        ts = env.step(c.act(ts.observation["observations"]))
-        steps += 1
-    dx = float(env.physics.quantities().body_xy[0, 0] - x0)
-    return steps, dx, dx / (steps * 0.0165)
+    from mjvar.evaluate import gait
+    g = gait(load_controller(d / "best.npz"))
+    return g["length"], g["distance_m"], g["speed_m_s"]
 
 
 def collect(sweep: pathlib.Path):
@@ -83,13 +77,6 @@ def collect(sweep: pathlib.Path):
                             best_speed_m_s=round(speed, 3),
                             standing_still=int(length == 1000 and abs(dx) < STILL_METRES)))
     return curves, summary
-
-
-def write_csv(path: pathlib.Path, rows):
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
 
 
 def read_csv(path: pathlib.Path):

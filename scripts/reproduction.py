@@ -33,8 +33,9 @@ import sys
 
 import numpy as np
 
+from mjvar.report import write_csv
+
 THIN_STEPS = 100_000
-CONTROL_DT = 0.0165     # seconds per control step (PyBullet's frame skip 4 x 4.125 ms)
 
 
 def _kv(argv):
@@ -69,19 +70,10 @@ def _finished(cfg: dict, rows) -> bool:
 def without_variations(run: pathlib.Path) -> dict:
     """One noiseless episode of the run's best controller in its dm_control environment."""
     from mjvar.checkpoint import load_controller
-    c = load_controller(run / "best.npz")
-    env = c.environment(init_noise=0.0, action_noise=0.0, schedule="fixed", action_max=None)
-    env.task.next_episode_seed = 0
-    ts = env.reset()
-    x0 = float(env.physics.quantities().body_xy[0, 0])
-    ret, steps = 0.0, 0
-    while not ts.last():
-        ts = env.step(c.act(ts.observation["observations"]))
-        ret += float(ts.reward)
-        steps += 1
-    dx = float(env.physics.quantities().body_xy[0, 0]) - x0
-    return {"return": round(ret, 3), "length": steps, "distance_m": round(dx, 3),
-            "speed_m_s": round(dx / (steps * CONTROL_DT), 4)}
+    from mjvar.evaluate import gait
+    g = gait(load_controller(run / "best.npz"), init_noise=0.0, action_noise=0.0, schedule="fixed", action_max=None)
+    return {"return": round(g["return"], 3), "length": g["length"], "distance_m": round(g["distance_m"], 3),
+            "speed_m_s": round(g["speed_m_s"], 4)}
 
 
 def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
@@ -139,13 +131,6 @@ def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
     write_csv(out / "runs.csv", table)
     write_csv(out / "curves.csv", curves)
     print(f"{out}: {len(table)} runs, {sum(r['finished'] for r in table)} finished")
-
-
-def write_csv(path: pathlib.Path, rows):
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
 
 
 # ---- claims ---------------------------------------------------------------------------------

@@ -268,3 +268,20 @@ def test_cli_exits_with_status_2_and_no_traceback(run_copy):
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().splitlines() == [proc.stderr.strip()]      # one line, no warnings
     assert str(run_copy / "best.npz") in proc.stderr
+
+
+def test_gait_is_the_backends_episode_and_without_variations_ignores_the_seed(trained_run):
+    """E.gait runs one episode in the dm_control environment: with the controller's own
+    variations it is the batched evaluator's episode of the same seed; without variations
+    every seed gives the same episode."""
+    ctrl = load_controller(trained_run / "best.npz")
+    backend = LocalBackend(ctrl.task, ctrl.reward, ctrl.noise, ctrl.hidden, workers=1)
+    direct = backend.evaluate(ctrl.params[None], ctrl.normalizer, np.array([[7, 8]]))
+    for i, seed in enumerate((7, 8)):
+        g = E.gait(ctrl, seed=seed)
+        assert g["length"] == direct.lengths[0, i]
+        assert g["return"] == pytest.approx(float(direct.returns[0, i]), rel=1e-9, abs=1e-9)
+        assert g["speed_m_s"] == pytest.approx(g["distance_m"] / (g["length"] * 0.0165))
+    assert E.gait(ctrl, seed=7)["return"] != E.gait(ctrl, seed=8)["return"]
+    still = [E.gait(ctrl, seed=s, init_noise=0.0, action_noise=0.0) for s in (7, 8)]
+    assert still[0] == still[1]
