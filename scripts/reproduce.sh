@@ -37,6 +37,7 @@ stage_args() {
     exp1_humanoid)  echo "+experiment=posture scale=small task=humanoid reward=ea iv.enabled=false es.seed=0,1,2" ;;
     exp1_humanoid_seed*) echo "+experiment=posture scale=small task=humanoid reward=ea iv.enabled=false es.seed=${1##*seed}" ;;
     exp2_halfcheetah) echo "+experiment=episodes scale=small task=halfcheetah es.episodes=1,3,5 iv.enabled=false" ;;
+    exp2_halfcheetah_seed*) echo "+experiment=episodes scale=small task=halfcheetah es.episodes=1,3,5 iv.enabled=false es.seed=${1##*seed}" ;;
     *) echo "unknown stage $1" >&2; return 2 ;;
   esac
 }
@@ -64,7 +65,9 @@ HOPPER+=(exp3_hopper_fixed_seed4 exp3_hopper_inc_seed4 exp1_hopper_seed4)
 REST=()
 for seed in 0 1 2; do REST+=(exp1_humanoid_seed$seed exp1_halfcheetah_seed$seed exp2_hopper_seed$seed); done
 for seed in 3 4; do REST+=(exp1_halfcheetah_seed$seed exp2_hopper_seed$seed); done
-[ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short "${HOPPER[@]}" "${REST[@]}" exp2_halfcheetah)
+REST+=(exp1_humanoid_seed3 exp1_humanoid_seed4)
+for seed in 0 1 2 3 4; do REST+=(exp2_halfcheetah_seed$seed); done
+[ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short "${HOPPER[@]}" "${REST[@]}")
 for s in "${STAGES[@]}"; do
   args=$(stage_args "$s")
   echo "== $s: python -m mjvar.train -m $args ($(date -u +%FT%TZ))"
