@@ -37,6 +37,8 @@ stage_args() {
     exp1_humanoid)  echo "+experiment=posture scale=small task=humanoid reward=ea iv.enabled=false es.seed=0,1,2" ;;
     exp1_humanoid_seed*) echo "+experiment=posture scale=small task=humanoid reward=ea iv.enabled=false es.seed=${1##*seed}" ;;
     exp2_halfcheetah) echo "+experiment=episodes scale=small task=halfcheetah es.episodes=1,3,5 iv.enabled=false" ;;
+    # the token scale of exp2_hopper_short for HalfCheetah: 1 M steps per episode, 5 seeds
+    exp2_halfcheetah_short) echo "+experiment=episodes scale=small task=halfcheetah es.episodes=1,3,5 es.seed=0,1,2,3,4 es.max_steps=1000000 iv.enabled=false hydra.sweep.dir=$E/episodes_short" ;;
     exp2_halfcheetah_seed*) echo "+experiment=episodes scale=small task=halfcheetah es.episodes=1,3,5 iv.enabled=false es.seed=${1##*seed}" ;;
     *) echo "unknown stage $1" >&2; return 2 ;;
   esac
@@ -65,7 +67,7 @@ HOPPER+=(exp3_hopper_fixed_seed4 exp3_hopper_inc_seed4 exp1_hopper_seed4)
 REST=()
 for seed in 0 1 2; do REST+=(exp1_humanoid_seed$seed exp1_halfcheetah_seed$seed exp2_hopper_seed$seed); done
 for seed in 3 4; do REST+=(exp1_halfcheetah_seed$seed exp2_hopper_seed$seed); done
-REST+=(exp1_humanoid_seed3 exp1_humanoid_seed4)
+REST+=(exp2_halfcheetah_short exp1_humanoid_seed3 exp1_humanoid_seed4)
 for seed in 0 1 2 3 4; do REST+=(exp2_halfcheetah_seed$seed); done
 [ ${#STAGES[@]} -gt 0 ] || STAGES=(iv_order_short "${HOPPER[@]}" "${REST[@]}")
 for s in "${STAGES[@]}"; do
