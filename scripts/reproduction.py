@@ -141,6 +141,7 @@ EXP3 = ("a001", "a03", "a06", "inc_ep036", "inc_ep055", "inc_gen055")
 EXP3_LABEL = {"a001": "fixed .01", "a03": "fixed .3", "a06": "fixed .6", "inc_ep036": "inc-ep .36",
               "inc_ep055": "inc-ep .55", "inc_gen055": "inc-gen .55"}
 STILL_METRES = 2.0
+EPISODE_SWEEPS = ("episodes_small", "episodes_short")
 
 
 def read_runs(name: str):
@@ -250,13 +251,21 @@ def claims() -> dict:
                 "novar_posture0.1_vs_action0.3": _mwu(_vals(hi, "novar_return"), _vals(a03, "novar_return")),
             }
         out["posture_hopper"] = p
-    ex2 = read_runs("episodes_small") or read_runs("episodes_short")
-    if ex2:
-        out["episodes"] = {t: {"per_episodes": {int(k): _stat(_vals(ex2, "posteval_mean", task=t, episodes=k))
-                                                for k in sorted({r["episodes"] for r in ex2 if r["task"] == t})},
-                               "kruskal_wallis": _kw([_vals(ex2, "posteval_mean", task=t, episodes=k)
-                                                      for k in sorted({r["episodes"] for r in ex2 if r["task"] == t})])}
-                           for t in ROBOTS if any(r["task"] == t for r in ex2)}
+    eps = {}
+    for sweep in EPISODE_SWEEPS:       # 5 M steps per episode, and the token runs at 1 M
+        ex2 = read_runs(sweep)
+        for t in ROBOTS:
+            rt = [r for r in ex2 if r["task"] == t]
+            if not rt:
+                continue
+            ks = sorted({r["episodes"] for r in rt})
+            eps[f"{t}/{sweep}"] = {
+                "task": t, "sweep": sweep, "steps_per_episode_M": round(float(np.median([r["steps"] / r["episodes"] for r in rt])) / 1e6, 2),
+                "per_episodes": {int(k): _stat(_vals(rt, "posteval_mean", episodes=k)) for k in ks},
+                "kruskal_wallis": _kw([_vals(rt, "posteval_mean", episodes=k) for k in ks]),
+                "one_vs_five": _mwu(_vals(rt, "posteval_mean", episodes=1.0), _vals(rt, "posteval_mean", episodes=5.0))}
+    if eps:
+        out["episodes"] = eps
     post = read_runs("posture_small")
     others = sorted({r["task"] for r in post} - {"hopper"})
     if others:
@@ -367,18 +376,17 @@ def figures(c: dict, out: pathlib.Path):
         fig.savefig(out / "posture.png", dpi=72)
         plt.close(fig)
     if "episodes" in c:
-        ex2 = read_runs("episodes_small") or read_runs("episodes_short")
-        tasks = list(c["episodes"])
-        fig, axes = plt.subplots(1, len(tasks), figsize=(4 * len(tasks), 3.2), squeeze=False)
-        for ax, t in zip(axes[0], tasks):
-            ks = list(c["episodes"][t]["per_episodes"])
-            data = [_vals(ex2, "posteval_mean", task=t, episodes=float(k)) for k in ks]
+        panes = list(c["episodes"].values())
+        fig, axes = plt.subplots(1, len(panes), figsize=(3.6 * len(panes), 3.2), squeeze=False)
+        for ax, v in zip(axes[0], panes):
+            ex2 = read_runs(v["sweep"])
+            ks = list(v["per_episodes"])
+            data = [_vals(ex2, "posteval_mean", task=v["task"], episodes=float(k)) for k in ks]
             ax.boxplot(data, tick_labels=[str(k) for k in ks], widths=0.6)
             for k, d in enumerate(data):
                 ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=4, alpha=0.7)
             ax.set_xlabel("episodes per evaluation")
-            per = np.median([r["steps"] / r["episodes"] for r in ex2 if r["task"] == t]) / 1e6
-            ax.set_title(f"{t}, R-EA: {per:.0f} M steps x episodes", fontsize=9)
+            ax.set_title(f"{v['task']}, R-EA: {v['steps_per_episode_M']:.0f} M steps x episodes", fontsize=9)
             ax.grid(alpha=0.3)
         axes[0, 0].set_ylabel("post-evaluation (10 episodes)")
         fig.tight_layout()
@@ -466,12 +474,15 @@ def tables(c: dict) -> dict:
             rows.append(f"| {label} | {_p(c['posture_hopper']['ea'][key])} | {_p(c['posture_hopper']['rl'][key])} |")
         t["posture_hopper"] = "\n".join(rows)
     if "episodes" in c:
-        rows = ["| robot | episodes per evaluation | runs | post-evaluation (10 episodes) |", "|---|---|---|---|"]
-        for r, v in c["episodes"].items():
+        rows = ["| robot | steps per run | episodes per evaluation | runs | post-evaluation (10 episodes) |",
+                "|---|---|---|---|---|"]
+        for v in c["episodes"].values():
+            r, per = v["task"], v["steps_per_episode_M"]
             for k, st in v["per_episodes"].items():
-                rows.append(f"| {r} | {k} | {st['n']} | {_m(st)} |")
+                rows.append(f"| {r} | {per:g} M x {k} | {k} | {st['n']} | {_m(st)} |")
             kw = v["kruskal_wallis"]
-            rows.append(f"| {r} | Kruskal-Wallis | | " + ("-" if not kw else f"H({kw['df']}) = {kw['H']}, p = {kw['p']:.3g}") + " |")
+            rows.append(f"| {r} | | Kruskal-Wallis | | " + ("-" if not kw else f"H({kw['df']}) = {kw['H']}, p = {kw['p']:.3g}") + " |")
+            rows.append(f"| {r} | | Mann-Whitney 1 vs 5 | | {_p(v['one_vs_five'])} |")
         t["episodes"] = "\n".join(rows)
     if "posture_other" in c:
         rows = ["| robot | reward | posture noise | runs | post-evaluation (own posture) | robustness set 1 (posture .1, action .01) | "
