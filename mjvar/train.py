@@ -62,6 +62,18 @@ def posteval_seeds(cfg, generation: int, rng: np.random.Generator) -> np.ndarray
     return rng.integers(0, SEED_HIGH, size=cfg.postevals)
 
 
+IV_STREAM = 0x4956   # "IV": the key of IV's own episode-seed generator
+
+
+def iv_seeds(cfg, generation: int) -> np.ndarray:
+    """[pop, k] episode seeds of IV's re-evaluation this generation (pairs share theirs).
+    Drawn from a generator of (seed, generation) alone, not from the run's episode-seed
+    stream, so measuring IV leaves evolution as it is: a run with iv.enabled=false evolves
+    exactly as the same run with IV on (tests/test_train.py)."""
+    rng = np.random.default_rng([cfg.seed, IV_STREAM, generation])
+    return _pair_seeds(rng, cfg.es.pop_size, cfg.episodes)
+
+
 def iv_and_posteval_batch(population: np.ndarray, best: int, iv_seeds: np.ndarray,
                           post_seeds: np.ndarray, episodes: int):
     """One batch for IV's re-evaluation of the population (rows of `iv_seeds`, possibly
@@ -193,7 +205,6 @@ class Trainer:
         population = self.es.ask()
         P, k = cfg.es.pop_size, cfg.episodes
         seeds = _pair_seeds(self.rng, P, k)
-        iv_seeds = _pair_seeds(self.rng, P, k) if cfg.iv_enabled else np.zeros((0, k), np.int64)
         res = self.backend.evaluate(population, self.normalizer, seeds, progress)
         fitness = res.fitness
         self.steps += res.steps
@@ -209,7 +220,8 @@ class Trainer:
         # the post-evaluation's few episodes then ride along instead of running alone.
         best = int(np.argmax(fitness))
         post_seeds = posteval_seeds(cfg, self.generation, self.rng)
-        params, seeds2, record = iv_and_posteval_batch(population, best, iv_seeds, post_seeds, k)
+        iv_rows = iv_seeds(cfg, self.generation) if cfg.iv_enabled else np.zeros((0, k), np.int64)
+        params, seeds2, record = iv_and_posteval_batch(population, best, iv_rows, post_seeds, k)
         both = self.backend.evaluate(params, self.normalizer, seeds2, progress, record_obs=record)
         self.diverged += int(both.diverged.sum())
         post_steps = int(both.lengths[record].sum())

@@ -270,6 +270,33 @@ def test_a_resumed_run_is_identical_to_an_uninterrupted_one(tmp_path):
         np.testing.assert_array_equal(best_b.normalizer.state_dict()[key], value)
 
 
+def test_measuring_iv_leaves_evolution_as_it_is(tmp_path):
+    """IV's re-evaluation draws its variations from its own generator: the same run with IV
+    on and off evolves identically (every ES and post-evaluation number), only the IV
+    columns differ. iv.enabled=false is a pure saving."""
+    on = train(make_cfg("es.max_steps=1000000", "iv.enabled=true"), tmp_path / "on", stop_after=5)
+    off = train(make_cfg("es.max_steps=1000000", "iv.enabled=false"), tmp_path / "off", stop_after=5)
+    np.testing.assert_array_equal(on["center"], off["center"])
+    rows_on, rows_off = read_jsonl(tmp_path / "on" / "progress.jsonl"), read_jsonl(tmp_path / "off" / "progress.jsonl")
+    iv_cols = {"iv", "snr", "iv_steps", "diverged"}
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in iv_cols} for r in reproducible(rows)]
+    assert strip(rows_on) == strip(rows_off)
+    assert all(np.isfinite(r["iv"]) for r in rows_on) and all(r["iv_steps"] > 0 for r in rows_on)
+    assert all(r["iv"] is None or not np.isfinite(r["iv"]) for r in rows_off)
+    a, b = ckpt.load_controller(tmp_path / "on" / "best.npz"), ckpt.load_controller(tmp_path / "off" / "best.npz")
+    np.testing.assert_array_equal(a.params, b.params)
+
+
+def test_iv_variations_are_fresh_and_depend_only_on_seed_and_generation():
+    from mjvar.train import iv_seeds
+    cfg = make_cfg("es.seed=3")
+    a, b = iv_seeds(cfg, 0), iv_seeds(cfg, 1)
+    assert a.shape == (6, 1) and (a[0::2] == a[1::2]).all()        # mirrored pairs share theirs
+    assert not np.array_equal(a, b)
+    np.testing.assert_array_equal(a, iv_seeds(make_cfg("es.seed=3", "noise.action=0.3"), 0))
+    assert not np.array_equal(a, iv_seeds(make_cfg("es.seed=4"), 0))
+
+
 def run_then_kill(cfg, run_dir, generations):
     """Train as `run` does (checkpoints at the interval), then stop dead: no final
     checkpoint, as when the process is killed."""
