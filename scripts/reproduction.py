@@ -159,6 +159,14 @@ def read_runs(name: str):
     return rows
 
 
+def read_curves(name: str):
+    path = DOCS / "reproduction" / name / "curves.csv"
+    if not path.exists():
+        return []
+    with open(path) as f:
+        return [dict(r, steps=int(r["steps"]), best_posteval=float(r["best_posteval"])) for r in csv.DictReader(f)]
+
+
 def _vals(rows, key, **where):
     """The key's values of the rows that match `where`; runs that did not measure it (IV
     off) are left out."""
@@ -259,11 +267,23 @@ def claims() -> dict:
             if not rt:
                 continue
             ks = sorted({r["episodes"] for r in rt})
+            # equal compute: the best post-evaluation in training within the 1-episode budget
+            budget = {r["run"]: r["max_steps"] for r in rt}
+            at = {}
+            for row in read_curves(sweep):
+                if row["run"] in budget and row["steps"] <= budget[row["run"]] * 1.01:
+                    at[row["run"]] = max(at.get(row["run"], -np.inf), row["best_posteval"])
             eps[f"{t}/{sweep}"] = {
                 "task": t, "sweep": sweep, "steps_per_episode_M": round(float(np.median([r["steps"] / r["episodes"] for r in rt])) / 1e6, 2),
                 "per_episodes": {int(k): _stat(_vals(rt, "posteval_mean", episodes=k)) for k in ks},
+                "robustness_per_episodes": {int(k): _stat(_vals(rt, "robustness_mean", episodes=k)) for k in ks},
+                "equal_compute_best_in_training": {int(k): _stat([at[r["run"]] for r in rt if r["episodes"] == k and r["run"] in at])
+                                                   for k in ks},
                 "kruskal_wallis": _kw([_vals(rt, "posteval_mean", episodes=k) for k in ks]),
-                "one_vs_five": _mwu(_vals(rt, "posteval_mean", episodes=1.0), _vals(rt, "posteval_mean", episodes=5.0))}
+                "kruskal_wallis_robustness": _kw([_vals(rt, "robustness_mean", episodes=k) for k in ks]),
+                "one_vs_five": _mwu(_vals(rt, "posteval_mean", episodes=1.0), _vals(rt, "posteval_mean", episodes=5.0)),
+                "one_vs_five_robustness": _mwu(_vals(rt, "robustness_mean", episodes=1.0), _vals(rt, "robustness_mean", episodes=5.0)),
+                "one_vs_five_equal_compute": _mwu(*[[at[r["run"]] for r in rt if r["episodes"] == k and r["run"] in at] for k in (1.0, 5.0)])}
     if eps:
         out["episodes"] = eps
     post = read_runs("posture_small")
@@ -474,15 +494,16 @@ def tables(c: dict) -> dict:
             rows.append(f"| {label} | {_p(c['posture_hopper']['ea'][key])} | {_p(c['posture_hopper']['rl'][key])} |")
         t["posture_hopper"] = "\n".join(rows)
     if "episodes" in c:
-        rows = ["| robot | steps per run | episodes per evaluation | runs | post-evaluation (10 episodes) |",
-                "|---|---|---|---|---|"]
+        rows = ["| robot | steps per run | episodes per evaluation | runs | post-evaluation (10 episodes) | robustness test | "
+                "best in training within the 1-episode budget |", "|---|---|---|---|---|---|---|"]
+        kwf = lambda kw: "-" if not kw else f"H({kw['df']}) = {kw['H']}, p = {kw['p']:.3g}"
         for v in c["episodes"].values():
             r, per = v["task"], v["steps_per_episode_M"]
             for k, st in v["per_episodes"].items():
-                rows.append(f"| {r} | {per:g} M x {k} | {k} | {st['n']} | {_m(st)} |")
-            kw = v["kruskal_wallis"]
-            rows.append(f"| {r} | | Kruskal-Wallis | | " + ("-" if not kw else f"H({kw['df']}) = {kw['H']}, p = {kw['p']:.3g}") + " |")
-            rows.append(f"| {r} | | Mann-Whitney 1 vs 5 | | {_p(v['one_vs_five'])} |")
+                rows.append(f"| {r} | {per:g} M x {k} | {k} | {st['n']} | {_m(st)} | {_m(v['robustness_per_episodes'][k])} | "
+                            f"{_m(v['equal_compute_best_in_training'][k])} |")
+            rows.append(f"| {r} | | Kruskal-Wallis | | {kwf(v['kruskal_wallis'])} | {kwf(v['kruskal_wallis_robustness'])} | |")
+            rows.append(f"| {r} | | Mann-Whitney 1 vs 5 | | {_p(v['one_vs_five'])} | {_p(v['one_vs_five_robustness'])} | {_p(v['one_vs_five_equal_compute'])} |")
         t["episodes"] = "\n".join(rows)
     if "posture_other" in c:
         rows = ["| robot | reward | posture noise | runs | post-evaluation (own posture) | robustness set 1 (posture .1, action .01) | "
