@@ -322,6 +322,13 @@ def claims() -> dict:
     return out
 
 
+def _boxes(ax, data, labels):
+    """Box plots with every run as a dot."""
+    ax.boxplot(data, tick_labels=labels, widths=0.6)
+    for k, d in enumerate(data):
+        ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=4, alpha=0.7)
+
+
 def figures(c: dict, out: pathlib.Path):
     import matplotlib
     matplotlib.use("Agg")
@@ -384,10 +391,8 @@ def figures(c: dict, out: pathlib.Path):
         panes = [(t, rw) for t, v in c["posture_other"].items() for rw in v]
         fig, axes = plt.subplots(1, len(panes), figsize=(3.2 * len(panes), 3.2), squeeze=False)
         for ax, (t, rw) in zip(axes[0], panes):
-            data = [_vals(post, "posteval_mean", task=t, reward=rw, init_noise=x) for x in (0.1, 0.03)]
-            ax.boxplot(data, tick_labels=["posture .1", "posture .03"], widths=0.6)
-            for k, d in enumerate(data):
-                ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=4, alpha=0.7)
+            _boxes(ax, [_vals(post, "posteval_mean", task=t, reward=rw, init_noise=x) for x in (0.1, 0.03)],
+                   ["posture .1", "posture .03"])
             steps = _vals(post, "steps", task=t, reward=rw)
             ax.set_title(f"{t}, R-{rw.upper()} ({np.median(steps) / 1e6:.0f} M steps)", fontsize=9)
             ax.grid(alpha=0.3)
@@ -401,10 +406,7 @@ def figures(c: dict, out: pathlib.Path):
         for ax, v in zip(axes[0], panes):
             ex2 = read_runs(v["sweep"])
             ks = list(v["per_episodes"])
-            data = [_vals(ex2, "posteval_mean", task=v["task"], episodes=float(k)) for k in ks]
-            ax.boxplot(data, tick_labels=[str(k) for k in ks], widths=0.6)
-            for k, d in enumerate(data):
-                ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=4, alpha=0.7)
+            _boxes(ax, [_vals(ex2, "posteval_mean", task=v["task"], episodes=float(k)) for k in ks], [str(k) for k in ks])
             ax.set_xlabel("episodes per evaluation")
             ax.set_title(f"{v['task']}, R-EA: {v['steps_per_episode_M']:.0f} M steps x episodes", fontsize=9)
             ax.grid(alpha=0.3)
