@@ -329,6 +329,16 @@ def _boxes(ax, data, labels):
         ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=4, alpha=0.7)
 
 
+def _save(fig, axes, ylabel, path):
+    import matplotlib.pyplot as plt
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel(ylabel)
+    fig.tight_layout()
+    fig.savefig(path, dpi=72)
+    plt.close(fig)
+
+
 def figures(c: dict, out: pathlib.Path):
     import matplotlib
     matplotlib.use("Agg")
@@ -395,11 +405,7 @@ def figures(c: dict, out: pathlib.Path):
                    ["posture .1", "posture .03"])
             steps = _vals(post, "steps", task=t, reward=rw)
             ax.set_title(f"{t}, R-{rw.upper()} ({np.median(steps) / 1e6:.0f} M steps)", fontsize=9)
-            ax.grid(alpha=0.3)
-        axes[0, 0].set_ylabel("post-evaluation (own posture, action .01)")
-        fig.tight_layout()
-        fig.savefig(out / "posture.png", dpi=72)
-        plt.close(fig)
+        _save(fig, axes, "post-evaluation (own posture, action .01)", out / "posture.png")
     if "episodes" in c:
         panes = list(c["episodes"].values())
         fig, axes = plt.subplots(1, len(panes), figsize=(3.6 * len(panes), 3.2), squeeze=False)
@@ -409,11 +415,7 @@ def figures(c: dict, out: pathlib.Path):
             _boxes(ax, [_vals(ex2, "posteval_mean", task=v["task"], episodes=float(k)) for k in ks], [str(k) for k in ks])
             ax.set_xlabel("episodes per evaluation")
             ax.set_title(f"{v['task']}, R-EA: {v['steps_per_episode_M']:.0f} M steps x episodes", fontsize=9)
-            ax.grid(alpha=0.3)
-        axes[0, 0].set_ylabel("post-evaluation (10 episodes)")
-        fig.tight_layout()
-        fig.savefig(out / "episodes.png", dpi=72)
-        plt.close(fig)
+        _save(fig, axes, "post-evaluation (10 episodes)", out / "episodes.png")
 
 
 def _m(st, digits=0):
