@@ -74,9 +74,9 @@ def iv_seeds(cfg, generation: int) -> np.ndarray:
     return _pair_seeds(rng, cfg.es.pop_size, cfg.episodes)
 
 
-def iv_and_posteval_batch(population: np.ndarray, best: int, iv_seeds: np.ndarray,
+def iv_and_posteval_batch(population: np.ndarray, best: int, iv_rows: np.ndarray,
                           post_seeds: np.ndarray, episodes: int):
-    """One batch for IV's re-evaluation of the population (rows of `iv_seeds`, possibly
+    """One batch for IV's re-evaluation of the population (rows of `iv_rows`, possibly
     none) and the post-evaluation of individual `best` on `post_seeds` (1-D).
 
     The post-evaluation's episodes fill ceil(n/k) rows of k episodes, padded with -1
@@ -87,9 +87,9 @@ def iv_and_posteval_batch(population: np.ndarray, best: int, iv_seeds: np.ndarra
     block = np.full(rows * k, -1, dtype=np.int64)
     block[:len(post_seeds)] = post_seeds
     block = block.reshape(k, rows).T
-    params = np.concatenate([population[:len(iv_seeds)], np.repeat(population[best:best + 1], rows, 0)])
-    record = np.arange(len(params)) >= len(iv_seeds)
-    return params, np.concatenate([iv_seeds, block]), record
+    params = np.concatenate([population[:len(iv_rows)], np.repeat(population[best:best + 1], rows, 0)])
+    record = np.arange(len(params)) >= len(iv_rows)
+    return params, np.concatenate([iv_rows, block]), record
 
 
 class Trainer:

@@ -273,17 +273,16 @@ def claims() -> dict:
             for row in read_curves(sweep):
                 if row["run"] in budget and row["steps"] <= budget[row["run"]] * 1.01:
                     at[row["run"]] = max(at.get(row["run"], -np.inf), row["best_posteval"])
+            groups = {"posteval": {k: _vals(rt, "posteval_mean", episodes=k) for k in ks},
+                      "robustness": {k: _vals(rt, "robustness_mean", episodes=k) for k in ks},
+                      "equal_compute_best_in_training": {k: [at[r["run"]] for r in rt if r["episodes"] == k and r["run"] in at]
+                                                         for k in ks}}
             eps[f"{t}/{sweep}"] = {
-                "task": t, "sweep": sweep, "steps_per_episode_M": round(float(np.median([r["steps"] / r["episodes"] for r in rt])) / 1e6, 2),
-                "per_episodes": {int(k): _stat(_vals(rt, "posteval_mean", episodes=k)) for k in ks},
-                "robustness_per_episodes": {int(k): _stat(_vals(rt, "robustness_mean", episodes=k)) for k in ks},
-                "equal_compute_best_in_training": {int(k): _stat([at[r["run"]] for r in rt if r["episodes"] == k and r["run"] in at])
-                                                   for k in ks},
-                "kruskal_wallis": _kw([_vals(rt, "posteval_mean", episodes=k) for k in ks]),
-                "kruskal_wallis_robustness": _kw([_vals(rt, "robustness_mean", episodes=k) for k in ks]),
-                "one_vs_five": _mwu(_vals(rt, "posteval_mean", episodes=1.0), _vals(rt, "posteval_mean", episodes=5.0)),
-                "one_vs_five_robustness": _mwu(_vals(rt, "robustness_mean", episodes=1.0), _vals(rt, "robustness_mean", episodes=5.0)),
-                "one_vs_five_equal_compute": _mwu(*[[at[r["run"]] for r in rt if r["episodes"] == k and r["run"] in at] for k in (1.0, 5.0)])}
+                "task": t, "sweep": sweep,
+                "steps_per_episode_M": round(float(np.median([r["steps"] / r["episodes"] for r in rt])) / 1e6, 2),
+                **{m: {"per_episodes": {int(k): _stat(v) for k, v in g.items()},
+                       "kruskal_wallis": _kw(list(g.values())),
+                       "one_vs_five": _mwu(g.get(1.0, []), g.get(5.0, []))} for m, g in groups.items()}}
     if eps:
         out["episodes"] = eps
     post = read_runs("posture_small")
@@ -394,8 +393,6 @@ def figures(c: dict, out: pathlib.Path):
         fig.tight_layout()
         fig.savefig(out / "robustness_hopper.png", dpi=72)
         plt.close(fig)
-
-
     if "posture_other" in c:
         post = read_runs("posture_small")
         panes = [(t, rw) for t, v in c["posture_other"].items() for rw in v]
@@ -411,7 +408,7 @@ def figures(c: dict, out: pathlib.Path):
         fig, axes = plt.subplots(1, len(panes), figsize=(3.6 * len(panes), 3.2), squeeze=False)
         for ax, v in zip(axes[0], panes):
             ex2 = read_runs(v["sweep"])
-            ks = list(v["per_episodes"])
+            ks = list(v["posteval"]["per_episodes"])
             _boxes(ax, [_vals(ex2, "posteval_mean", task=v["task"], episodes=float(k)) for k in ks], [str(k) for k in ks])
             ax.set_xlabel("episodes per evaluation")
             ax.set_title(f"{v['task']}, R-EA: {v['steps_per_episode_M']:.0f} M steps x episodes", fontsize=9)
@@ -503,11 +500,12 @@ def tables(c: dict) -> dict:
         kwf = lambda kw: "-" if not kw else f"H({kw['df']}) = {kw['H']}, p = {kw['p']:.3g}"
         for v in c["episodes"].values():
             r, per = v["task"], v["steps_per_episode_M"]
-            for k, st in v["per_episodes"].items():
-                rows.append(f"| {r} | {per:g} M x {k} | {k} | {st['n']} | {_m(st)} | {_m(v['robustness_per_episodes'][k])} | "
-                            f"{_m(v['equal_compute_best_in_training'][k])} |")
-            rows.append(f"| {r} | | Kruskal-Wallis | | {kwf(v['kruskal_wallis'])} | {kwf(v['kruskal_wallis_robustness'])} | |")
-            rows.append(f"| {r} | | Mann-Whitney 1 vs 5 | | {_p(v['one_vs_five'])} | {_p(v['one_vs_five_robustness'])} | {_p(v['one_vs_five_equal_compute'])} |")
+            post, rob, eq = v["posteval"], v["robustness"], v["equal_compute_best_in_training"]
+            for k, st in post["per_episodes"].items():
+                rows.append(f"| {r} | {per:g} M x {k} | {k} | {st['n']} | {_m(st)} | {_m(rob['per_episodes'][k])} | "
+                            f"{_m(eq['per_episodes'][k])} |")
+            rows.append(f"| {r} | | Kruskal-Wallis | | {kwf(post['kruskal_wallis'])} | {kwf(rob['kruskal_wallis'])} | |")
+            rows.append(f"| {r} | | Mann-Whitney 1 vs 5 | | {_p(post['one_vs_five'])} | {_p(rob['one_vs_five'])} | {_p(eq['one_vs_five'])} |")
         t["episodes"] = "\n".join(rows)
     if "posture_other" in c:
         rows = ["| robot | reward | posture noise | runs | post-evaluation (own posture) | robustness set 1 (posture .1, action .01) | "
