@@ -40,12 +40,19 @@ stage_args() {
     # the token scale of exp2_hopper_short for HalfCheetah: 1 M steps per episode, 5 seeds
     exp2_halfcheetah_short) echo "+experiment=episodes scale=small task=halfcheetah es.episodes=1,3,5 es.seed=0,1,2,3,4 es.max_steps=1000000 iv.enabled=false hydra.sweep.dir=$E/episodes_short" ;;
     exp2_halfcheetah_seed*) echo "+experiment=episodes scale=small task=halfcheetah es.episodes=1,3,5 iv.enabled=false es.seed=${1##*seed}" ;;
+    # round 2 (issue 17), cause D: the paper's wording, Gaussian posture noise N(0, 0.1^2),
+    # IV on, beside exp1_hopper's uniform U(-0.1, 0.1)
+    exp1_hopper_gauss) echo "+experiment=posture scale=small task=hopper reward=ea noise.init=0.1 noise.init_dist=gaussian es.seed=0,1,2,3,4 hydra.sweep.dir=$E/posture_gauss_small" ;;
+    # round 2, part B: the paper's budget (50 M steps) on claims 5, 6 and 8; IV off
+    exp3_hopper_50m_seed*) echo "+experiment=action_noise scale=small task=hopper noise=a001,a03 es.max_steps=50000000 iv.enabled=false es.seed=${1##*seed} hydra.sweep.dir=$E/action_noise_50m" ;;
     *) echo "unknown stage $1" >&2; return 2 ;;
   esac
 }
 stage_dir() {
   case "$1" in
     iv_order_short) echo "$E/iv_order_short" ;;
+    exp1_hopper_gauss) echo "$E/posture_gauss_small" ;;
+    exp3_hopper_50m_*) echo "$E/action_noise_50m" ;;
     exp3_*) echo "$E/action_noise_small" ;;
     exp1_*) echo "$E/posture_small" ;;
     exp2_*_short) echo "$E/episodes_short" ;;
