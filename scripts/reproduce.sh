@@ -45,6 +45,10 @@ stage_args() {
     exp1_hopper_gauss) echo "+experiment=posture scale=small task=hopper reward=ea noise.init=0.1 noise.init_dist=gaussian es.seed=0,1,2,3,4 hydra.sweep.dir=$E/posture_gauss_small" ;;
     # round 2, part B: the paper's budget (50 M steps) on claims 5, 6 and 8; IV off
     exp3_hopper_50m_seed*) echo "+experiment=action_noise scale=small task=hopper noise=a001,a03 es.max_steps=50000000 iv.enabled=false es.seed=${1##*seed} hydra.sweep.dir=$E/action_noise_50m" ;;
+    # round 2, part C: seeds 5-9 of experiment 3 on Hopper at 5 M steps, IV off, into their
+    # own folder (the committed seeds 0-4 stay in action_noise_small)
+    exp3_hopper_ten_fixed_seed*) echo "+experiment=action_noise scale=small task=hopper noise=a001,a03,a06 iv.enabled=false es.seed=${1##*seed} hydra.sweep.dir=$E/action_noise_seeds5_9" ;;
+    exp3_hopper_ten_inc_seed*) echo "+experiment=action_noise scale=small task=hopper noise=inc_ep036,inc_ep055,inc_gen055 iv.enabled=false es.seed=${1##*seed} hydra.sweep.dir=$E/action_noise_seeds5_9" ;;
     *) echo "unknown stage $1" >&2; return 2 ;;
   esac
 }
@@ -53,6 +57,7 @@ stage_dir() {
     iv_order_short) echo "$E/iv_order_short" ;;
     exp1_hopper_gauss) echo "$E/posture_gauss_small" ;;
     exp3_hopper_50m_*) echo "$E/action_noise_50m" ;;
+    exp3_hopper_ten_*) echo "$E/action_noise_seeds5_9" ;;
     exp3_*) echo "$E/action_noise_small" ;;
     exp1_*) echo "$E/posture_small" ;;
     exp2_*_short) echo "$E/episodes_short" ;;
