@@ -52,6 +52,8 @@ typedef struct {
   int has_z, has_pitch;
   double upright_z, pitch_limit;
   int reward_kind, rl_ends_early;
+  /* the reward set's alive bonus (R-RL: when upright) and stall weight, with the run's
+   * reward.alive / reward.stall applied; R-RL's electricity weight */
   double alive_bonus, electricity_cost, stall_cost;
   double dt, target_x, target_y, obs_clip, joint_limit;
   int nparts;             /* PyBullet's `parts` but the floor: sites at link centres of mass and joints */
@@ -195,13 +197,13 @@ static int reward_terms(const Robot *r, const Quant *q, double dist_prev, double
       terms[1] = -0.1 * limits;
       return 2;
     case EA_ANT:
-      terms[1] = 0.01;
-      terms[2] = -0.01 * stall;
+      terms[1] = r->alive_bonus;
+      terms[2] = -r->stall_cost * stall;
       terms[3] = -0.1 * limits;
       return 4;
     default: /* EA_HUMANOID */
-      terms[1] = 0.75;
-      terms[2] = -0.01 * stall;
+      terms[1] = r->alive_bonus;
+      terms[2] = -r->stall_cost * stall;
       terms[3] = -0.1 * limits;
       terms[4] = -10.0 * excess;
       terms[5] = -0.1 * (angle * angle);

@@ -328,7 +328,10 @@ def mujoco_functions() -> dict:
     return _mj
 
 
-def make_robot(spec, layout, model: mujoco.MjModel, reward: str) -> Robot:
+def make_robot(spec, layout, model: mujoco.MjModel, reward: str, weights=None) -> Robot:
+    """The kernel's description of robot `spec` under reward set `reward`, with the run's
+    `weights` (mjvar.rewards.RewardWeights: reward.alive / reward.stall; None = the robot's
+    own values) applied to its alive bonus and stall weight."""
     from mjvar import rewards as R
     from mjvar.tasks import robots
     nu, nc = model.nu, len(spec.contact_parts)
@@ -348,10 +351,14 @@ def make_robot(spec, layout, model: mujoco.MjModel, reward: str) -> Robot:
         r.jmid[j], r.jhalf[j] = float(layout.joint_mid[j]), float(layout.joint_half_range[j])
     r.has_z, r.upright_z = spec.upright_z is not None, spec.upright_z or 0.0
     r.has_pitch, r.pitch_limit = spec.pitch_limit is not None, spec.pitch_limit or 0.0
-    rw = spec.rewards
-    r.reward_kind = KINDS["rl"] if R.check_reward_set(reward) == "rl" else KINDS[rw.ea_kind]
+    rw = R.weighted_params(spec.name, spec.rewards, reward, weights or R.RewardWeights())
+    r.reward_kind = KINDS["rl"] if reward == "rl" else KINDS[rw.ea_kind]
     r.rl_ends_early = rw.rl_ends_early
-    r.alive_bonus, r.electricity_cost, r.stall_cost = rw.alive_bonus, rw.electricity_cost, rw.stall_cost
+    if reward == "rl":
+        r.alive_bonus, r.stall_cost = rw.alive_bonus, rw.stall_cost
+    else:   # R-EA's own (0 where its formula has no such term: the kernel then reads neither)
+        r.alive_bonus, r.stall_cost = rw.ea_alive or 0.0, rw.ea_stall or 0.0
+    r.electricity_cost = rw.electricity_cost
     r.dt, (r.target_x, r.target_y) = robots.CONTROL_DT, robots.TARGET
     r.obs_clip, r.joint_limit = robots.OBS_CLIP, R.JOINT_LIMIT
     r.nparts = len(layout.part_sites)

@@ -2,8 +2,8 @@
 
 A *controller file* (`best.npz`) is self-contained: parameters, the observation
 normaliser's statistics (a controller without them is not a controller), the network
-shape and the task/reward/noise configuration it was evolved under, plus metadata
-(fitness, generation, steps). A *checkpoint* (`checkpoint.pt`) is the full training
+shape and the task/reward/noise configuration it was evolved under (with the run's
+reward.alive / reward.stall when it set them), plus metadata (fitness, generation, steps). A *checkpoint* (`checkpoint.pt`) is the full training
 state needed to resume bit-identically, in a format of mjvar's own that holds nothing
 executable and carries a SHA-256 of its content.
 """
@@ -25,6 +25,15 @@ from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
 
 CONTROLLER_FORMAT = "mjvar-controller-1"
+WEIGHT_KEYS = ("reward_alive", "reward_stall")   # in the header (and run.json) when the run set them
+
+
+def _header_weight(path, header: dict, key: str) -> Optional[float]:
+    from mjvar.rewards import check_weight
+    try:
+        return check_weight(key, header.get(key))
+    except ValueError as e:
+        raise ValueError(f"controller file {path}: {e}") from None
 
 
 @dataclasses.dataclass
@@ -38,6 +47,13 @@ class Controller:
     normalizer: Normalizer
     noise: NoiseConfig
     meta: Dict[str, Any] = dataclasses.field(default_factory=dict)
+    reward_alive: Optional[float] = None   # the run's reward.alive (None: the robot's own)
+    reward_stall: Optional[float] = None   # the run's reward.stall (None: the robot's own)
+
+    @property
+    def reward_weights(self):
+        from mjvar.rewards import RewardWeights
+        return RewardWeights(alive=self.reward_alive, stall=self.reward_stall)
 
     @property
     def policy(self) -> MLPPolicy:
@@ -56,7 +72,8 @@ class Controller:
         from mjvar.tasks import load
         kw = dict(reward=self.reward, init_noise=self.noise.init, init_dist=self.noise.init_dist,
                   action_noise=self.noise.action, schedule=self.noise.schedule,
-                  action_max=self.noise.action_max)
+                  action_max=self.noise.action_max, reward_alive=self.reward_alive,
+                  reward_stall=self.reward_stall)
         kw.update(overrides)
         return load(self.task, **kw)
 
@@ -79,6 +96,8 @@ def save_controller(path, controller: Controller) -> None:
     header = dict(format=CONTROLLER_FORMAT, task=controller.task, reward=controller.reward,
                   hidden=controller.hidden, noise=dataclasses.asdict(controller.noise),
                   meta=controller.meta)
+    # only when set: a run without them writes the header it always wrote
+    header.update({k: getattr(controller, k) for k in WEIGHT_KEYS if getattr(controller, k) is not None})
     norm = controller.normalizer.state_dict()
     arrays = {f"normalizer.{k}": np.asarray(v) for k, v in norm.items()}
     buf = io.BytesIO()
@@ -124,7 +143,8 @@ def load_controller(path) -> Controller:
     normalizer.load_state_dict({k: (v.item() if v.ndim == 0 else v) for k, v in norm.items()})
     controller = Controller(task=header["task"], reward=header["reward"], hidden=int(header["hidden"]),
                             params=params, normalizer=normalizer, noise=NoiseConfig(**header["noise"]),
-                            meta=header.get("meta", {}))
+                            meta=header.get("meta", {}),
+                            **{k: _header_weight(path, header, k) for k in WEIGHT_KEYS})
     if params.shape != (controller.policy.num_params,):
         raise ValueError(f"controller file {path}: params have shape {params.shape}, "
                          f"expected ({controller.policy.num_params},)")
@@ -193,7 +213,8 @@ def check_belongs_to_run(controller: Controller, path, run_dir) -> Controller:
     except ValueError as e:
         raise ValueError(f"{run_json} is unreadable ({e})") from None
     mine = dict(task=controller.task, reward=controller.reward, hidden=controller.hidden,
-                noise=dataclasses.asdict(controller.noise))
+                noise=dataclasses.asdict(controller.noise),
+                **{k: getattr(controller, k) for k in WEIGHT_KEYS})
     theirs = {k: run.get(k) for k in mine}
     if mine != theirs:
         diff = {k: (mine[k], theirs[k]) for k in mine if mine[k] != theirs[k]}

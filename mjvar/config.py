@@ -7,7 +7,7 @@ import os
 from typing import Any, Mapping, Optional
 
 from mjvar.es import ESConfig
-from mjvar.rewards import check_reward_set
+from mjvar.rewards import RewardWeights, check_reward_set, check_weight, weighted_params
 from mjvar.variations import NoiseConfig
 
 BACKENDS = ("local", "ray")
@@ -39,6 +39,12 @@ class TrainConfig:
     console: bool = True
     tensorboard: bool = True
     video_every: int = 0
+    reward_alive: Optional[float] = None   # reward.alive: None = the robot's own alive bonus
+    reward_stall: Optional[float] = None   # reward.stall: None = the robot's own stall weight
+
+    @property
+    def reward_weights(self) -> RewardWeights:
+        return RewardWeights(alive=self.reward_alive, stall=self.reward_stall)
 
     @property
     def step_budget(self) -> int:
@@ -112,6 +118,9 @@ def from_hydra(cfg) -> TrainConfig:
         raise ValueError(f"task={task!r}: {e}") from None
     reward = c["reward"]["name"]
     check_reward_set(reward)
+    weights = RewardWeights(alive=check_weight("reward.alive", c["reward"].get("alive")),
+                            stall=check_weight("reward.stall", c["reward"].get("stall")))
+    weighted_params(task, get_spec(task).rewards, reward, weights)   # refused where it has no term
     noise = NoiseConfig(**c["noise"])
     e = c["es"]
     for key in ("sigma", "lr", "weight_decay"):
@@ -141,4 +150,5 @@ def from_hydra(cfg) -> TrainConfig:
         backend=p["backend"], address=p["address"], ray_tasks=_int("parallel.ray_tasks", p.get("ray_tasks", 0), 0),
         checkpoint_every=_int("log.checkpoint_every", lg["checkpoint_every"], 1),
         console=_bool("log.console", lg["console"]), tensorboard=tensorboard, video_every=video_every,
+        reward_alive=weights.alive, reward_stall=weights.stall,
     )

@@ -33,7 +33,8 @@ Writes, per run:
   "lengths", "seeds", "mean", "std"}, "robustness": {"init_noise", "episodes_per_level",
   "action_noise_levels", "returns" [10 levels][10 episodes], "lengths", "seeds", "mean"
   [per level], "std" [per level], "overall_mean"}, "wall_s"}`. `std` is over episodes
-  (ddof 0); returns are episode fitness under the run's reward set.
+  (ddof 0); returns are episode fitness under the run's reward set (with the run's
+  `reward.alive` / `reward.stall`, which then appear as `reward_alive` / `reward_stall`).
 * `<run>/evaluation.csv`: one row per episode: `test` (`post_evaluation` | `robustness`),
   `init_noise`, `action_noise`, `episode` (index within its set), `seed`, `return`,
   `length`, `diverged`.
@@ -153,11 +154,11 @@ def episode_seeds(seed: int, episodes: int = POSTEVAL_EPISODES) -> Tuple[np.ndar
 
 def _backend(controller: ckpt.Controller, workers: int, cache: Optional[dict]):
     from mjvar.parallel import LocalBackend
-    key = (controller.task, controller.reward, controller.hidden, workers)
+    key = (controller.task, controller.reward, controller.reward_weights, controller.hidden, workers)
     if cache is not None and key in cache:
         return cache[key]
     backend = LocalBackend(controller.task, controller.reward, controller.noise, controller.hidden,
-                           workers=workers)
+                           workers=workers, weights=controller.reward_weights)
     if cache is not None:
         cache[key] = backend
     return backend
@@ -220,6 +221,7 @@ def evaluate_run(run_dir, settings: EvalSettings = EvalSettings(), controller=No
         "run": str(run_dir),
         "task": controller.task,
         "reward": controller.reward,
+        **{k: getattr(controller, k) for k in ckpt.WEIGHT_KEYS if getattr(controller, k) is not None},
         "controller": dict(controller.meta),
         "seed": settings.seed,
         "post_evaluation": {

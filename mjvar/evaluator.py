@@ -68,12 +68,16 @@ class EvalResult:
 
 
 class PopulationEvaluator:
-    """Evaluate [P, D] controller parameters on [P, k] episode seeds."""
+    """Evaluate [P, D] controller parameters on [P, k] episode seeds; `weights`
+    (mjvar.rewards.RewardWeights, None: the robot's own) set the reward set's alive bonus
+    and stall weight."""
 
     def __init__(self, spec: RobotSpec, reward: str, noise: NoiseConfig, policy: MLPPolicy,
-                 workers: int = 0, max_steps: int = EPISODE_STEPS):
+                 workers: int = 0, max_steps: int = EPISODE_STEPS,
+                 weights: Optional[R.RewardWeights] = None):
         self.spec = spec
         self.reward = R.check_reward_set(reward)
+        self.weights = weights or R.RewardWeights()
         self.noise = noise
         self.policy = policy
         self.workers = int(workers) or (os.cpu_count() or 1)
@@ -81,7 +85,7 @@ class PopulationEvaluator:
         self.model = mujoco.MjModel.from_xml_path(str(spec.xml_path))
         self.layout = robots.RobotLayout(spec, self.model)
         self._lib = _native.lib()
-        self._robot = _native.make_robot(spec, self.layout, self.model, self.reward)
+        self._robot = _native.make_robot(spec, self.layout, self.model, self.reward, self.weights)
         # simulation slots (an MjData and the kernel's view of it), reused by one episode
         # after another and across calls; `_free` lists the idle ones
         self._datas: list = []

@@ -54,6 +54,8 @@ class LocomotionEnv(gymnasium.Env):
     reward: "ea" (the paper's evolution reward) or "rl" (PyBullet's, used for PPO).
     init_noise, init_dist, action_noise, schedule, action_max: the variations, as in
         `mjvar.tasks.load` (the task adds the action noise to every action it is given).
+    reward_alive, reward_stall: the reward set's alive bonus and stall weight, as in
+        `mjvar.tasks.load` (training's reward.alive / reward.stall; None: the robot's own).
     render_mode: None or "rgb_array" (off-screen, the robots' "track" camera, as
         `mjvar.render`); width, height: the frame size in pixels.
 
@@ -73,9 +75,10 @@ class LocomotionEnv(gymnasium.Env):
     def __init__(self, robot: str, reward: str = "ea", init_noise: float = 0.1,
                  init_dist: str = "uniform", action_noise: float = 0.01, schedule: str = "fixed",
                  action_max: Optional[float] = None, render_mode: Optional[str] = None,
-                 width: int = 640, height: int = 480, **unknown):
+                 width: int = 640, height: int = 480, reward_alive: Optional[float] = None,
+                 reward_stall: Optional[float] = None, **unknown):
         if unknown:
-            allowed = ("reward", *_NOISE_KWARGS, "render_mode", "width", "height")
+            allowed = ("reward", *_NOISE_KWARGS, "reward_alive", "reward_stall", "render_mode", "width", "height")
             raise TypeError(f"unknown keyword {', '.join(map(repr, unknown))} for {robot!r}; "
                             f"allowed: {', '.join(allowed)}")
         check_reward_set(reward)
@@ -104,7 +107,7 @@ class LocomotionEnv(gymnasium.Env):
             self._gl = render.import_gl()
         from mjvar.tasks import get_spec, load
         self.robot_spec = get_spec(robot)
-        self._env = load(robot, reward=reward, **given)
+        self._env = load(robot, reward=reward, reward_alive=reward_alive, reward_stall=reward_stall, **given)
         n_obs, n_act = self.robot_spec.obs_size, self.robot_spec.act_size
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (n_obs,), np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)

@@ -12,17 +12,20 @@ import numpy as np
 
 from mjvar.evaluator import EvalResult, PopulationEvaluator
 from mjvar.policy import MLPPolicy, Normalizer
+from mjvar.rewards import RewardWeights
 from mjvar.tasks import get_spec
 from mjvar.variations import NoiseConfig
 
 
 class LocalBackend:
-    """One process; the evaluator's thread pool over `workers` cores (0: all)."""
+    """One process; the evaluator's thread pool over `workers` cores (0: all). `weights`:
+    the run's reward.alive / reward.stall (mjvar.rewards.RewardWeights; None: the robot's)."""
 
-    def __init__(self, task: str, reward: str, noise: NoiseConfig, hidden: int, workers: int = 0):
+    def __init__(self, task: str, reward: str, noise: NoiseConfig, hidden: int, workers: int = 0,
+                 weights: Optional[RewardWeights] = None):
         spec = get_spec(task)
         self.policy = MLPPolicy(spec.obs_size, spec.act_size, hidden)
-        self.evaluator = PopulationEvaluator(spec, reward, noise, self.policy, workers=workers)
+        self.evaluator = PopulationEvaluator(spec, reward, noise, self.policy, workers=workers, weights=weights)
 
     def evaluate(self, params, normalizer: Normalizer, seeds, progress: float = 0.0,
                  noise: Optional[NoiseConfig] = None, record_obs: bool = False) -> EvalResult:
@@ -49,7 +52,7 @@ class RayBackend:
     MAX_LOST_ACTORS = 3
 
     def __init__(self, task: str, reward: str, noise: NoiseConfig, hidden: int, address=None,
-                 actors: int = 0, workers_per_actor: int = 1):
+                 actors: int = 0, workers_per_actor: int = 1, weights: Optional[RewardWeights] = None):
         try:
             import ray
         except ImportError as e:
@@ -62,7 +65,7 @@ class RayBackend:
         spec = get_spec(task)
         self.policy = MLPPolicy(spec.obs_size, spec.act_size, hidden)
         remote = ray.remote(num_cpus=workers_per_actor)(_EvalActor)
-        self._new_actor = lambda: remote.remote(task, reward, noise, hidden, workers_per_actor)
+        self._new_actor = lambda: remote.remote(task, reward, noise, hidden, workers_per_actor, weights)
         self.actors = [self._new_actor() for _ in range(n)]
         self.lost_actors = 0
 
@@ -115,8 +118,8 @@ class RayBackend:
 
 
 class _EvalActor:
-    def __init__(self, task, reward, noise, hidden, workers):
-        self.backend = LocalBackend(task, reward, noise, hidden, workers)
+    def __init__(self, task, reward, noise, hidden, workers, weights=None):
+        self.backend = LocalBackend(task, reward, noise, hidden, workers, weights=weights)
         self.size = self.backend.policy.obs_size
 
     def evaluate(self, params, norm_state, seeds, progress, noise, record_obs):
@@ -129,5 +132,6 @@ def make_backend(cfg) -> "LocalBackend | RayBackend":
     """The backend a TrainConfig asks for."""
     if cfg.backend == "ray":
         return RayBackend(cfg.task, cfg.reward, cfg.noise, cfg.hidden, address=cfg.address,
-                          actors=cfg.ray_tasks, workers_per_actor=1)
-    return LocalBackend(cfg.task, cfg.reward, cfg.noise, cfg.hidden, workers=cfg.workers)
+                          actors=cfg.ray_tasks, workers_per_actor=1, weights=cfg.reward_weights)
+    return LocalBackend(cfg.task, cfg.reward, cfg.noise, cfg.hidden, workers=cfg.workers,
+                        weights=cfg.reward_weights)

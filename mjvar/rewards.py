@@ -9,12 +9,17 @@ the same formulas compiled in `mjvar/_kernel.c`, held to these by tests/test_ker
 from __future__ import annotations
 
 import dataclasses
-from typing import Dict
+import math
+from typing import Dict, Optional
 
 import numpy as np
 
 REWARD_SETS = ("ea", "rl")
+EA_WEIGHTED = ("ant", "humanoid")   # the robots whose R-EA has an alive bonus and a stall cost
 JOINT_LIMIT = 0.99  # |normalised position| above this counts as "at the limit"
+# the largest alive bonus / stall weight `reward.alive` / `reward.stall` accept: five times
+# the largest per-robot value of either reward set (R-RL's Humanoid alive bonus, 2.0)
+WEIGHT_MAX = 10.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -26,6 +31,54 @@ class RewardParams:
     stall_cost: float          # R-RL weight of mean a^2
     rl_ends_early: bool        # R-RL ends the episode when fallen (HalfCheetah never does)
     ea_kind: str               # which R-EA formula: progress | halfcheetah | ant | humanoid
+    ea_alive: Optional[float] = None   # R-EA's alive bonus per step (None: its formula has none)
+    ea_stall: Optional[float] = None   # R-EA's weight of mean a^2 (None: its formula has none)
+
+
+@dataclasses.dataclass(frozen=True)
+class RewardWeights:
+    """A run's choice of the alive bonus and the stall weight (config keys `reward.alive`,
+    `reward.stall`). None keeps the robot's own value of the reward set (the paper's); a
+    number replaces it: R-EA's alive bonus and stall weight (Ant, Humanoid), R-RL's bonus
+    when upright and stall cost (every robot)."""
+
+    alive: Optional[float] = None
+    stall: Optional[float] = None
+
+    @property
+    def is_default(self) -> bool:
+        return self.alive is None and self.stall is None
+
+
+def check_weight(key: str, value) -> Optional[float]:
+    """None, or a number in [0, WEIGHT_MAX] as a float; ValueError naming `key` otherwise."""
+    if value is None:
+        return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(value) or not 0.0 <= value <= WEIGHT_MAX:
+        raise ValueError(f"{key}={value!r} is not allowed: it must be null (the robot's own value) or a "
+                         f"finite number in [0, {WEIGHT_MAX:g}]")
+    return float(value)
+
+
+def weighted_params(robot: str, params: RewardParams, reward: str, weights: RewardWeights,
+                    keys=("reward.alive", "reward.stall")) -> RewardParams:
+    """`params` with `weights` applied for reward set `reward`: what the kernel and the
+    numpy reference compute with. A weight is refused (ValueError naming its key, `keys`)
+    where the reward set's formula for this robot has no such term: R-EA of Hopper,
+    Walker2d and HalfCheetah has neither an alive bonus nor a stall cost."""
+    check_reward_set(reward)
+    alive, stall = (check_weight(k, v) for k, v in zip(keys, (weights.alive, weights.stall)))
+    if reward == "rl":
+        return dataclasses.replace(params, alive_bonus=params.alive_bonus if alive is None else alive,
+                                   stall_cost=params.stall_cost if stall is None else stall)
+    for key, term, value, own in zip(keys, ("alive", "stall"), (alive, stall), (params.ea_alive, params.ea_stall)):
+        if value is not None and own is None:
+            raise ValueError(f"{key}={value:g} is not allowed with task={robot} reward=ea: {robot}'s R-EA has "
+                             f"no {term} term; allowed for reward=ea on {' and '.join(EA_WEIGHTED)} and for "
+                             "reward=rl on every robot")
+    return dataclasses.replace(params, ea_alive=params.ea_alive if alive is None else alive,
+                               ea_stall=params.ea_stall if stall is None else stall)
 
 
 def check_reward_set(reward: str) -> str:
@@ -80,10 +133,10 @@ def reward_terms(reward: str, params: RewardParams, *, progress: np.ndarray, upr
     if kind == "halfcheetah":
         return {"progress": progress, "joints_at_limit": -0.1 * joints_at_limit(joint_pos_norm)}
     if kind == "ant":
-        return {"progress": progress, "alive": zeros + 0.01, "stall": -0.01 * stall(action),
+        return {"progress": progress, "alive": zeros + params.ea_alive, "stall": -params.ea_stall * stall(action),
                 "joints_at_limit": -0.1 * joints_at_limit(joint_pos_norm)}
     if kind == "humanoid":
-        return {"progress": progress, "alive": zeros + 0.75, "stall": -0.01 * stall(action),
+        return {"progress": progress, "alive": zeros + params.ea_alive, "stall": -params.ea_stall * stall(action),
                 "joints_at_limit": -0.1 * joints_at_limit(joint_pos_norm),
                 "joint_excess": -10.0 * joint_excess(joint_pos_norm),
                 "heading": -0.1 * np.square(angle_to_target)}

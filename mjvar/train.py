@@ -128,7 +128,8 @@ class Trainer:
             if cfg.video_every:
                 # its start overlaps ours; a machine that cannot render stops the run below,
                 # before any compute and before run.json
-                self.video = VideoRecorder(self.dir / "tb", cfg.task, cfg.reward, cfg.noise).launch()
+                self.video = VideoRecorder(self.dir / "tb", cfg.task, cfg.reward, cfg.noise,
+                                           weights=cfg.reward_weights).launch()
             if backend is None:
                 backend = make_backend(cfg)
             self.backend = backend
@@ -238,7 +239,8 @@ class Trainer:
                 task=cfg.task, reward=cfg.reward, hidden=cfg.hidden, params=population[best].copy(),
                 normalizer=self.normalizer.copy(), noise=cfg.noise,
                 meta={"posteval": posteval, "generation": self.generation, "steps": self.steps,
-                      "fitness": float(fitness[best]), "seed": cfg.seed}))
+                      "fitness": float(fitness[best]), "seed": cfg.seed},
+                reward_alive=cfg.reward_alive, reward_stall=cfg.reward_stall))
         self.normalizer.update(both.observations)
 
         self.generation += 1

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import mjvar.tasks as T
+from mjvar import rewards as R
 from mjvar.evaluator import PopulationEvaluator
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
@@ -53,9 +54,10 @@ def env_episode(env, policy, params, normalizer, i, seed, cap=MAX_STEPS):
     return ret, n, np.array(obs)
 
 
-def load_env(name, reward, noise):
+def load_env(name, reward, noise, weights=R.RewardWeights()):
     return T.load(name, reward=reward, init_noise=noise.init, init_dist=noise.init_dist,
-                  action_noise=noise.action, schedule=noise.schedule, action_max=noise.action_max)
+                  action_noise=noise.action, schedule=noise.schedule, action_max=noise.action_max,
+                  reward_alive=weights.alive, reward_stall=weights.stall)
 
 
 def sorted_rows(a):
@@ -75,14 +77,35 @@ EXACT_CASES = [(name, reward, NOISE) for name in ROBOTS for reward in ("ea", "rl
 @pytest.mark.parametrize("name,reward,noise", EXACT_CASES,
                          ids=[f"{n}-{r}-{c.schedule}-{c.init_dist}" for n, r, c in EXACT_CASES])
 def test_returns_and_lengths_equal_the_dm_control_environment_per_episode(name, reward, noise):
+    _check_equals_dm_control(name, reward, noise)
+
+
+# reward.alive / reward.stall: R-EA's where it has the terms, R-RL's on any robot
+WEIGHTED_CASES = [("humanoid", "ea", R.RewardWeights(alive=1.0, stall=0.0)),   # the authors' code
+                  ("ant", "ea", R.RewardWeights(alive=0.5, stall=0.2)),
+                  ("hopper", "rl", R.RewardWeights(alive=2.0)),
+                  ("humanoid", "rl", R.RewardWeights(stall=0.0))]
+
+
+@pytest.mark.parametrize("name,reward,weights", WEIGHTED_CASES,
+                         ids=[f"{n}-{r}-{w.alive}-{w.stall}" for n, r, w in WEIGHTED_CASES])
+def test_reward_weights_give_the_dm_control_environments_returns_with_the_same_weights(name, reward, weights):
+    res = _check_equals_dm_control(name, reward, NOISE, weights)
+    plain = _check_equals_dm_control(name, reward, NOISE)
+    # the weights change every return and no episode's course (the reward does not act)
+    assert np.all(res.returns != plain.returns)
+    np.testing.assert_array_equal(res.lengths, plain.lengths)
+
+
+def _check_equals_dm_control(name, reward, noise, weights=R.RewardWeights()):
     pop = 4
     spec, policy, params, normalizer = controllers(name, pop, seed=1)
     seeds = np.random.default_rng(2).integers(0, 2**31 - 1, pop)
-    ev = PopulationEvaluator(spec, reward, noise, policy, workers=1, max_steps=MAX_STEPS)
+    ev = PopulationEvaluator(spec, reward, noise, policy, workers=1, max_steps=MAX_STEPS, weights=weights)
     res = ev.evaluate(params, normalizer, seeds, record_obs=True)
     assert res.returns.shape == res.lengths.shape == res.diverged.shape == (pop, 1)
 
-    env = load_env(name, reward, noise)
+    env = load_env(name, reward, noise, weights)
     ref = [env_episode(env, policy, params, normalizer, i, seeds[i]) for i in range(pop)]
     ref_ret = np.array([r[0] for r in ref])
     ref_len = np.array([r[1] for r in ref])
@@ -94,6 +117,7 @@ def test_returns_and_lengths_equal_the_dm_control_environment_per_episode(name, 
     assert len(np.unique(res.returns)) == pop
     # the recorded raw observations are the ones the environment showed the controller
     np.testing.assert_array_equal(sorted_rows(res.observations), sorted_rows(np.concatenate([r[2] for r in ref])))
+    return res
 
 
 def test_inc_generation_follows_the_training_progress_like_the_environment():

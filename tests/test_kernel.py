@@ -66,16 +66,31 @@ def test_kernel_observation_equals_the_numpy_reference(name):
 @pytest.mark.parametrize("reward", ["ea", "rl"])
 @pytest.mark.parametrize("name", ROBOTS)
 def test_kernel_reward_terms_and_termination_equal_the_numpy_reference(name, reward):
+    _check_reward_terms(name, reward, R.RewardWeights(), n=40)
+
+
+# reward.alive / reward.stall wherever the reward set's formula has the terms
+WEIGHTED = [(n, "ea", w) for n in R.EA_WEIGHTED for w in (R.RewardWeights(1.0, 0.0), R.RewardWeights(0.3, 0.7))] \
+    + [(n, "rl", R.RewardWeights(2.5, 0.0)) for n in ROBOTS] + [("hopper", "rl", R.RewardWeights(stall=1.5))]
+
+
+@pytest.mark.parametrize("name,reward,weights", WEIGHTED, ids=[f"{n}-{r}-{w.alive}-{w.stall}" for n, r, w in WEIGHTED])
+def test_kernel_reward_terms_with_reward_weights_equal_the_numpy_reference(name, reward, weights):
+    _check_reward_terms(name, reward, weights, n=15)
+
+
+def _check_reward_terms(name, reward, weights, n):
     spec = T.get_spec(name)
+    params = R.weighted_params(name, spec.rewards, reward, weights)
     rng = np.random.default_rng(2)
     ended = []
-    for physics in random_states(name, 40, seed=3):
-        robot = _native.make_robot(spec, physics.layout, physics.model.ptr, reward)
+    for physics in random_states(name, n, seed=3):
+        robot = _native.make_robot(spec, physics.layout, physics.model.ptr, reward, weights)
         q = physics.quantities()
         dist_prev = robots.target_distance(q)[0] + rng.normal(0, 0.05)
         action = rng.normal(0, 1.5, spec.act_size)
         up = robots.upright(spec, physics.layout, q)
-        ref = R.reward_terms(reward, spec.rewards,
+        ref = R.reward_terms(reward, params,
                              progress=R.progress(np.array([dist_prev]), robots.target_distance(q), robots.CONTROL_DT),
                              upright=up, action=action[None], joint_speed=q.joint_speed,
                              joint_pos_norm=q.joint_pos, angle_to_target=robots.angle_to_target(q))
@@ -84,6 +99,11 @@ def test_kernel_reward_terms_and_termination_equal_the_numpy_reference(name, rew
         for k in ref:
             np.testing.assert_allclose(terms[k], ref[k][0], **TOL, err_msg=k)
         np.testing.assert_allclose(total, R.total(ref)[0], **TOL)
+        # the weights themselves, not only kernel == reference
+        if weights.alive is not None:
+            assert terms["alive"] == (weights.alive if reward == "ea" or up[0] else -1.0)
+        if weights.stall is not None:
+            np.testing.assert_allclose(terms["stall"], -weights.stall * np.mean(action ** 2), **TOL)
         assert done == bool(R.terminated(reward, spec.rewards, up)[0])
         ended.append(done)
     if not (reward == "rl" and name == "halfcheetah"):

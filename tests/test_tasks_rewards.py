@@ -71,8 +71,10 @@ def test_each_robot_uses_its_designated_ea_formula(name):
 
 
 def _params(kind):
-    return R.RewardParams(alive_bonus=1.0, electricity_cost=2.0, stall_cost=0.1, rl_ends_early=True,
-                          ea_kind=kind)
+    """The R-EA constants of the robot of that kind (Ant's and Humanoid's carry their alive
+    bonus and stall weight; the others have none)."""
+    robot = {"progress": "hopper", "halfcheetah": "halfcheetah", "ant": "ant", "humanoid": "humanoid"}[kind]
+    return T.get_spec(robot).rewards
 
 
 def test_ea_hopper_walker_reward_is_progress_alone():
@@ -110,6 +112,74 @@ def test_ea_humanoid_reward_has_all_six_terms_with_their_weights():
     expected = (b["progress"] + 0.75 - 0.01 * STALL - 0.1 * LIMITS - 10.0 * EXCESS
                 - 0.1 * b["angle_to_target"] ** 2)
     np.testing.assert_allclose(R.total(terms), expected, rtol=1e-12)
+
+
+def test_ea_humanoid_with_the_authors_weights_has_alive_1_and_no_stall_cost():
+    b = batch()
+    params = R.weighted_params("humanoid", _params("humanoid"), "ea", R.RewardWeights(alive=1.0, stall=0.0))
+    terms = R.reward_terms("ea", params, **b)
+    assert list(terms) == list(R.reward_terms("ea", _params("humanoid"), **b))   # the same six terms
+    np.testing.assert_array_equal(terms["alive"], 1.0)
+    np.testing.assert_array_equal(terms["stall"], 0.0)
+    expected = b["progress"] + 1.0 - 0.1 * LIMITS - 10.0 * EXCESS - 0.1 * b["angle_to_target"] ** 2
+    np.testing.assert_allclose(R.total(terms), expected, rtol=1e-12)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_rl_weights_replace_the_alive_bonus_when_upright_and_the_stall_cost(name):
+    b = batch()
+    params = R.weighted_params(name, T.get_spec(name).rewards, "rl", R.RewardWeights(alive=3.0, stall=0.5))
+    terms = R.reward_terms("rl", params, **b)
+    np.testing.assert_allclose(terms["alive"], [3.0, -1.0, 3.0, -1.0])   # fallen: -1 as before
+    np.testing.assert_allclose(terms["stall"], -0.5 * STALL, rtol=1e-12)
+    np.testing.assert_allclose(terms["electricity"], -RL[name][1] * ELEC, rtol=1e-12)   # untouched
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_unset_weights_leave_each_robots_own_constants(name):
+    params = T.get_spec(name).rewards
+    for reward in ("ea", "rl"):
+        assert R.weighted_params(name, params, reward, R.RewardWeights()) == params
+
+
+def test_the_robots_with_ea_weights_are_those_whose_ea_has_alive_and_stall_terms():
+    have = tuple(n for n in ROBOTS if T.get_spec(n).rewards.ea_alive is not None)
+    assert have == R.EA_WEIGHTED
+    assert all((T.get_spec(n).rewards.ea_stall is not None) == (n in have) for n in ROBOTS)
+    assert (T.get_spec("ant").rewards.ea_alive, T.get_spec("ant").rewards.ea_stall) == (0.01, 0.01)
+    assert (T.get_spec("humanoid").rewards.ea_alive, T.get_spec("humanoid").rewards.ea_stall) == (0.75, 0.01)
+
+
+@pytest.mark.parametrize("name", ["hopper", "walker2d", "halfcheetah"])
+@pytest.mark.parametrize("key", ["alive", "stall"])
+def test_ea_weights_are_refused_for_robots_whose_ea_has_no_such_term(name, key):
+    with pytest.raises(ValueError, match=rf"^reward_{key}=1 is not allowed with task={name} reward=ea: "
+                                         rf"{name}'s R-EA has no {key} term; allowed for reward=ea on ant "
+                                         r"and humanoid and for reward=rl on every robot$"):
+        T.load(name, reward="ea", **{f"reward_{key}": 1.0})
+    T.load(name, reward="rl", **{f"reward_{key}": 1.0})   # R-RL has both terms on every robot
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -0.1, 10.5, True, "1.0", [1.0]])
+@pytest.mark.parametrize("key", ["alive", "stall"])
+def test_weights_must_be_finite_numbers_in_0_to_10(key, value):
+    with pytest.raises(ValueError, match=rf"^reward_{key}=.* is not allowed: it must be null \(the robot's own "
+                                         r"value\) or a finite number in \[0, 10\]$"):
+        T.load("humanoid", reward="ea", **{f"reward_{key}": value})
+
+
+@pytest.mark.parametrize("reward", ["ea", "rl"])
+def test_the_environments_reward_terms_use_the_weights(reward):
+    env = quiet_env("humanoid", reward, reward_alive=1.25, reward_stall=0.0)
+    env.reset()
+    ts = env.step(np.full(env.action_spec().shape, 0.3))
+    assert env.task.reward_terms["alive"] == 1.25 and env.task.reward_terms["stall"] == 0.0
+    assert ts.reward == pytest.approx(sum(env.task.reward_terms.values()), abs=1e-12)
+    plain = quiet_env("humanoid", reward)
+    plain.reset()
+    plain.step(np.full(env.action_spec().shape, 0.3))
+    assert plain.task.reward_terms["alive"] == (0.75 if reward == "ea" else 2.0)
+    assert plain.task.reward_terms["stall"] < 0.0
 
 
 def test_progress_is_the_approach_speed_to_the_target():

@@ -26,7 +26,8 @@ def get_spec(name: str) -> RobotSpec:
 
 def load(name: str, reward: str = "ea", init_noise: float = 0.1, init_dist: str = "uniform",
          action_noise: float = 0.01, schedule: str = "fixed", action_max: Optional[float] = None,
-         seed=None, flat_observation: bool = True):
+         seed=None, flat_observation: bool = True, reward_alive: Optional[float] = None,
+         reward_stall: Optional[float] = None):
     """A dm_control `Environment` of robot `name` with 1000-step episodes.
 
     reward: "ea" (Pagliuca et al. 2020, the paper's evolution reward) or "rl" (PyBullet's).
@@ -35,13 +36,18 @@ def load(name: str, reward: str = "ea", init_noise: float = 0.1, init_dist: str 
     (fixed, inc_episode, inc_generation; the incremental ones need action_max; for
     inc_generation set `env.task.progress`).
     seed: seeds the task's generator, from which every episode draws its episode seed.
+    reward_alive / reward_stall: the reward set's alive bonus per step (R-RL: when upright)
+    and weight of mean(a^2), as training's reward.alive / reward.stall; None keeps the
+    robot's own (R-EA has them on ant and humanoid only, R-RL on every robot).
     """
     spec = get_spec(name)
     noise = NoiseConfig(init=init_noise, init_dist=init_dist, action=action_noise,
                         schedule=schedule, action_max=action_max)
-    from mjvar.rewards import check_reward_set
-    check_reward_set(reward)
-    return make_environment(spec, reward, noise, seed=seed, flat_observation=flat_observation)
+    from mjvar import rewards as R
+    R.check_reward_set(reward)
+    weights = R.RewardWeights(alive=reward_alive, stall=reward_stall)
+    R.weighted_params(name, spec.rewards, reward, weights, keys=("reward_alive", "reward_stall"))
+    return make_environment(spec, reward, noise, seed=seed, flat_observation=flat_observation, weights=weights)
 
 
 __all__ = ["load", "get_spec", "SPECS", "ROBOTS", "LocomotionTask", "RobotPhysics", "RobotSpec",

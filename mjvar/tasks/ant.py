@@ -7,5 +7,6 @@ SPEC = RobotSpec(
     contact_parts=("front_left_foot", "front_right_foot", "left_back_foot", "right_back_foot"),
     upright_z=0.26, pitch_limit=None, bad_contacts=(),
     rewards=RewardParams(alive_bonus=1.0, electricity_cost=2.0, stall_cost=0.1,
-                         rl_ends_early=True, ea_kind="ant"),
+                         rl_ends_early=True, ea_kind="ant",
+                         ea_alive=0.01, ea_stall=0.01),
 )

@@ -61,13 +61,17 @@ class LocomotionTask(base.Task):
     `next_episode_seed` when set); all its variations come from that seed, exactly as in
     the population evaluator. `progress` (steps done / budget) drives `inc_generation`.
     After each step, `reward_terms` holds the weighted terms whose sum is the reward.
+    `weights` (mjvar.rewards.RewardWeights, None: the robot's own) sets the reward set's
+    alive bonus and stall weight.
     """
 
     def __init__(self, spec: robots.RobotSpec, reward: str, noise: NoiseConfig, random=None,
-                 flat_observation: bool = True):
+                 flat_observation: bool = True, weights: Optional[R.RewardWeights] = None):
         super().__init__(random=random)
         self.spec = spec
         self.reward = R.check_reward_set(reward)
+        self.weights = weights or R.RewardWeights()
+        R.weighted_params(spec.name, spec.rewards, self.reward, self.weights)   # refused here, not at reset
         self.noise = noise
         self.flat_observation = flat_observation
         self.progress = 0.0
@@ -92,7 +96,7 @@ class LocomotionTask(base.Task):
         self.step_count = 0
         # observations and rewards come from the compiled kernel, the very functions the
         # population evaluator runs (mjvar/_kernel.c)
-        self._robot = _native.make_robot(self.spec, lay, physics.model.ptr, self.reward)
+        self._robot = _native.make_robot(self.spec, lay, physics.model.ptr, self.reward, self.weights)
         self._obs = np.empty(self.spec.obs_size)
         z, self._dist = _native.observe(self._robot, physics.kernel_sim(), 0.0, self._obs)
         self._z0 = z if self.spec.obs_z0 is None else self.spec.obs_z0
@@ -155,9 +159,10 @@ class LocomotionTask(base.Task):
 
 
 def make_environment(spec: robots.RobotSpec, reward: str, noise: NoiseConfig, seed=None,
-                     flat_observation: bool = True) -> control.Environment:
+                     flat_observation: bool = True,
+                     weights: Optional[R.RewardWeights] = None) -> control.Environment:
+    task = LocomotionTask(spec, reward, noise, random=seed, flat_observation=flat_observation, weights=weights)
     physics = make_physics(spec)
-    task = LocomotionTask(spec, reward, noise, random=seed, flat_observation=flat_observation)
     control_dt = robots.N_SUBSTEPS * physics.timestep()
     # half a step short of 1000, so float rounding cannot add a 1001st step
     return control.Environment(physics, task, time_limit=(EPISODE_STEPS - 0.5) * control_dt,
