@@ -21,6 +21,10 @@ AXIS_KEYS = ("task", "reward", "es.seed")
 # keys that do not make a condition: how a run ran and what it logged (iv.enabled only
 # switches the IV measurement on; a preset's `scale` is its budget, common to all runs)
 BOOKKEEPING_PREFIXES = ("log.", "parallel.", "hydra.", "resume", "iv.enabled", "scale")
+# the preset that chose a run (+experiment=...) is not a condition: what it set is in the
+# run's config. Runs of one condition started by two presets (a sweep resumed with another
+# preset of the same runs) stay one condition; the presets are listed as a common setting.
+PRESET_KEYS = ("experiment",)
 MEASURES = {"posteval": "post-evaluation", "robustness": "robustness test"}
 
 
@@ -119,8 +123,9 @@ def assign_conditions(runs: List[Run]) -> List[Tuple[str, str]]:
             else:
                 col.append(_override_pairs(r.overrides).get(k, "(default)"))
         values[k] = col
-    common = [(k, values[k][0]) for k in keys if len(set(values[k])) == 1]
-    varying = [k for k in keys if len(set(values[k])) > 1]
+    common = [(k, values[k][0] if len(set(values[k])) == 1 else "|".join(sorted(set(values[k]))))
+              for k in keys if len(set(values[k])) == 1 or k in PRESET_KEYS]
+    varying = [k for k in keys if len(set(values[k])) > 1 and k not in PRESET_KEYS]
     for i, r in enumerate(runs):
         r.condition = tuple((k, values[k][i]) for k in varying)
     return common
