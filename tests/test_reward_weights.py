@@ -202,3 +202,15 @@ def test_the_cli_refuses_a_bad_value_in_one_line_with_exit_2_before_any_compute(
         "mjvar.train: configuration error: reward.stall=0.5 is not allowed with task=hopper reward=ea: hopper's "
         "R-EA has no stall term; allowed for reward=ea on ant and humanoid and for reward=rl on every robot"]
     assert not (tmp_path / "run" / "progress.jsonl").exists()
+
+
+def test_the_gymnasium_environments_take_the_weights_as_load_does():
+    gymnasium = pytest.importorskip("gymnasium")
+    import mjvar.gym  # noqa: F401  (registers the ids)
+    env = gymnasium.make("mjvar/Humanoid-v0", reward="ea", reward_alive=1.0, reward_stall=0.0)
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(env.action_space.sample())
+    assert info["reward_terms"]["alive"] == 1.0 and info["reward_terms"]["stall"] == 0.0
+    assert reward == pytest.approx(sum(info["reward_terms"].values()), abs=1e-12)
+    with pytest.raises(ValueError, match="^reward_alive=1 is not allowed with task=hopper reward=ea"):
+        gymnasium.make("mjvar/Hopper-v0", reward="ea", reward_alive=1.0)
