@@ -76,8 +76,9 @@ EXPECTED = {
     "round2_humanoid_authors": (f"{E}/humanoid_authors_small", list(range(5)),
                                 posture("humanoid", ("ea",), ("0.1", "0.03"), False, budget=10 * M, hidden=64,
                                         alive=1.0, stall=0.0)),
-    "round2_ten_seeds_episodes": (f"{E}/episodes_small", list(range(5, 10)), episodes("hopper", 5 * M)),
-    "round2_ten_seeds_action_noise": (f"{E}/action_noise_small", list(range(5, 10)), action_noise(FIXED + INC, iv=False)),
+    "round2_ten_seeds_episodes": (f"{E}/episodes_seeds5_9", list(range(5, 10)), episodes("hopper", 5 * M)),
+    "round2_ten_seeds_action_noise": (f"{E}/action_noise_seeds5_9", list(range(5, 10)),
+                                      action_noise(FIXED + INC, iv=False)),
 }
 
 
@@ -117,16 +118,23 @@ def test_a_presets_jobs_train_what_is_written_down_in_the_sweep_directory(preset
     assert {j.config.seed for j in found} == {s}
 
 
-# The stages of a sweep started before the presets existed, with the shell arguments it was
-# started with (scripts/reproduce.sh at b02d9ab): the same run directories and configurations.
+# The stages of sweeps started before the presets existed, with the shell arguments they were
+# started with (scripts/reproduce.sh at c40ac1a), one seed each: the same run directories and
+# configurations, all of the preset's runs of that seed.
 STARTED = {
-    # (its seeds 0,1,2,3,4; seed 4 here)
-    "round2_posture_dist": ["+experiment=posture", "scale=small", "task=hopper", "reward=ea", "noise.init=0.1",
-                            "noise.init_dist=gaussian", "es.seed=4", f"hydra.sweep.dir={E}/posture_gauss_small"],
-    "round2_budget": ["+experiment=action_noise", "scale=small", "task=hopper", "noise=a001,a03",
-                      "es.max_steps=50000000", "iv.enabled=false", "es.seed=4", f"hydra.sweep.dir={E}/action_noise_50m"],
-    "round1_posture_humanoid": ["+experiment=posture", "scale=small", "task=humanoid", "reward=ea",
-                                "iv.enabled=false", "es.seed=4"],
+    # exp1_hopper_gauss (its seeds 0,1,2,3,4; seed 4 here)
+    "round2_posture_dist": [["+experiment=posture", "scale=small", "task=hopper", "reward=ea", "noise.init=0.1",
+                             "noise.init_dist=gaussian", "es.seed=4", f"hydra.sweep.dir={E}/posture_gauss_small"]],
+    # exp3_hopper_50m_seed4
+    "round2_budget": [["+experiment=action_noise", "scale=small", "task=hopper", "noise=a001,a03",
+                       "es.max_steps=50000000", "iv.enabled=false", "es.seed=4", f"hydra.sweep.dir={E}/action_noise_50m"]],
+    # exp3_hopper_ten_fixed_seed9, exp3_hopper_ten_inc_seed9
+    "round2_ten_seeds_action_noise": [
+        ["+experiment=action_noise", "scale=small", "task=hopper", f"noise={n}", "iv.enabled=false", "es.seed=9",
+         f"hydra.sweep.dir={E}/action_noise_seeds5_9"] for n in ("a001,a03,a06", "inc_ep036,inc_ep055,inc_gen055")],
+    # exp1_humanoid_seed4
+    "round1_posture_humanoid": [["+experiment=posture", "scale=small", "task=humanoid", "reward=ea",
+                                 "iv.enabled=false", "es.seed=4"]],
 }
 
 
@@ -136,10 +144,9 @@ def _runs(found):
 
 @pytest.mark.parametrize("preset", STARTED)
 def test_a_sweep_started_with_shell_arguments_resumes_with_its_preset(preset):
-    args = STARTED[preset]
-    base = args[0].split("=")[1]
-    seed = [a for a in args if a.startswith("es.seed=")]
-    started = presets.jobs(base, *args[1:])
+    stages = STARTED[preset]
+    seed = [a for a in stages[0] if a.startswith("es.seed=")]
+    started = [j for args in stages for j in presets.jobs(args[0].split("=")[1], *args[1:])]
     mine = jobs_of(preset, *seed)
     assert _runs(mine) == _runs(started) and len(mine) == len(EXPECTED[preset][2])
     # what the trainer checks on resume: no result-deciding key differs

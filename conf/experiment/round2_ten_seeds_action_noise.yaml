@@ -1,7 +1,8 @@
 # @package _global_
-# Round 2 (issue 17, part C): experiment 3 on Hopper with seeds 5-9, beside round 1's
-# seeds 0-4 in the same sweep (ten seeds at 5 M steps): the six action-noise conditions
-# (posture 0.03), R-EA and R-RL, IV off.
+# Round 2 (issue 17, part C): experiment 3 on Hopper with seeds 5-9 (with round 1's seeds
+# 0-4 in action_noise_small, ten seeds at 5 M steps): the six action-noise conditions
+# (posture 0.03), R-EA and R-RL, IV off, in a directory of their own (the committed seeds
+# 0-4 stay as they are; the runs are named as there).
 #   python -m mjvar.train -m +experiment=round2_ten_seeds_action_noise [es.seed=N]
 defaults:
   - action_noise
@@ -11,7 +12,7 @@ iv:
   enabled: false
 hydra:
   sweep:
-    dir: outputs/experiments/action_noise_small
+    dir: outputs/experiments/action_noise_seeds5_9
   sweeper:
     params:
       es.seed: range(5,10)
