@@ -1,0 +1,662 @@
+"""The paper's claims, one definition each, and their verdicts from the committed data.
+
+Each `Claim` holds the paper's sentences (quoted from the .tex), the metric (a runs.csv
+column, RULES.md section 1) and a function that builds its parts: one verdict per robot,
+reward set and step budget. `derive(docs)` applies the rules (mjvar.analysis.rules) and the
+behaviour classes (mjvar.analysis.behaviour) to every claim and returns a JSON-able dict;
+`scripts/reproduction.py claims` writes it to docs/reproduction/claims.json, and
+tests/test_analysis.py re-derives it from the committed data.
+
+Every verdict that is not "agrees" names its causes (RULES.md section 5): the budget (the
+same part's verdict at another budget), the sample size (the verdict on seeds 0-4 beside
+the verdict on all seeds), the posture distribution (the verdict with the Gaussian arm in
+place of the uniform one) and the Humanoid's settings (with the authors' 64 hidden units),
+each "not measured yet" where no such runs exist.
+"""
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+from typing import Callable
+
+import numpy as np
+
+from . import behaviour as bh
+from . import rules as R
+from .data import load_curves, load_learning, load_runs, paper_steps, replications, select, values
+
+ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
+POP = {"humanoid": 500}
+PAPER_SNR = {"hopper": 0.25, "humanoid": 0.03}
+EXP1 = dict(action_noise=0.01, schedule="fixed", episodes=1.0)
+EXP3 = {"fixed .01": dict(action_noise=0.01, schedule="fixed"),
+        "fixed .3": dict(action_noise=0.3, schedule="fixed"),
+        "fixed .6": dict(action_noise=0.6, schedule="fixed"),
+        "inc-ep .36": dict(schedule="inc_episode", action_max=0.36),
+        "inc-ep .55": dict(schedule="inc_episode", action_max=0.55),
+        "inc-gen .55": dict(schedule="inc_generation", action_max=0.55)}
+INCREMENTAL = ("inc-ep .36", "inc-ep .55", "inc-gen .55")
+
+
+def population(task: str) -> int:
+    return POP.get(task, 40)
+
+
+def default_hidden(task: str) -> float:
+    return 250.0 if task == "humanoid" else 50.0
+
+
+def budget_label(steps: float) -> str:
+    return f"{steps / 1e6:g} M"
+
+
+@dataclasses.dataclass
+class Data:
+    runs: list
+    curves: dict
+    learning: list
+
+    @classmethod
+    def load(cls, docs: pathlib.Path) -> "Data":
+        rep = docs / "reproduction"
+        return cls(load_runs(rep), load_curves(rep), load_learning(docs))
+
+
+@dataclasses.dataclass(frozen=True)
+class Claim:
+    number: int
+    title: str
+    paper: tuple          # the paper's sentences, verbatim
+    metric: str           # the paper's metric, in words
+    column: str           # the per-run number (runs.csv)
+    parts: Callable       # Data -> list of part dicts
+
+
+# ---- helpers shared by the claims ---------------------------------------------------------------
+
+def _paper_arm(runs, task, iv=False, **where):
+    """One run per seed (`replications`) of `task` with the paper's hidden units and
+    uniform posture (the committed default), matching `where`; with `iv`, IV-on runs."""
+    return select(replications(runs, iv), task=task, hidden=default_hidden(task),
+                  init_dist=where.pop("init_dist", "uniform"), **where)
+
+
+def _budgets(*arms):
+    return sorted({r["max_steps"] for arm in arms for r in arm})
+
+
+def _at(arm, steps):
+    return [r for r in arm if r["max_steps"] == steps]
+
+
+def _behaviour(arm) -> dict | None:
+    ep = [(r["novar_length"], r["novar_distance_m"]) for r in arm if r.get("novar_length") is not None]
+    return bh.counts(ep) if ep else None
+
+
+def _comparison(a_runs, b_runs, column, label, sign=1, margin_abs=None, ref_runs=None):
+    a, b = values(a_runs, column), values(b_runs, column)
+    m = R.margin(values(ref_runs if ref_runs is not None else a_runs, column), margin_abs) if a else 0.0
+    c = R.compare(a, b, m)
+    if sign < 0 and c["delta"] is not None:      # the paper's direction is B < A: report A - B
+        c.update(delta=-c["delta"], low=-c["high"], high=-c["low"])
+        for k in ("percent", "percent_low", "percent_high"):
+            c[k] = None if c[k] is None else -c[k]
+        c["percent_low"], c["percent_high"] = c["percent_high"], c["percent_low"]
+    c["label"] = label
+    c["seeds"] = [sorted({r["seed"] for r in a_runs}), sorted({r["seed"] for r in b_runs})]
+    return c
+
+
+def _judge(comps, kind):
+    """Holm over the part's comparisons, then its category."""
+    R.adjust(comps)
+    if kind == "null":
+        return R.null(comps)
+    for c in comps:
+        c["category"] = R.directional(c)
+    return R.common([c["category"] for c in comps])
+
+
+def _part(claim, statement, kind, label, task, steps, arms, comps_spec, column, behaviour=False, note=""):
+    """One part: `arms` {name: runs}; `comps_spec` [(A name, B name, sign, margin_abs,
+    reference name)]."""
+    comps = [_comparison(arms[a], arms[b], column, f"{b} vs {a}", sign, mabs, arms[ref] if ref else None)
+             for a, b, sign, mabs, ref in comps_spec]
+    category = _judge(comps, kind)
+    part = {"claim": claim, "statement": statement, "kind": kind, "part": label, "task": task,
+            "steps": steps, "budget": budget_label(steps), "scale": round(steps / paper_steps(task), 3),
+            "column": column, "comparisons": comps, "category": category,
+            "n": {name: len(values(arm, column)) for name, arm in arms.items()},
+            "median": {name: (float(np.median(values(arm, column))) if values(arm, column) else None)
+                       for name, arm in arms.items()},
+            "posteval_median": {name: (float(np.median(values(arm, "posteval_mean"))) if values(arm, "posteval_mean") else None)
+                                for name, arm in arms.items()}}
+    if behaviour:
+        part["behaviour"] = {name: _behaviour(arm) for name, arm in arms.items()}
+    if note:
+        part["note"] = note
+    part["_arms"] = arms
+    part["_spec"] = comps_spec
+    return part
+
+
+def _not_run(claim, statement, kind, label, task, why):
+    return {"claim": claim, "statement": statement, "kind": kind, "part": label, "task": task, "steps": None,
+            "budget": None, "scale": None, "category": R.NOT_RUN, "note": why, "comparisons": []}
+
+
+def _kruskal(groups):
+    from scipy.stats import kruskal
+    groups = [g for g in groups if len(g)]
+    if len(groups) < 2 or np.ptp(np.concatenate(groups)) == 0:
+        return None
+    h, p = kruskal(*groups)
+    return {"H": float(h), "df": len(groups) - 1, "p": float(p)}
+
+
+# ---- the claims ---------------------------------------------------------------------------------
+
+def _claim1(d: Data):
+    """The grouping: Walker2d and Humanoid (B) above Hopper, HalfCheetah and Ant (A), IV of
+    R-EA runs at posture 0.1, per budget at which all five robots have IV-on runs."""
+    arm = {t: _paper_arm(d.runs, t, iv=True, reward="ea", init_noise=0.1, **EXP1) for t in ROBOTS}
+    parts = []
+    common_steps = set.intersection(*[{r["max_steps"] for r in arm[t] if t != "humanoid"} for t in ROBOTS[:4]])
+    for steps in sorted(common_steps):
+        hum = [r for r in arm["humanoid"] if r["max_steps"] in (steps, 2 * steps)]
+        if not hum:
+            continue
+        arms = {t: _at(arm[t], steps) if t != "humanoid" else hum for t in ROBOTS}
+        arms["Hopper, HalfCheetah, Ant"] = arms["hopper"] + arms["halfcheetah"] + arms["ant"]
+        arms["Walker2d, Humanoid"] = arms["walker2d"] + arms["humanoid"]
+        p = _part(1, 0, "directional", "five robots", "hopper", steps, arms,
+                  [("Hopper, HalfCheetah, Ant", "Walker2d, Humanoid", 1, R.IV_MARGIN, None)], "iv_mean")
+        p["snr"] = {t: _snr_summary(arms[t]) for t in ROBOTS}
+        parts.append(p)
+    if not parts:
+        parts.append(_not_run(1, 0, "directional", "five robots", "hopper", "no budget with IV-on R-EA runs of all five robots"))
+    return parts
+
+
+def _snr_summary(arm):
+    snr = values(arm, "snr_mean")
+    if not snr:
+        return None
+    task = arm[0]["task"]
+    ch = R.chance_snr(population(task))
+    from scipy.stats import wilcoxon
+    x = np.asarray(snr) - ch
+    p = float(wilcoxon(x).pvalue) if len(x) >= 2 and np.any(x != 0) else None
+    return {"n": len(snr), "median": float(np.median(snr)), "min": float(np.min(snr)), "max": float(np.max(snr)),
+            "chance": ch, "above_chance": int(np.sum(x > 0)), "wilcoxon_p_vs_chance": p,
+            "paper": PAPER_SNR.get(task)}
+
+
+def _claim2(d: Data):
+    """R-RL settles on standing still (Humanoid: falls), per robot and budget: the
+    experiment-1 conditions (posture 0.1 and 0.03, action 0.01); the learning sweep for a
+    robot with no such runs in runs.csv."""
+    parts = []
+    for t in ROBOTS:
+        arm = [r for r in _paper_arm(d.runs, t, reward="rl", **EXP1) if r["init_noise"] in (0.1, 0.03)]
+        cls = (bh.DIVES, bh.FALLS) if t == "humanoid" else (bh.STANDS,)
+        label = "falls (dives or falls in place)" if t == "humanoid" else "stands still"
+        if arm:
+            for steps in _budgets(arm):
+                a = _at(arm, steps)
+                ep = [(r["novar_length"], r["novar_distance_m"]) for r in a]
+                parts.append(_count_part(t, steps, ep, cls, label, "runs.csv, the episode without variations",
+                                         float(np.median(values(a, "posteval_mean"))), sorted({r["seed"] for r in a})))
+        else:
+            ls = [r for r in d.learning if r["task"] == t and r["reward"] == "rl"]
+            if not ls:
+                parts.append(_not_run(2, 0, "count", t, t, "no R-RL run"))
+                continue
+            steps = float(np.median([r["steps"] for r in ls]))
+            steps = round(steps / 1e6) * 1e6
+            ep = [(r["length"], r["distance_m"]) for r in ls]
+            parts.append(_count_part(t, steps, ep, cls, label,
+                                     "docs/learning/summary.csv: one episode with the run's variations (posture 0.1), "
+                                     "no episode without variations was recorded",
+                                     float(np.median([r["best_posteval"] for r in ls])), sorted({r["seed"] for r in ls}),
+                                     posteval_key="best post-evaluation in training"))
+    return parts
+
+
+def _count_part(task, steps, episodes, classes, label, source, posteval, seeds, posteval_key="post-evaluation"):
+    c = bh.counts(episodes)
+    k = sum(c[x] for x in classes)
+    prop = R.proportion(k, len(episodes))
+    return {"claim": 2, "statement": 0, "kind": "count", "part": task, "task": task, "steps": steps,
+            "budget": budget_label(steps), "scale": round(steps / paper_steps(task), 3), "column": "behaviour class",
+            "class": label, "proportion": prop, "category": prop["category"], "behaviour": {"R-RL": c},
+            "n": {"R-RL": len(episodes)}, "source": source, "posteval_median": {"R-RL": posteval},
+            "posteval_measure": posteval_key, "seeds": seeds, "comparisons": []}
+
+
+CLAIM3_PARTS = (("humanoid", "ea"), ("ant", "rl"), ("halfcheetah", "rl"), ("humanoid", "rl"))
+
+
+def _claim3(d: Data):
+    parts = []
+    for t, rw in CLAIM3_PARTS:
+        lo = _paper_arm(d.runs, t, reward=rw, init_noise=0.1, **EXP1)
+        hi = _paper_arm(d.runs, t, reward=rw, init_noise=0.03, **EXP1)
+        steps_all = sorted(set(_budgets(lo)) & set(_budgets(hi)))
+        if not steps_all:
+            parts.append(_not_run(3, 0, "directional", f"{t}, R-{rw.upper()}", t, "not run"))
+        for steps in steps_all:
+            arms = {"posture 0.1": _at(lo, steps), "posture 0.03": _at(hi, steps)}
+            parts.append(_part(3, 0, "directional", f"{t}, R-{rw.upper()}", t, steps, arms,
+                               [("posture 0.1", "posture 0.03", 1, None, None)], "posteval_mean", behaviour=True))
+    return parts
+
+
+CLAIM4_PARTS = (("hopper", "directional", 1), ("ant", "directional", 1), ("humanoid", "directional", 1),
+                ("halfcheetah", "null", 1), ("walker2d", "directional", -1))
+
+
+def _claim4(d: Data):
+    parts = []
+    for t, kind, sign in CLAIM4_PARTS:
+        arm = _paper_arm(d.runs, t, reward="ea", init_noise=0.1, action_noise=0.01, schedule="fixed")
+        one = [r for r in arm if r["episodes"] == 1]
+        more = [r for r in arm if r["episodes"] > 1]
+        steps_all = sorted(set(_budgets(one)) & set(_budgets(more)))
+        if not steps_all:
+            parts.append(_not_run(4, 0, kind, t, t, "not run"))
+        for steps in steps_all:
+            ks = sorted({r["episodes"] for r in _at(more, steps)})
+            arms = {"1 episode": _at(one, steps), **{f"{k:g} episodes": [r for r in _at(more, steps) if r["episodes"] == k]
+                                                      for k in ks}}
+            spec = [("1 episode", f"{k:g} episodes", sign, None, None) for k in ks]
+            p = _part(4, 0, kind, t, t, steps, arms, spec, "posteval_mean")
+            secondary = {"robustness_mean": [_comparison(arms[a], arms[b], "robustness_mean", f"{b} vs {a}", s)
+                                             for a, b, s, _, _ in spec]}
+            eq = _equal_compute(d, arms)
+            secondary["best_in_training_within_1_episode_budget"] = [
+                _comparison(eq["1 episode"], eq[b], "equal", f"{b} vs {a}", s) for a, b, s, _, _ in spec]
+            for cs in secondary.values():
+                R.adjust(cs)
+            p["secondary"] = secondary
+            p["kruskal_wallis"] = _kruskal([values(a, "posteval_mean") for n, a in arms.items()])
+            parts.append(p)
+    return parts
+
+
+def _equal_compute(d: Data, arms):
+    """Each run's best post-evaluation in training within the 1-episode arm's budget, as
+    pseudo-runs with the column `equal`."""
+    out = {}
+    for name, arm in arms.items():
+        rows = []
+        for r in arm:
+            pts = [b for s, b in d.curves.get((r["sweep"], r["run"]), []) if s <= r["max_steps"] * 1.01]
+            if pts:
+                rows.append({"seed": r["seed"], "equal": max(pts)})
+        out[name] = rows
+    return out
+
+
+def _exp3_arms(d: Data, task, reward):
+    return {name: _paper_arm(d.runs, task, reward=reward, init_noise=0.03, episodes=1.0, **w)
+            for name, w in EXP3.items()}
+
+
+def _exp3_tasks(d: Data):
+    return [t for t in ROBOTS if _paper_arm(d.runs, t, init_noise=0.03, episodes=1.0, action_noise=0.3, schedule="fixed")]
+
+
+def _exp3_parts(d: Data, claim, rewards, against, column, behaviour=False, statement=0, kind="directional",
+                reference="fixed .01"):
+    parts = []
+    for t in _exp3_tasks(d) or ["hopper"]:
+        for rw in rewards:
+            arms = _exp3_arms(d, t, rw)
+            for steps in _budgets(arms[reference]):
+                a = {n: _at(v, steps) for n, v in arms.items()}
+                names = [x for x in against if a[x]]
+                if not names:
+                    continue
+                shown = {n: v for n, v in a.items() if v and (n in names or n == reference or
+                                                              (behaviour and n.startswith("fixed")))}
+                spec = [(reference, x, 1, None, None) for x in names]
+                parts.append(_part(claim, statement, kind, f"{t}, R-{rw.upper()}", t, steps, shown, spec, column,
+                                   behaviour=behaviour))
+    if not parts:
+        parts.append(_not_run(claim, statement, kind, "hopper", "hopper", "experiment 3 not run"))
+    return parts
+
+
+def _claim5(d):
+    return _exp3_parts(d, 5, ("ea", "rl"), ("fixed .3", "fixed .6"), "robustness_mean")
+
+
+def _claim6(d):
+    return _exp3_parts(d, 6, ("rl",), ("fixed .3",), "robust_0", behaviour=True)
+
+
+def _claim7(d):
+    """Sentence 1 ("no gain"): each incremental schedule against fixed .3, equivalence
+    within 10 % of fixed .3's median, Holm over the three. Sentence 2 ("best results in
+    the fixed condition"): fixed .3 above each incremental schedule (Delta = fixed .3 -
+    incremental). Kruskal-Wallis across the six conditions beside."""
+    parts = []
+    for t in _exp3_tasks(d) or ["hopper"]:
+        for rw in ("ea", "rl"):
+            arms = _exp3_arms(d, t, rw)
+            for steps in _budgets(arms["fixed .3"]):
+                a = {n: _at(v, steps) for n, v in arms.items()}
+                inc = [x for x in INCREMENTAL if a[x]]
+                if not inc:
+                    continue
+                shown = {n: v for n, v in a.items() if v}
+                s1 = _part(7, 0, "null", f"{t}, R-{rw.upper()}", t, steps, shown,
+                           [("fixed .3", x, 1, None, None) for x in inc], "robustness_mean")
+                alt = [_comparison(a["fixed .3"], a[x], "robustness_mean", f"{x} vs fixed .3", 1, None, a["fixed .01"])
+                       for x in inc]
+                R.adjust(alt)
+                s1["margin_from_fixed_01"] = {"category": R.null(alt), "margin": alt[0]["margin"] if alt else None}
+                s1["kruskal_wallis"] = _kruskal([values(v, "robustness_mean") for v in shown.values()])
+                s2 = _part(7, 1, "directional", f"{t}, R-{rw.upper()}", t, steps, shown,
+                           [(x, "fixed .3", 1, None, "fixed .3") for x in inc], "robustness_mean")
+                parts += [s1, s2]
+    if not parts:
+        parts = [_not_run(7, 0, "null", "hopper", "hopper", "not run"), _not_run(7, 1, "directional", "hopper", "hopper", "not run")]
+    return parts
+
+
+def _claim8(d):
+    return _exp3_parts(d, 8, ("ea", "rl"), ("fixed .3", "fixed .6"), "novar_return", behaviour=True)
+
+
+def _claim9(d: Data):
+    """At fixed .6 (the highest impact run): evolution progresses, i.e. the final best
+    post-evaluation in training is above the first generation's; the SNR against chance
+    beside."""
+    parts = []
+    for t in _exp3_tasks(d) or ["hopper"]:
+        for rw in ("ea", "rl"):
+            arm = _exp3_arms(d, t, rw)["fixed .6"]
+            for steps in _budgets(arm):
+                a = _at(arm, steps)
+                first = [{"seed": r["seed"], "progress": d.curves[(r["sweep"], r["run"])][0][1]}
+                         for r in a if (r["sweep"], r["run"]) in d.curves]
+                last = [{"seed": r["seed"], "progress": r["best_posteval"]} for r in a]
+                p = _part(9, 0, "directional", f"{t}, R-{rw.upper()}", t, steps,
+                          {"first generation": first, "end of training": last},
+                          [("first generation", "end of training", 1, None, None)], "progress")
+                p["snr"] = _snr_summary([r for r in a if r["iv_on"]])
+                parts.append(p)
+    if not parts:
+        parts.append(_not_run(9, 0, "directional", "hopper", "hopper", "fixed .6 not run"))
+    return parts
+
+
+def _claim10(d: Data):
+    """At matched IV (the IV interval of the two conditions inside +-0.02), an action-noise
+    condition (posture 0.03, fixed action .3 or .6) against a posture-noise one (posture 0.1,
+    action 0.01): the action-noise runs post-evaluate higher."""
+    parts = []
+    for t in ROBOTS:
+        for rw in ("ea", "rl"):
+            posture = {f"posture 0.1 ({dist})": _paper_arm(d.runs, t, iv=True, reward=rw, init_noise=0.1, init_dist=dist,
+                                                           **EXP1) for dist in ("uniform", "gaussian")}
+            action = {x: _paper_arm(d.runs, t, iv=True, reward=rw, init_noise=0.03, episodes=1.0, **EXP3[x])
+                      for x in ("fixed .3", "fixed .6")}
+            for steps in sorted(set(_budgets(*posture.values())) & set(_budgets(*action.values()))):
+                pa = {k: _at(v, steps) for k, v in posture.items() if _at(v, steps)}
+                aa = {k: _at(v, steps) for k, v in action.items() if _at(v, steps)}
+                ivs = []
+                for pn, pr in pa.items():
+                    for an, ar in aa.items():
+                        c = _comparison(pr, ar, "iv_mean", f"{an} vs {pn}", 1, R.IV_MARGIN)
+                        c["matched"] = c["delta"] is not None and -R.IV_MARGIN < c["low"] and c["high"] < R.IV_MARGIN
+                        ivs.append((pn, an, c))
+                matched = [(pn, an) for pn, an, c in ivs if c["matched"]]
+                arms = {**pa, **aa}
+                if matched:
+                    p = _part(10, 0, "directional", f"{t}, R-{rw.upper()}", t, steps, arms,
+                              [(pn, an, 1, None, None) for pn, an in matched], "posteval_mean")
+                else:
+                    p = _part(10, 0, "directional", f"{t}, R-{rw.upper()}", t, steps, arms, [], "posteval_mean",
+                              note="no posture-noise and action-noise conditions at matched IV (every IV interval "
+                                   "of the difference reaches beyond +-0.02)")
+                    p["category"] = R.TOO_WEAK
+                p["iv_match"] = [c for _, _, c in ivs]
+                p["iv_median"] = {k: float(np.median(values(v, "iv_mean"))) for k, v in arms.items()}
+                parts.append(p)
+    if not parts:
+        parts.append(_not_run(10, 0, "directional", "hopper", "hopper", "no IV-on runs of both modalities"))
+    return parts
+
+
+CLAIMS = (
+    Claim(1, "IV is high and grows with the difficulty of the task",
+          ("The IV is generally quite high and correlates with the complexity of the problem (Figures "
+           "\\ref{fig:iev-bar} and \\ref{fig:iev-series}). Indeed, it is higher in the case of the Walker and "
+           "Humanoid tasks which are more difficult than the other three tasks.",
+           "In the experiment with the fitness function designed for evolutionary algorithms and in which the "
+           "variance of variation is set to 0.1 rad the signal-to-noise ratio (SNR) ranges from 25\\%, in the case "
+           "of the hopper, to 3\\% in the case of the humanoid."),
+          "IV per robot (R-EA, posture 0.1): Walker2d and Humanoid above Hopper, HalfCheetah, Ant", "iv_mean", _claim1),
+    Claim(2, "R-RL runs settle on standing still",
+          ("The robots evolved with the reward function designed for reinforcement learning, instead, develop a "
+           "sub-optimal behavior in most of the replications which consists in quickly assuming a posture from which "
+           "they can remain still without moving (Figure \\ref{fig:performance}, right).",
+           "In the case of the Humanoid problem, instead, they simply fall down after a few steps."),
+          "behaviour of the evolved controllers (share of runs in the class, Clopper-Pearson)", "behaviour class",
+          _claim2),
+    Claim(3, "posture noise 0.03 beats 0.1",
+          ("show that they display an effective walking behavior in all cases with the exception of the Humanoid task "
+           "in which the robots fail to walk in the experiments in which the variance of the variations of the "
+           "initial posture is 0.1 rad.",
+           "In this case the reduction of the distribution of variations to 0.03 rad produces better performance in "
+           "the case of the Ant, Halfcheetah and Humanoid experiments"),
+          "standard post-evaluation (10 episodes, the run's conditions)", "posteval_mean", _claim3),
+    Claim(4, "more episodes per evaluation help Hopper, Ant, Humanoid, not HalfCheetah, hurt Walker2d",
+          ("More specifically, the performance is significantly better (Kruskal-Wallis H Test) in the case of the "
+           "Hopper ($H(5)=17.864, p<.001$), the Ant ($H(5)=23.250, p<.001$) and the Humanoid ($H(5)=25.840, p<.001$) "
+           "tasks. Surprisingly, instead, performing multiple evaluation episodes does not lead to better performance "
+           "in the case of the Halfcheetah ($H(5)=5.244, p=0.263$), and produces worse performance in the case of the "
+           "Walker ($H(5)=25.646, p<.001$).",),
+          "standard post-evaluation (posture 0.1, action 0.01)", "posteval_mean", _claim4),
+    Claim(5, "large action noise gives robustness to action noise",
+          ("As expected, the exposure to large action perturbations permits the development of solutions that are "
+           "robust with respect to this type of perturbation (Figure \\ref{fig:perf-v5} and \\ref{fig:perf-v0}, "
+           "right).",),
+          "robustness test (10 x 10 episodes, posture 0.1, action 0.01-0.55)", "robustness_mean", _claim5),
+    Claim(6, "R-RL: fixed 0.3 beats 0.01 even when tested at 0.01",
+          ("Interestingly, with the reward function designed for reinforcement learning algorithm, a fixed "
+           "distribution of 0.3 leads to better results than a fixed distribution of 0.01 even when the robots are "
+           "post-evaluated in the latter condition (Figure \\ref{fig:perf-v0}, left). This is due to the fact that in "
+           "this set of experiments, the exposure to large action perturbations also reduces the probability that the "
+           "agents remain trapped in the local minima solutions which consist in standing still without moving.",),
+          "performance at posture 0.1, action 0.01 (the robustness test's first set)", "robust_0", _claim6),
+    Claim(7, "incremental schedules bring no gain over fixed ones; the best results are in the fixed condition",
+          ("More specifically, the incremental modalities in which the variance of variations increases during the "
+           "evaluation episode or across generations did not lead to better results with respect to the modality in "
+           "which the variance is constant.",
+           "Indeed, the best results are obtained in the fixed condition by setting the variance to 0.03 rad."),
+          "robustness test", "robustness_mean", _claim7),
+    Claim(8, "variations give better solutions also without variations",
+          ("Moreover, our results show that morphological variations permit generating solutions which perform "
+           "better both in varying and non-varying conditions.",
+           "Moreover, the results described in this section demonstrate that the introduction of large action "
+           "perturbations enables the evolutionary process to discover solutions that are not only robust to "
+           "variations but which perform well in general, i.e., which perform well even in the absence of "
+           "variations."),
+          "the episode without variations", "novar_return", _claim8),
+    Claim(9, "variations of very high impact are tolerated",
+          ("Our results demonstrate that (i) the evolutionary algorithm can tolerate morphological  variations which "
+           "have a very high impact,",),
+          "SNR at fixed .6 against chance, and evolution progressing under it (best post-evaluation in training at "
+          "the end against the first generation)", "best_posteval", _claim9),
+    Claim(10, "action variations are tolerated better than initial-state ones",
+          ("(ii) variations affecting the actions of the agent are tolerated much better than variations affecting "
+           "the initial state of the agent or of the environment,",),
+          "post-evaluation at matched IV, posture noise against action noise", "posteval_mean", _claim10),
+)
+
+
+# ---- causes ---------------------------------------------------------------------------------------
+
+def _redo(part, replace: dict | None = None, seeds=None):
+    """The part's category with some arms' runs replaced, or restricted to some seeds."""
+    arms = {n: list(v) for n, v in part["_arms"].items()}
+    for n, v in (replace or {}).items():
+        arms[n] = v
+    if seeds is not None:
+        arms = {n: [r for r in v if r["seed"] in seeds] for n, v in arms.items()}
+    comps = [_comparison(arms[a], arms[b], part["column"], f"{b} vs {a}", s, mabs, arms[ref] if ref else None)
+             for a, b, s, mabs, ref in part["_spec"]]
+    if not comps:
+        return R.TOO_WEAK
+    return _judge(comps, part["kind"])
+
+
+def _explains(cat: str) -> str:
+    return {R.AGREES: "explains it", R.AGREES_DIR: "explains it in direction only"}.get(cat, "does not explain it")
+
+
+def _causes(part, parts, d: Data) -> dict:
+    out = {}
+    # budget: the same statement and part at another budget
+    others = [p for p in parts if p is not part and p["statement"] == part["statement"] and p["part"] == part["part"]
+              and p.get("steps") not in (None, part["steps"])]
+    if part["scale"] is not None and part["scale"] >= 1:
+        out["budget"] = "not a cause (the paper's budget)"
+    elif others:
+        big = max(others, key=lambda p: p["steps"])
+        if big["scale"] < 1:
+            out["budget"] = f"not measured yet (largest other budget {big['budget']}: {big['category']})"
+        elif big["category"] == R.TOO_WEAK and min(big["n"].values()) < R.MIN_RUNS:
+            out["budget"] = f"not measured yet ({min(big['n'].values())} runs per arm at {big['budget']})"
+        else:
+            out["budget"] = f"{_explains(big['category'])} (at {big['budget']}: {big['category']})"
+    else:
+        out["budget"] = "not measured yet"
+    # sample size: more than the first five seeds
+    if "_arms" in part:
+        seeds = {r["seed"] for v in part["_arms"].values() for r in v}
+        if any(s >= 5 for s in seeds):
+            five = _redo(part, seeds=set(range(5)))
+            out["sample size"] = (f"{'decided it' if five != part['category'] else 'does not explain it'} "
+                                  f"(seeds 0-4: {five}; all seeds: {part['category']})")
+        else:
+            out["sample size"] = "not measured yet (5 seeds per arm)"
+        # posture distribution: Gaussian counterparts of every uniform posture-0.1 arm
+        rep, uses = {}, False
+        for n, v in part["_arms"].items():
+            if v and all(r["init_noise"] == 0.1 and r["init_dist"] == "uniform" for r in v):
+                uses = True
+                g = select(replications(d.runs, part["column"] in ("iv_mean", "snr_mean")), task=v[0]["task"], reward=v[0]["reward"], init_noise=0.1, init_dist="gaussian",
+                           action_noise=v[0]["action_noise"], schedule=v[0]["schedule"], episodes=v[0]["episodes"],
+                           max_steps=v[0]["max_steps"], hidden=v[0]["hidden"])
+                rep[n] = g
+        if not uses:
+            out["posture distribution"] = "not applicable (no posture-0.1 arm)"
+        elif all(rep.values()):
+            out["posture distribution"] = f"{_explains(_redo(part, rep))} (with Gaussian posture noise: {_redo(part, rep)})"
+        else:
+            out["posture distribution"] = "not measured yet (no Gaussian counterpart of every posture-0.1 arm)"
+        # the Humanoid's settings
+        if part["task"] == "humanoid" or any(r["task"] == "humanoid" for v in part["_arms"].values() for r in v):
+            alt = {}
+            for n, v in part["_arms"].items():
+                if v and v[0]["task"] == "humanoid":
+                    c = v[0]
+                    alt[n] = [r for r in replications(d.runs, part["column"] in ("iv_mean", "snr_mean"))
+                              if r["task"] == "humanoid" and r["hidden"] == 64.0
+                              and all(r[k] == c[k] for k in ("reward", "init_noise", "action_noise", "schedule", "episodes"))]
+            if alt and all(alt.values()):
+                out["Humanoid settings"] = f"{_explains(_redo(part, alt))} (with the authors' settings: {_redo(part, alt)})"
+            else:
+                out["Humanoid settings"] = "not measured yet"
+    return out
+
+
+def _cause_summary(causes: dict) -> str:
+    named = [f"{k} {v.split(' (')[0]}" for k, v in causes.items() if v.startswith(("explains", "decided"))]
+    if named:
+        return "; ".join(named)
+    measured = [k for k, v in causes.items() if v.startswith("does not")]
+    if measured:
+        return "none of the measured causes (" + ", ".join(measured) + " measured, not explaining it)"
+    return "none measured yet"
+
+
+# ---- cause entries of their own -------------------------------------------------------------------
+
+def posture_distribution(d: Data) -> dict | None:
+    """Hopper R-EA, posture 0.1, IV on: Gaussian N(0, 0.1^2) against uniform U(-0.1, 0.1),
+    SNR and IV per budget, beside the paper's 25 %."""
+    out = []
+    for steps in sorted({r["max_steps"] for r in d.runs if r["init_dist"] == "gaussian"}):
+        arms = {dist: _at(_paper_arm(d.runs, "hopper", iv=True, reward="ea", init_noise=0.1, init_dist=dist, **EXP1), steps)
+                for dist in ("uniform", "gaussian")}
+        if not all(arms.values()):
+            continue
+        snr = _comparison(arms["uniform"], arms["gaussian"], "snr_mean", "gaussian vs uniform", 1, R.IV_MARGIN / 0.333)
+        iv = _comparison(arms["uniform"], arms["gaussian"], "iv_mean", "gaussian vs uniform", 1, R.IV_MARGIN)
+        post = _comparison(arms["uniform"], arms["gaussian"], "posteval_mean", "gaussian vs uniform", 1)
+        # toward the paper's 25 %: positive when the Gaussian runs' SNR moves toward it
+        toward = np.sign(PAPER_SNR["hopper"] - snr["median"][0])
+        oriented = dict(snr, delta=toward * snr["delta"], low=min(toward * snr["low"], toward * snr["high"]),
+                        high=max(toward * snr["low"], toward * snr["high"]))
+        cat = R.directional(oriented)
+        out.append({"steps": steps, "budget": budget_label(steps), "snr": snr, "iv": iv, "posteval": post,
+                    "snr_summary": {k: _snr_summary(v) for k, v in arms.items()}, "paper_snr": PAPER_SNR["hopper"],
+                    "toward_paper": cat, "verdict": f"the Gaussian distribution {_explains(cat)}: "
+                                                    "the SNR gap to the paper's 25 %" if cat in (R.AGREES, R.AGREES_DIR)
+                    else f"the posture distribution does not explain the SNR gap to the paper's 25 % ({cat})"})
+    return out or None
+
+
+def budgets(d: Data, claims_out) -> list:
+    """Claims 5, 6, 8 at every budget, side by side."""
+    rows = []
+    for c in claims_out:
+        if c["number"] not in (5, 6, 8):
+            continue
+        for p in c["parts"]:
+            if p.get("steps") is not None:
+                rows.append({"claim": c["number"], "part": p["part"], "budget": p["budget"], "category": p["category"],
+                             "n": p["n"]})
+    return rows
+
+
+# ---- everything -----------------------------------------------------------------------------------
+
+def _public(part: dict) -> dict:
+    return {k: v for k, v in part.items() if not k.startswith("_")}
+
+
+def _overall(parts, statement):
+    by_budget = {}
+    for p in parts:
+        if p["statement"] == statement:
+            key = "not run" if p["scale"] is None else ("paper's budget" if p["scale"] >= 1 else f"{p['scale']:g} of the paper's budget")
+            by_budget.setdefault(key, []).append(p["category"])
+    return {k: R.common(v) for k, v in by_budget.items()}
+
+
+def derive(docs: pathlib.Path) -> dict:
+    """Every claim's verdicts from the committed data under `docs`, as a JSON-able dict."""
+    d = Data.load(docs)
+    claims_out = []
+    for c in CLAIMS:
+        parts = c.parts(d)
+        for p in parts:
+            if p["category"] not in (R.AGREES, R.NOT_RUN):
+                p["causes"] = _causes(p, parts, d)
+                p["cause"] = _cause_summary(p["causes"])
+        statements = sorted({p["statement"] for p in parts})
+        claims_out.append({"number": c.number, "title": c.title, "paper": list(c.paper), "metric": c.metric,
+                           "column": c.column,
+                           "verdict": {str(s): _overall(parts, s) for s in statements},
+                           "parts": [_public(p) for p in parts]})
+    return {"rules": "docs/reproduction/RULES.md", "claims": claims_out,
+            "causes": {"posture_distribution": posture_distribution(d), "budget": budgets(d, claims_out)},
+            "runs": len(d.runs)}

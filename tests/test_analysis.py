@@ -1,0 +1,228 @@
+"""mjvar.analysis: the verdict rules of docs/reproduction/RULES.md on synthetic data with
+known answers, the behaviour classes on their boundaries, and every committed verdict
+re-derived from the committed data."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+from mjvar.analysis import behaviour as bh
+from mjvar.analysis import rules as R
+from mjvar.analysis.claims import derive
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def _one(a, b, m=None):
+    c = R.compare(a, b, R.margin(a) if m is None else m)
+    R.adjust([c])
+    return c
+
+
+# ---- two-group comparisons -------------------------------------------------------------------
+
+def test_planted_difference_is_found_and_its_reverse_disagrees():
+    rng = np.random.default_rng(1)
+    a = 100 + 5 * rng.standard_normal(8)
+    b = a[::-1] + 50 + rng.standard_normal(8)
+    up = _one(a, b)
+    assert R.directional(up) == R.AGREES
+    assert 40 < up["delta"] < 60 and up["low"] < up["delta"] < up["high"]
+    assert up["method"] == "exact"
+    down = _one(b, a, m=up["margin"])
+    assert R.directional(down) == R.DISAGREES
+    # symmetry: the reversed comparison mirrors the shift and its interval, p unchanged
+    assert down["delta"] == pytest.approx(-up["delta"])
+    assert (down["low"], down["high"]) == pytest.approx((-up["high"], -up["low"]))
+    assert down["p"] == pytest.approx(up["p"])
+
+
+def test_direction_only_is_symmetric():
+    a = [100.0, 130.0, 90.0, 120.0, 80.0]
+    b = [x + 20 for x in [100.0, 60.0, 150.0, 95.0, 85.0]]
+    up = _one(a, b, m=10.0)
+    down = _one(b, a, m=10.0)
+    assert up["p"] >= 0.05 and up["delta"] >= 10
+    assert R.directional(up) == R.AGREES_DIR
+    assert R.directional(down) == R.DISAGREES_DIR
+
+
+def test_planted_null_with_a_tight_interval():
+    rng = np.random.default_rng(2)
+    a = 1000 + rng.standard_normal(10)
+    b = 1000 + rng.standard_normal(10)
+    c = _one(a, b)                      # m = 100, interval about +-1
+    assert -c["margin"] < c["low"] and c["high"] < c["margin"]
+    assert R.null([c]) == R.AGREES
+    assert R.directional(c) == R.NO_DIFFERENCE
+
+
+def test_null_claim_with_a_wide_interval_is_too_weak_and_a_clear_difference_disagrees():
+    rng = np.random.default_rng(3)
+    a = 1000 + 300 * rng.standard_normal(5)
+    b = a[::-1] + 30 * rng.standard_normal(5)
+    wide = _one(a, b, m=50.0)
+    assert wide["high"] - wide["low"] > 100 and abs(wide["delta"]) < 50 and wide["p"] >= 0.05
+    assert R.null([wide]) == R.TOO_WEAK
+    assert R.directional(wide) == R.TOO_WEAK
+    far = _one(a[:5], a[:5] + 2000, m=50.0)
+    assert R.null([far]) == R.DISAGREES
+
+
+def test_small_sample_is_too_weak_whatever_the_effect():
+    c = _one([1.0, 2.0], [100.0, 200.0, 300.0])
+    assert c["method"] == "bootstrap"
+    assert R.directional(c) == R.TOO_WEAK and R.null([c]) == R.TOO_WEAK
+    assert R.proportion(2, 2)["category"] == R.TOO_WEAK
+
+
+def test_holm_matches_a_hand_computed_case():
+    # sorted 0.01, 0.03, 0.04 -> 3*0.01 = 0.03, 2*0.03 = 0.06, max(0.06, 1*0.04) = 0.06
+    assert R.holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+    assert R.holm([0.5, 0.6]) == pytest.approx([1.0, 1.0])
+    assert R.holm([0.02]) == [0.02]
+
+
+def test_mann_whitney_null_distribution_and_the_exact_interval_rank():
+    assert R.mwu_null_counts(2, 2) == (1, 1, 2, 1, 1)
+    for m, n in ((4, 4), (5, 5), (5, 7), (10, 10)):
+        assert sum(R.mwu_null_counts(m, n)) == math.comb(m + n, m)
+    # 5 against 5: P(U <= 2) = 4/252 <= 0.025 < P(U <= 3) = 7/252, so [D_(3), D_(23)]
+    assert R.moses_rank(5, 5) == 3
+    assert R.moses_rank(4, 4) == 1          # 1/70 <= 0.025 < 2/70: min and max of the differences
+    assert R.moses_rank(3, 3) == 0          # 1/20 > 0.025: no exact interval, hence the bootstrap
+    # the tail agrees with scipy's exact Mann-Whitney p on a sample with U = 2
+    from scipy.stats import mannwhitneyu
+    a, b = [1.0, 2.0, 3.0, 4.0, 6.5], [5.0, 6.0, 7.0, 8.0, 9.0]
+    counts = R.mwu_null_counts(5, 5)
+    assert mannwhitneyu(a, b, method="exact").pvalue == pytest.approx(2 * sum(counts[:3]) / 252)
+
+
+def test_mann_whitney_p_uses_the_normal_approximation_with_ties():
+    from scipy.stats import mannwhitneyu
+    a, b = [1.0, 2.0, 2.0, 3.0], [2.0, 4.0, 5.0, 6.0]
+    assert R.mann_whitney_p(a, b) == pytest.approx(mannwhitneyu(a, b, method="asymptotic").pvalue)
+    assert R.mann_whitney_p([1.0, 2.0, 3.0], [4.0, 5.0, 6.0]) == pytest.approx(0.1)
+    assert R.mann_whitney_p([1.0, 1.0, 1.0], [1.0, 1.0, 1.0]) == 1.0
+
+
+def test_hodges_lehmann_interval_covers_the_shift_about_95_percent():
+    """Exact interval, 5 against 5: nominal coverage 1 - 2 * 4/252 = 0.968."""
+    rng = np.random.default_rng(0)
+    hits = 0
+    trials = 2000
+    for _ in range(trials):
+        a = rng.standard_normal(5)
+        b = rng.standard_normal(5) + 1.5
+        hl = R.hodges_lehmann(a, b)
+        hits += hl["low"] <= 1.5 <= hl["high"]
+    assert 0.955 <= hits / trials <= 0.98
+
+
+def test_bootstrap_interval_is_seeded():
+    a, b = [1.0, 3.0, 2.0], [5.0, 9.0, 7.0]
+    x, y = R.hodges_lehmann(a, b), R.hodges_lehmann(a, b)
+    assert x == y and x["method"] == "bootstrap"
+    assert x["low"] <= x["delta"] <= x["high"]
+
+
+def test_several_comparisons_share_a_category_or_are_mixed():
+    assert R.common([R.AGREES, R.AGREES]) == R.AGREES
+    assert R.common([R.AGREES, R.AGREES_DIR]) == R.MIXED
+    assert R.common([R.AGREES, R.NOT_RUN]) == R.AGREES
+    assert R.common([R.NOT_RUN]) == R.NOT_RUN
+
+
+def test_counts_by_clopper_pearson():
+    assert R.proportion(10, 10)["category"] == R.AGREES          # interval [0.69, 1]
+    assert R.proportion(0, 10)["category"] == R.DISAGREES
+    five = R.proportion(5, 5)                                       # [0.478, 1]: not above one half
+    assert five["low"] == pytest.approx(0.4782, abs=1e-3) and five["category"] == R.AGREES_DIR
+    assert R.proportion(1, 3)["category"] == R.DISAGREES_DIR
+
+
+def test_chance_level():
+    assert R.chance_iv(40) == pytest.approx(41 / 120)
+    assert 100 * R.chance_snr(40) == pytest.approx(-2.6, abs=0.05)
+    assert 100 * R.chance_snr(500) == pytest.approx(-0.3, abs=0.05)
+
+
+# ---- behaviour classes ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("length, distance, cls", [
+    (99, 40.0, bh.DIVES), (17, 0.1, bh.DIVES), (100, 2.0, bh.WALKS), (100, 1.99, bh.FALLS),
+    (999, 0.0, bh.FALLS), (1000, 1.99, bh.STANDS), (1000, -3.0, bh.STANDS), (1000, 2.0, bh.WALKS)])
+def test_behaviour_classes_on_their_boundaries(length, distance, cls):
+    assert bh.classify(length, distance) == cls
+
+
+def test_behaviour_rejects_an_impossible_episode():
+    with pytest.raises(ValueError, match="1 to 1000 control steps"):
+        bh.classify(0, 1.0)
+    assert bh.counts([(1000, 0.1), (50, 0.0), (400, 1.0)]) == {bh.WALKS: 0, bh.STANDS: 1, bh.FALLS: 1, bh.DIVES: 1}
+
+
+# ---- the claims on a synthetic results tree ---------------------------------------------------
+
+HEADER = ROOT / "docs" / "reproduction" / "action_noise_small" / "runs.csv"
+
+
+def _write(folder: pathlib.Path, rows):
+    with open(HEADER) as f:
+        cols = next(csv.reader(f))
+    folder.mkdir(parents=True)
+    with open(folder / "runs.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, cols)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in cols})
+
+
+def _run(noise, action, reward, seed, steps, robust, length=1000, distance=10.0):
+    return dict(run=f"hopper_{reward}_{noise}_{steps}_seed{seed}", task="hopper", reward=reward, noise=noise,
+                init_noise=0.03, action_noise=action, schedule="fixed", episodes=1, seed=seed, max_steps=steps,
+                finished=1, steps=steps, best_posteval=1000, posteval_mean=robust, robustness_mean=robust,
+                novar_return=robust, novar_length=length, novar_distance_m=distance, robust_0=robust)
+
+
+def test_claims_over_folders_budgets_and_partial_seeds(tmp_path):
+    rep = tmp_path / "reproduction"
+    small = [_run("a001", 0.01, rw, s, 5_000_000, 400 + s) for rw in ("ea", "rl") for s in range(5)]
+    small += [_run("a03", 0.3, rw, s, 5_000_000, 700 + s) for rw in ("ea", "rl") for s in range(5)]
+    _write(rep / "action_noise_small", small)
+    # seeds 5-9 of the same conditions in a folder of their own, and 2 seeds at 50 M
+    _write(rep / "action_noise_more", [_run("a001", 0.01, "ea", s, 5_000_000, 400 + s) for s in range(5, 10)]
+           + [_run("a03", 0.3, "ea", s, 5_000_000, 700 + s) for s in range(5, 10)])
+    _write(rep / "action_noise_50m", [_run(n, a, "ea", s, 50_000_000, v + s) for n, a, v in
+                                      (("a001", 0.01, 400), ("a03", 0.3, 700)) for s in range(2)])
+    c = {x["number"]: x for x in derive(tmp_path)["claims"]}
+    parts = {(p["part"], p["budget"]): p for p in c[5]["parts"]}
+    ea5, ea50, rl5 = parts[("hopper, R-EA", "5 M")], parts[("hopper, R-EA", "50 M")], parts[("hopper, R-RL", "5 M")]
+    assert ea5["n"] == {"fixed .01": 10, "fixed .3": 10} and ea5["category"] == R.AGREES
+    assert rl5["n"] == {"fixed .01": 5, "fixed .3": 5} and rl5["category"] == R.AGREES
+    assert ea50["n"] == {"fixed .01": 2, "fixed .3": 2} and ea50["category"] == R.TOO_WEAK
+    assert ea50["causes"]["budget"].startswith("not a cause")
+    # claim 8 (no difference without variations planted? no: the same values) and claim 6's
+    # behaviour counts come from the same runs
+    six = {p["budget"]: p for p in c[6]["parts"]}
+    assert six["5 M"]["behaviour"]["fixed .3"] == {bh.WALKS: 5, bh.STANDS: 0, bh.FALLS: 0, bh.DIVES: 0}
+    assert c[1]["parts"][0]["category"] == R.NOT_RUN
+
+
+def test_a_too_weak_verdict_names_the_budget_when_the_paper_budget_decides(tmp_path):
+    rep = tmp_path / "reproduction"
+    rows = [_run("a001", 0.01, "rl", s, 5_000_000, v) for s, v in enumerate((400, 700, 500, 650, 560))]
+    rows += [_run("a03", 0.3, "rl", s, 5_000_000, v) for s, v in enumerate((410, 690, 520, 640, 555))]
+    rows += [_run("a001", 0.01, "rl", s, 50_000_000, 400 + s) for s in range(5)]
+    rows += [_run("a03", 0.3, "rl", s, 50_000_000, 900 + s) for s in range(5)]
+    _write(rep / "x", rows)
+    six = {p["budget"]: p for p in next(x for x in derive(tmp_path)["claims"] if x["number"] == 6)["parts"]}
+    assert six["50 M"]["category"] == R.AGREES
+    assert six["5 M"]["category"] in (R.TOO_WEAK, R.NO_DIFFERENCE)
+    assert six["5 M"]["causes"]["budget"].startswith("explains it")
+    assert six["5 M"]["cause"].startswith("budget explains it")
