@@ -226,3 +226,14 @@ def test_a_too_weak_verdict_names_the_budget_when_the_paper_budget_decides(tmp_p
     assert six["5 M"]["category"] in (R.TOO_WEAK, R.NO_DIFFERENCE)
     assert six["5 M"]["causes"]["budget"].startswith("explains it")
     assert six["5 M"]["cause"].startswith("budget explains it")
+
+# ---- the committed verdicts --------------------------------------------------------------------
+
+def test_committed_verdicts_follow_from_the_committed_data():
+    """claims.json is what the rules give on the committed data: a stale claims.json (or a
+    REPRODUCTION.md table regenerated from it) fails here."""
+    committed = json.loads((ROOT / "docs" / "reproduction" / "claims.json").read_text())
+    assert json.loads(json.dumps(derive(ROOT / "docs"))) == committed
+    doc = (ROOT / "REPRODUCTION.md").read_text()
+    from mjvar.analysis.tables import verdict_table
+    assert verdict_table(committed) in doc

@@ -36,6 +36,7 @@ EXP3 = {"fixed .01": dict(action_noise=0.01, schedule="fixed"),
         "inc-ep .55": dict(schedule="inc_episode", action_max=0.55),
         "inc-gen .55": dict(schedule="inc_generation", action_max=0.55)}
 INCREMENTAL = ("inc-ep .36", "inc-ep .55", "inc-gen .55")
+COUNT_DECISIVE = next(n for n in range(1, 50) if R.proportion(n, n)["low"] > 0.5)   # 6 runs
 
 
 def population(task: str) -> int:
@@ -172,14 +173,17 @@ def _claim1(d: Data):
         arms["Walker2d, Humanoid"] = arms["walker2d"] + arms["humanoid"]
         p = _part(1, 0, "directional", "five robots", "hopper", steps, arms,
                   [("Hopper, HalfCheetah, Ant", "Walker2d, Humanoid", 1, R.IV_MARGIN, None)], "iv_mean")
-        p["snr"] = {t: _snr_summary(arms[t]) for t in ROBOTS}
+        p["snr"] = {t: _snr_summary(arms[t], paper=True) for t in ROBOTS}
         parts.append(p)
     if not parts:
         parts.append(_not_run(1, 0, "directional", "five robots", "hopper", "no budget with IV-on R-EA runs of all five robots"))
     return parts
 
 
-def _snr_summary(arm):
+def _snr_summary(arm, paper=False):
+    """SNR over runs beside chance at the robot's population (and the paper's value at
+    posture 0.1, action 0.01, R-EA when `paper`): median, range, runs above chance and the
+    Wilcoxon signed-rank p of SNR - chance."""
     snr = values(arm, "snr_mean")
     if not snr:
         return None
@@ -190,7 +194,7 @@ def _snr_summary(arm):
     p = float(wilcoxon(x).pvalue) if len(x) >= 2 and np.any(x != 0) else None
     return {"n": len(snr), "median": float(np.median(snr)), "min": float(np.min(snr)), "max": float(np.max(snr)),
             "chance": ch, "above_chance": int(np.sum(x > 0)), "wilcoxon_p_vs_chance": p,
-            "paper": PAPER_SNR.get(task)}
+            "paper": PAPER_SNR.get(task) if paper else None}
 
 
 def _claim2(d: Data):
@@ -338,8 +342,9 @@ def _claim6(d):
 
 
 def _claim7(d):
-    """Sentence 1 ("no gain"): each incremental schedule against fixed .3, equivalence
-    within 10 % of fixed .3's median, Holm over the three. Sentence 2 ("best results in
+    """Sentence 1 ("no gain"): each incremental schedule against fixed .3 (the paper's
+    "fixed-.3 condition", which "leads to the best results overall"), equivalence within
+    10 % of fixed .3's median, Holm over the three; beside it the same against fixed .01. Sentence 2 ("best results in
     the fixed condition"): fixed .3 above each incremental schedule (Delta = fixed .3 -
     incremental). Kruskal-Wallis across the six conditions beside."""
     parts = []
@@ -354,10 +359,10 @@ def _claim7(d):
                 shown = {n: v for n, v in a.items() if v}
                 s1 = _part(7, 0, "null", f"{t}, R-{rw.upper()}", t, steps, shown,
                            [("fixed .3", x, 1, None, None) for x in inc], "robustness_mean")
-                alt = [_comparison(a["fixed .3"], a[x], "robustness_mean", f"{x} vs fixed .3", 1, None, a["fixed .01"])
-                       for x in inc]
+                # the other reading of RULES.md's reference arm for experiment 3: fixed .01
+                alt = [_comparison(a["fixed .01"], a[x], "robustness_mean", f"{x} vs fixed .01", 1) for x in inc]
                 R.adjust(alt)
-                s1["margin_from_fixed_01"] = {"category": R.null(alt), "margin": alt[0]["margin"] if alt else None}
+                s1["against_fixed_01"] = {"category": R.null(alt), "comparisons": alt}
                 s1["kruskal_wallis"] = _kruskal([values(v, "robustness_mean") for v in shown.values()])
                 s2 = _part(7, 1, "directional", f"{t}, R-{rw.upper()}", t, steps, shown,
                            [(x, "fixed .3", 1, None, "fixed .3") for x in inc], "robustness_mean")
@@ -425,6 +430,12 @@ def _claim10(d: Data):
                                    "of the difference reaches beyond +-0.02)")
                     p["category"] = R.TOO_WEAK
                 p["iv_match"] = [c for _, _, c in ivs]
+                gauss = [c for pn, _, c in ivs if "gaussian" in pn]
+                p["posture_cause"] = ("not measured yet (no Gaussian posture runs with IV)" if not gauss else
+                                      "explains it (the Gaussian arm matches an action-noise arm's IV)"
+                                      if any(c["matched"] for c in gauss) else
+                                      "does not explain it (the Gaussian arm, IV median "
+                                      f"{gauss[0]['median'][0]:.3f}, matches no action-noise arm either)")
                 p["iv_median"] = {k: float(np.median(values(v, "iv_mean"))) for k, v in arms.items()}
                 parts.append(p)
     if not parts:
@@ -522,15 +533,15 @@ def _explains(cat: str) -> str:
 
 def _causes(part, parts, d: Data) -> dict:
     out = {}
-    # budget: the same statement and part at another budget
+    # budget: the same statement and part at a larger budget
     others = [p for p in parts if p is not part and p["statement"] == part["statement"] and p["part"] == part["part"]
-              and p.get("steps") not in (None, part["steps"])]
+              and p.get("steps") is not None and p["steps"] > part["steps"]]
     if part["scale"] is not None and part["scale"] >= 1:
         out["budget"] = "not a cause (the paper's budget)"
     elif others:
         big = max(others, key=lambda p: p["steps"])
         if big["scale"] < 1:
-            out["budget"] = f"not measured yet (largest other budget {big['budget']}: {big['category']})"
+            out["budget"] = f"not measured yet (largest budget {big['budget']}: {big['category']})"
         elif big["category"] == R.TOO_WEAK and min(big["n"].values()) < R.MIN_RUNS:
             out["budget"] = f"not measured yet ({min(big['n'].values())} runs per arm at {big['budget']})"
         else:
@@ -542,10 +553,21 @@ def _causes(part, parts, d: Data) -> dict:
         seeds = {r["seed"] for v in part["_arms"].values() for r in v}
         if any(s >= 5 for s in seeds):
             five = _redo(part, seeds=set(range(5)))
-            out["sample size"] = (f"{'decided it' if five != part['category'] else 'does not explain it'} "
-                                  f"(seeds 0-4: {five}; all seeds: {part['category']})")
+            now = part["category"]
+            tail = f"seeds 0-4: {five}; all {len(seeds)} seeds: {now}"
+            if now in (R.DISAGREES, R.NO_DIFFERENCE):
+                out["sample size"] = f"not a cause (decisive with all seeds; {tail})"
+            else:
+                out["sample size"] = f"does not explain it ({tail})"
         else:
-            out["sample size"] = "not measured yet (5 seeds per arm)"
+            n = min((len(v) for v in part["_arms"].values()), default=0)
+            out["sample size"] = (f"not measured yet ({n} runs in the smallest arm)" if n < 5 else
+                                  "not measured yet (5 seeds per arm)")
+    elif part.get("kind") == "count":
+        n = part["proportion"]["n"]
+        out["sample size"] = (f"not measured yet ({n} runs; a share reaches 'agrees' only from {COUNT_DECISIVE} "
+                              "runs, all in the class)") if n < COUNT_DECISIVE else "not measured yet"
+    if "_arms" in part:
         # posture distribution: Gaussian counterparts of every uniform posture-0.1 arm
         rep, uses = {}, False
         for n, v in part["_arms"].items():
@@ -555,7 +577,9 @@ def _causes(part, parts, d: Data) -> dict:
                            action_noise=v[0]["action_noise"], schedule=v[0]["schedule"], episodes=v[0]["episodes"],
                            max_steps=v[0]["max_steps"], hidden=v[0]["hidden"])
                 rep[n] = g
-        if not uses:
+        if "posture_cause" in part:
+            out["posture distribution"] = part["posture_cause"]
+        elif not uses:
             out["posture distribution"] = "not applicable (no posture-0.1 arm)"
         elif all(rep.values()):
             out["posture distribution"] = f"{_explains(_redo(part, rep))} (with Gaussian posture noise: {_redo(part, rep)})"
@@ -607,7 +631,7 @@ def posture_distribution(d: Data) -> dict | None:
                         high=max(toward * snr["low"], toward * snr["high"]))
         cat = R.directional(oriented)
         out.append({"steps": steps, "budget": budget_label(steps), "snr": snr, "iv": iv, "posteval": post,
-                    "snr_summary": {k: _snr_summary(v) for k, v in arms.items()}, "paper_snr": PAPER_SNR["hopper"],
+                    "snr_summary": {k: _snr_summary(v, paper=True) for k, v in arms.items()}, "paper_snr": PAPER_SNR["hopper"],
                     "toward_paper": cat, "verdict": f"the Gaussian distribution {_explains(cat)}: "
                                                     "the SNR gap to the paper's 25 %" if cat in (R.AGREES, R.AGREES_DIR)
                     else f"the posture distribution does not explain the SNR gap to the paper's 25 % ({cat})"})
@@ -634,12 +658,14 @@ def _public(part: dict) -> dict:
 
 
 def _overall(parts, statement):
+    """{budget: {"verdict": the parts' common category or "mixed", "parts": {part: category}}},
+    budgets as fractions of the paper's; parts not run under "not run"."""
     by_budget = {}
-    for p in parts:
-        if p["statement"] == statement:
-            key = "not run" if p["scale"] is None else ("paper's budget" if p["scale"] >= 1 else f"{p['scale']:g} of the paper's budget")
-            by_budget.setdefault(key, []).append(p["category"])
-    return {k: R.common(v) for k, v in by_budget.items()}
+    for p in sorted((p for p in parts if p["statement"] == statement), key=lambda p: (p["scale"] is None, p["scale"] or 0)):
+        key = "not run" if p["scale"] is None else ("the paper's budget" if p["scale"] >= 1
+                                                    else f"{p['scale']:g}x the paper's budget")
+        by_budget.setdefault(key, {})[p["part"]] = p["category"]
+    return {k: {"verdict": R.common(list(v.values())), "parts": v} for k, v in by_budget.items()}
 
 
 def derive(docs: pathlib.Path) -> dict:

@@ -1,0 +1,143 @@
+"""The figures of REPRODUCTION.md, drawn from the committed results alone."""
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+
+from .descriptive import EXP3, EXP3_LABEL, ROBOTS, _vals, read_runs
+
+def _boxes(ax, data, labels):
+    """Box plots with every run as a dot."""
+    ax.boxplot(data, tick_labels=labels, widths=0.6)
+    for k, d in enumerate(data):
+        ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=4, alpha=0.7)
+
+
+def _save(fig, axes, ylabel, path):
+    import matplotlib.pyplot as plt
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel(ylabel)
+    fig.tight_layout()
+    fig.savefig(path, dpi=72)
+    plt.close(fig)
+
+
+def figures(c: dict, out: pathlib.Path, docs: pathlib.Path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    if "iv_order" in c:
+        iv = read_runs(docs, "iv_order_short")
+        fig, ax = plt.subplots(figsize=(6, 3.2))
+        for i, t in enumerate(ROBOTS):
+            v = [100 * x for x in _vals(iv, "snr_mean", task=t)]
+            ax.bar(i, np.mean(v) if v else 0, color="C0", alpha=0.5)
+            ax.plot([i] * len(v), v, "k.", ms=5)
+        ax.plot([0, 4], [25, 3], "rx", ms=9, label="paper (Hopper 25%, Humanoid 3%)")
+        ax.axhline(0, color="k", lw=0.6)
+        ax.set_xticks(range(5), ROBOTS)
+        ax.set_ylabel("SNR % (mean over generations)")
+        ax.set_title("R-EA, posture 0.1, action 0.01: 1 M steps, 3 seeds", fontsize=9)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "iv_order.png", dpi=80)
+        plt.close(fig)
+    if "action_noise_hopper" in c:
+        ex3 = [r for r in read_runs(docs, "action_noise_small") if r["task"] == "hopper"]
+        fig, axes = plt.subplots(2, 4, figsize=(15, 6.4))
+        for i, reward in enumerate(("ea", "rl")):
+            rr = [r for r in ex3 if r["reward"] == reward]
+            for j, (key, title) in enumerate((("posteval_mean", "post-evaluation (posture .03, action .01)"),
+                                              ("robustness_mean", "robustness test (posture .1, action .01-.55)"),
+                                              ("novar_return", "without variations"), ("snr_mean", "SNR % over generations"))):
+                ax = axes[i, j]
+                data = [[(100 * x if key == "snr_mean" else x) for x in _vals(rr, key, noise=cn)] for cn in EXP3]
+                ax.boxplot(data, tick_labels=[EXP3_LABEL[cn] for cn in EXP3], widths=0.6)
+                for k, d in enumerate(data):
+                    ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=3, alpha=0.6)
+                ax.tick_params(axis="x", labelsize=7, rotation=30)
+                ax.set_title(f"R-{reward.upper()}: {title}", fontsize=9)
+                ax.grid(alpha=0.3)
+        fig.suptitle("Experiment 3 on Hopper (5 M steps per run, 5 seeds per condition)", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(out / "action_noise_hopper.png", dpi=72)
+        plt.close(fig)
+        fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), sharey=False)
+        levels = np.round(0.01 + 0.06 * np.arange(10), 2)
+        for ax, reward in zip(axes, ("ea", "rl")):
+            rr = [r for r in ex3 if r["reward"] == reward]
+            for cn in EXP3:
+                m = [np.mean([r[f"robust_{i}"] for r in rr if r["noise"] == cn]) for i in range(10)]
+                ax.plot(levels, m, marker=".", label=EXP3_LABEL[cn])
+            ax.set_xlabel("action noise in the robustness test (posture 0.1)")
+            ax.set_ylabel("mean return")
+            ax.set_title(f"Hopper, R-{reward.upper()}", fontsize=9)
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / "robustness_hopper.png", dpi=72)
+        plt.close(fig)
+    if "posture_other" in c:
+        post = read_runs(docs, "posture_small")
+        panes = [(t, rw) for t, v in c["posture_other"].items() for rw in v]
+        fig, axes = plt.subplots(1, len(panes), figsize=(3.2 * len(panes), 3.2), squeeze=False)
+        for ax, (t, rw) in zip(axes[0], panes):
+            _boxes(ax, [_vals(post, "posteval_mean", task=t, reward=rw, init_noise=x) for x in (0.1, 0.03)],
+                   ["posture .1", "posture .03"])
+            steps = _vals(post, "steps", task=t, reward=rw)
+            ax.set_title(f"{t}, R-{rw.upper()} ({np.median(steps) / 1e6:.0f} M steps)", fontsize=9)
+        _save(fig, axes, "post-evaluation (own posture, action .01)", out / "posture.png")
+    if "episodes" in c:
+        panes = list(c["episodes"].values())
+        fig, axes = plt.subplots(1, len(panes), figsize=(3.6 * len(panes), 3.2), squeeze=False)
+        for ax, v in zip(axes[0], panes):
+            ex2 = read_runs(docs, v["sweep"])
+            ks = list(v["posteval"]["per_episodes"])
+            _boxes(ax, [_vals(ex2, "posteval_mean", task=v["task"], episodes=float(k)) for k in ks], [str(k) for k in ks])
+            ax.set_xlabel("episodes per evaluation")
+            ax.set_title(f"{v['task']}, R-EA: {v['steps_per_episode_M']:.0f} M steps x episodes", fontsize=9)
+        _save(fig, axes, "post-evaluation (10 episodes)", out / "episodes.png")
+
+
+
+
+def budget_figure(docs: pathlib.Path, out: pathlib.Path, small="action_noise_small", paper="action_noise_50m") -> bool:
+    """Learning curves (best post-evaluation in training against steps) of Hopper's fixed
+    .01 and .3 runs at 5 M steps and at the paper's 50 M, side by side per reward set; runs
+    still training are drawn as far as they got. False when the 50 M folder is absent."""
+    import csv
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rep = docs / "reproduction"
+    if not (rep / paper / "curves.csv").exists():
+        return False
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.4), squeeze=False)
+    for j, folder in enumerate((small, paper)):
+        with open(rep / folder / "runs.csv") as f:
+            cond = {r["run"]: r for r in csv.DictReader(f)}
+        curves = {}
+        with open(rep / folder / "curves.csv") as f:
+            for r in csv.DictReader(f):
+                curves.setdefault(r["run"], []).append((int(r["steps"]) / 1e6, float(r["best_posteval"])))
+        for i, reward in enumerate(("ea", "rl")):
+            ax = axes[i, j]
+            for k, noise in enumerate(("a001", "a03")):
+                runs = [n for n, c in cond.items() if c["reward"] == reward and c["noise"] == noise and n in curves]
+                for n in runs:
+                    x, y = np.array(curves[n]).T
+                    ax.plot(x, y, color=f"C{k}", lw=1, alpha=0.8,
+                            label=f"{EXP3_LABEL[noise]} ({len(runs)} runs)" if n == runs[0] else None)
+            steps = {float(c["max_steps"]) for c in cond.values()}
+            ax.set_title(f"Hopper, R-{reward.upper()}: {max(steps) / 1e6:g} M steps per run", fontsize=9)
+            ax.set_xlabel("environment steps (M)")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        axes[0, 0].set_ylabel("best post-evaluation in training")
+        axes[1, 0].set_ylabel("best post-evaluation in training")
+    fig.tight_layout()
+    fig.savefig(out / "budget_hopper.png", dpi=72)
+    plt.close(fig)
+    return True
