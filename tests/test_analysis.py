@@ -227,6 +227,34 @@ def test_a_too_weak_verdict_names_the_budget_when_the_paper_budget_decides(tmp_p
     assert six["5 M"]["causes"]["budget"].startswith("explains it")
     assert six["5 M"]["cause"].startswith("budget explains it")
 
+def _posture_run(seed, dist, iv, snr, posteval):
+    return dict(run=f"hopper_ea_init0.1_seed{seed}", task="hopper", reward="ea", init_noise=0.1, action_noise=0.01,
+                schedule="fixed", episodes=1, seed=seed, max_steps=5_000_000, finished=1, steps=5_000_000,
+                best_posteval=posteval, iv_mean=iv, snr_mean=snr, posteval_mean=posteval, robustness_mean=posteval,
+                novar_return=posteval, novar_length=1000, novar_distance_m=10.0, robust_0=posteval)
+
+
+def test_gaussian_posture_runs_are_told_apart_by_their_evaluation_file(tmp_path):
+    """runs.csv written before `init_dist` was a column: the distribution comes from the
+    run's evaluation file, so Gaussian runs are never pooled with uniform ones."""
+    rep = tmp_path / "reproduction"
+    _write(rep / "posture_small", [_posture_run(s, "uniform", 0.21 + 0.001 * s, 0.36 - 0.003 * s, 1300 + s)
+                                   for s in range(5)])
+    _write(rep / "posture_gauss_small", [_posture_run(s, "gaussian", 0.25 + 0.001 * s, 0.25 - 0.003 * s, 1200 + s)
+                                         for s in range(5)])
+    (rep / "posture_gauss_small" / "evaluations").mkdir()
+    for s in range(5):
+        (rep / "posture_gauss_small" / "evaluations" / f"hopper_ea_init0.1_seed{s}.json").write_text(
+            json.dumps({"post_evaluation": {"init_dist": "gaussian"}}))
+    from mjvar.analysis.data import load_runs
+    runs = load_runs(rep)
+    assert sorted(r["init_dist"] for r in runs) == ["gaussian"] * 5 + ["uniform"] * 5
+    pd = derive(tmp_path)["causes"]["posture_distribution"]
+    assert len(pd) == 1 and pd[0]["snr"]["n"] == [5, 5]
+    assert pd[0]["snr"]["delta"] == pytest.approx(-0.11) and pd[0]["snr"]["p"] < 0.05
+    assert pd[0]["toward_paper"] == R.AGREES      # 0.35 -> 0.24, toward the paper's 0.25
+
+
 # ---- the committed verdicts --------------------------------------------------------------------
 
 def test_committed_verdicts_follow_from_the_committed_data():
@@ -235,5 +263,6 @@ def test_committed_verdicts_follow_from_the_committed_data():
     committed = json.loads((ROOT / "docs" / "reproduction" / "claims.json").read_text())
     assert json.loads(json.dumps(derive(ROOT / "docs"))) == committed
     doc = (ROOT / "REPRODUCTION.md").read_text()
-    from mjvar.analysis.tables import verdict_table
-    assert verdict_table(committed) in doc
+    from mjvar.analysis.tables import causes_table, glance, verdict_table
+    for table in (glance, verdict_table, causes_table):
+        assert table(committed) in doc, f"REPRODUCTION.md's {table.__name__} is stale: run scripts/reproduction.py claims"

@@ -561,12 +561,14 @@ def _causes(part, parts, d: Data) -> dict:
                 out["sample size"] = f"does not explain it ({tail})"
         else:
             n = min((len(v) for v in part["_arms"].values()), default=0)
-            out["sample size"] = (f"not measured yet ({n} runs in the smallest arm)" if n < 5 else
-                                  "not measured yet (5 seeds per arm)")
+            out["sample size"] = (f"explains it ({n} runs in the smallest arm, {R.MIN_RUNS} needed)" if n < R.MIN_RUNS
+                                  else f"not measured yet ({n} runs in the smallest arm)" if n < 5
+                                  else "not measured yet (5 seeds per arm)")
     elif part.get("kind") == "count":
         n = part["proportion"]["n"]
-        out["sample size"] = (f"not measured yet ({n} runs; a share reaches 'agrees' only from {COUNT_DECISIVE} "
-                              "runs, all in the class)") if n < COUNT_DECISIVE else "not measured yet"
+        out["sample size"] = (f"explains it ({n} runs, {R.MIN_RUNS} needed)" if n < R.MIN_RUNS else
+                              f"not measured yet ({n} runs; a share reaches 'agrees' only from {COUNT_DECISIVE} "
+                              "runs, all in the class)" if n < COUNT_DECISIVE else "not measured yet")
     if "_arms" in part:
         # posture distribution: Gaussian counterparts of every uniform posture-0.1 arm
         rep, uses = {}, False
@@ -632,9 +634,11 @@ def posture_distribution(d: Data) -> dict | None:
         cat = R.directional(oriented)
         out.append({"steps": steps, "budget": budget_label(steps), "snr": snr, "iv": iv, "posteval": post,
                     "snr_summary": {k: _snr_summary(v, paper=True) for k, v in arms.items()}, "paper_snr": PAPER_SNR["hopper"],
-                    "toward_paper": cat, "verdict": f"the Gaussian distribution {_explains(cat)}: "
-                                                    "the SNR gap to the paper's 25 %" if cat in (R.AGREES, R.AGREES_DIR)
-                    else f"the posture distribution does not explain the SNR gap to the paper's 25 % ({cat})"})
+                    "toward_paper": cat,
+                    "verdict": (f"Gaussian posture noise moves Hopper's SNR toward the paper's 25 % ({cat}): the posture "
+                                f"distribution {_explains(cat)}, the gap to 25 %"
+                                if cat in (R.AGREES, R.AGREES_DIR) else
+                                f"the posture distribution does not explain the gap to the paper's 25 % (toward it: {cat})")})
     return out or None
 
 

@@ -106,7 +106,8 @@ def figures(c: dict, out: pathlib.Path, docs: pathlib.Path):
 def budget_figure(docs: pathlib.Path, out: pathlib.Path, small="action_noise_small", paper="action_noise_50m") -> bool:
     """Learning curves (best post-evaluation in training against steps) of Hopper's fixed
     .01 and .3 runs at 5 M steps and at the paper's 50 M, side by side per reward set; runs
-    still training are drawn as far as they got. False when the 50 M folder is absent."""
+    still training are drawn as far as they got; a dotted line marks the small budget on the
+    50 M panels. False when the 50 M folder is absent."""
     import csv
     import matplotlib
     matplotlib.use("Agg")
@@ -114,10 +115,12 @@ def budget_figure(docs: pathlib.Path, out: pathlib.Path, small="action_noise_sma
     rep = docs / "reproduction"
     if not (rep / paper / "curves.csv").exists():
         return False
-    fig, axes = plt.subplots(2, 2, figsize=(11, 6.4), squeeze=False)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.4), squeeze=False, sharey="row")
     for j, folder in enumerate((small, paper)):
         with open(rep / folder / "runs.csv") as f:
             cond = {r["run"]: r for r in csv.DictReader(f)}
+        if j == 0:
+            cond0 = cond
         curves = {}
         with open(rep / folder / "curves.csv") as f:
             for r in csv.DictReader(f):
@@ -132,6 +135,8 @@ def budget_figure(docs: pathlib.Path, out: pathlib.Path, small="action_noise_sma
                             label=f"{EXP3_LABEL[noise]} ({len(runs)} runs)" if n == runs[0] else None)
             steps = {float(c["max_steps"]) for c in cond.values()}
             ax.set_title(f"Hopper, R-{reward.upper()}: {max(steps) / 1e6:g} M steps per run", fontsize=9)
+            if j == 1:
+                ax.axvline(max(float(c["max_steps"]) for c in cond0.values()) / 1e6, color="k", lw=0.8, ls=":")
             ax.set_xlabel("environment steps (M)")
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)

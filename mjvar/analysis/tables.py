@@ -90,14 +90,15 @@ def verdict_table(out: dict) -> str:
         lines.append(f"Metric: {c['metric']} (`{c['column']}`).")
         lines.append("")
         if c["number"] == 2:
-            lines += ["| part | budget | class claimed | runs in it / runs | share [95 % Clopper-Pearson] | category | "
-                      "walks/stands/falls/dives | median post-evaluation | cause |", "|---|---|---|---|---|---|---|---|---|"]
+            lines += ["| part | budget | source | class claimed | runs in it / runs | share [95 % Clopper-Pearson] | category | "
+                      "walks/stands/falls/dives | median post-evaluation | cause |", "|---|---|---|---|---|---|---|---|---|---|"]
             for p in c["parts"]:
                 if p["category"] == R.NOT_RUN:
-                    lines.append(f"| {p['part']} | - | | | | not run | | | |")
+                    lines.append(f"| {p['part']} | - | | | | | not run | | | |")
                     continue
                 pr = p["proportion"]
-                lines.append(f"| {p['part']} | {_budget(p)} | {p['class']} | {pr['k']}/{pr['n']} | "
+                src = "learning sweep" if p["source"].startswith("docs/learning") else "runs.csv"
+                lines.append(f"| {p['part']} | {_budget(p)} | {src} | {p['class']} | {pr['k']}/{pr['n']} | "
                              f"{pr['share']:.2f} [{pr['low']:.2f}, {pr['high']:.2f}] | {p['category']} | "
                              f"{_behaviour(p).split(' ', 1)[1]} | {_num(p['posteval_median']['R-RL'])} | "
                              f"{p.get('cause', '')} |")
@@ -190,7 +191,7 @@ def causes_table(out: dict) -> str:
                             f"{_num(scale * cm['median'][1], col)} ({cm['n'][1]}) | "
                             f"{effect(dict(cm, **sc, percent=None), col)} | {_p(cm['p'])} | {paper} |")
         rows.append("")
-        rows += [f"- {e['budget']}: {e['verdict']} (toward the paper's value: {e['toward_paper']})." for e in pd]
+        rows += [f"- {e['budget']}: {e['verdict']}." for e in pd]
     rows.append("")
     rows.append("**Budget** (the same claim and part at 5 M and at the paper's 50 M steps):")
     rows.append("")
