@@ -326,8 +326,11 @@ def _exp3_parts(d: Data, claim, rewards, against, column, behaviour=False, state
                 shown = {n: v for n, v in a.items() if v and (n in names or n == reference or
                                                               (behaviour and n.startswith("fixed")))}
                 spec = [(reference, x, 1, None, None) for x in names]
-                parts.append(_part(claim, statement, kind, f"{t}, R-{rw.upper()}", t, steps, shown, spec, column,
-                                   behaviour=behaviour))
+                p = _part(claim, statement, kind, f"{t}, R-{rw.upper()}", t, steps, shown, spec, column,
+                          behaviour=behaviour)
+                if len(names) > 1:
+                    p["kruskal_wallis"] = _kruskal([values(a[n], column) for n in [reference] + names])
+                parts.append(p)
     if not parts:
         parts.append(_not_run(claim, statement, kind, "hopper", "hopper", "experiment 3 not run"))
     return parts

@@ -6,6 +6,7 @@ import pathlib
 import numpy as np
 
 from .descriptive import EXP3, EXP3_LABEL, ROBOTS, _vals, read_runs
+from .rules import chance_snr
 
 def _boxes(ax, data, labels):
     """Box plots with every run as a dot."""
@@ -37,6 +38,9 @@ def figures(c: dict, out: pathlib.Path, docs: pathlib.Path):
             ax.plot([i] * len(v), v, "k.", ms=5)
         ax.plot([0, 4], [25, 3], "rx", ms=9, label="paper (Hopper 25%, Humanoid 3%)")
         ax.axhline(0, color="k", lw=0.6)
+        for i, t in enumerate(ROBOTS):      # SNR of a ranking by chance at the robot's population
+            ax.plot([i - 0.4, i + 0.4], [100 * chance_snr(500 if t == "humanoid" else 40)] * 2, "r-", lw=1.2,
+                    label="chance (-2.6 %, Humanoid -0.3 %)" if i == 0 else None)
         ax.set_xticks(range(5), ROBOTS)
         ax.set_ylabel("SNR % (mean over generations)")
         ax.set_title("R-EA, posture 0.1, action 0.01: 1 M steps, 3 seeds", fontsize=9)

@@ -35,11 +35,14 @@ def effect(c: dict, column: str) -> str:
 
 
 def _behaviour(part) -> str:
+    """Per arm: walks/stands still/falls in place/dives, and the median post-evaluation."""
     b = part.get("behaviour")
     if not b:
         return ""
     from .behaviour import short
-    return "; ".join(f"{name} {short(v)}" for name, v in b.items() if v)
+    post = part.get("posteval_median", {})
+    return "; ".join(f"{name} {short(v)}" + (f" ({_num(post[name])})" if post.get(name) is not None else "")
+                     for name, v in b.items() if v)
 
 
 def _label(c, p):
@@ -100,13 +103,13 @@ def verdict_table(out: dict) -> str:
                 src = "learning sweep" if p["source"].startswith("docs/learning") else "runs.csv"
                 lines.append(f"| {p['part']} | {_budget(p)} | {src} | {p['class']} | {pr['k']}/{pr['n']} | "
                              f"{pr['share']:.2f} [{pr['low']:.2f}, {pr['high']:.2f}] | {p['category']} | "
-                             f"{_behaviour(p).split(' ', 1)[1]} | {_num(p['posteval_median']['R-RL'])} | "
+                             f"{_behaviour(p).split(' ', 1)[1].split(' (')[0]} | {_num(p['posteval_median']['R-RL'])} | "
                              f"{p.get('cause', '')} |")
             sources = sorted({p["source"] for p in c["parts"] if "source" in p})
             lines += [""] + [f"- source: {s}" for s in sources] + _notes(c)[1:]
         else:
             lines += ["| part | budget | comparison (B vs A) | n (A / B) | Δ = HL(B - A) [95 %] (% of A) | p (Holm) | "
-                      "comparison | part's verdict | behaviour (walks/stands/falls/dives) | cause |",
+                      "comparison | part's verdict | behaviour: walks/stands/falls/dives (median post-evaluation) | cause |",
                       "|---|---|---|---|---|---|---|---|---|---|"]
             for p in c["parts"]:
                 if p["category"] == R.NOT_RUN:
@@ -161,6 +164,10 @@ def _notes(c) -> list:
                        + "; best in training within the 1-episode budget " +
                        "; ".join(f"{x['label']} {effect(x, '')}, p (Holm) {_p(x['p_holm'])}"
                                  for x in sec["best_in_training_within_1_episode_budget"]) + ".")
+        if p.get("kruskal_wallis") and c["number"] not in (4, 7):
+            kw = p["kruskal_wallis"]
+            out.append(f"- {tag}: Kruskal-Wallis across the compared arms: H({kw['df']}) = {kw['H']:.2f}, "
+                       f"p = {_p(kw['p'])}.")
         if p.get("iv_median"):
             out.append(f"- {tag}: IV medians " + ", ".join(f"{k} {v:.3f}" for k, v in p["iv_median"].items())
                        + (f"; {p['note']}" if p.get("note") else "") + ".")
