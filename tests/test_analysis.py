@@ -266,3 +266,24 @@ def test_committed_verdicts_follow_from_the_committed_data():
     from mjvar.analysis.tables import causes_table, glance, verdict_table
     for table in (glance, verdict_table, causes_table):
         assert table(committed) in doc, f"REPRODUCTION.md's {table.__name__} is stale: run scripts/reproduction.py claims"
+
+
+def test_collect_writes_the_posture_distribution_and_hidden_units(tmp_path):
+    """A real tiny run (Gaussian posture noise, 8 hidden units) through `collect`: runs.csv
+    names both, and mjvar.analysis reads them back (no pooling with the paper's uniform,
+    50-unit runs)."""
+    import subprocess
+    import sys
+    from test_evaluate import OVERRIDES, make_run
+    from mjvar.analysis.data import read_folder
+    make_run(tmp_path / "sweep" / "hopper_ea_gauss", OVERRIDES + ["noise.init_dist=gaussian"])
+    out = tmp_path / "results"
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "reproduction.py"), "collect",
+                        f"sweep={tmp_path / 'sweep'}", f"out={out}"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    with open(out / "runs.csv") as f:
+        (row,) = list(csv.DictReader(f))
+    assert (row["init_dist"], row["hidden"], row["finished"]) == ("gaussian", "8", "1")
+    (run,) = read_folder(out)
+    assert (run["init_dist"], run["hidden"]) == ("gaussian", 8.0)
+    assert bh.classify(run["novar_length"], run["novar_distance_m"]) in bh.CLASSES
