@@ -140,7 +140,7 @@ def _notes(c) -> list:
     for p in c["parts"]:
         tag = f"{_label(c, p)}, {p['budget']}"
         if p.get("kind") == "null" and c["number"] == 7:
-            out.append(f"- {tag}, sentence 1 (null claim, equivalence within ±{_num(p['comparisons'][0]['margin'])}, "
+            out.append(f"- {tag}: null claim, equivalence within ±{_num(p['comparisons'][0]['margin'])} ("
                        f"10 % of fixed .3's median): {p['category']}. Against fixed .01 instead (margin "
                        f"±{_num(p['against_fixed_01']['comparisons'][0]['margin'])}): "
                        f"{p['against_fixed_01']['category']} ("
@@ -148,6 +148,13 @@ def _notes(c) -> list:
                                    for x in p['against_fixed_01']['comparisons']) + "). "
                        + (f"Kruskal-Wallis across the six conditions: H({p['kruskal_wallis']['df']}) = "
                           f"{p['kruskal_wallis']['H']:.2f}, p = {_p(p['kruskal_wallis']['p'])}." if p.get("kruskal_wallis") else ""))
+        if p.get("kind") == "null":
+            sig = [x for x in p["comparisons"] if x.get("p_holm") is not None and x["p_holm"] < R.ALPHA]
+            if sig:
+                out.append(f"- {tag}: the significant differences: " + "; ".join(
+                    f"{x['label']}: B {'above' if x['delta'] > 0 else 'below'} A" for x in sig)
+                    + (" (a loss, not a gain: RULES.md's null rule counts a difference in either direction)"
+                       if all(x["delta"] < 0 for x in sig) else "") + ".")
         if p.get("snr"):
             snrs = p["snr"] if c["number"] == 1 else {p["part"]: p["snr"]}
             bits = [f"{k} {100 * v['median']:.1f} % ({v['above_chance']}/{v['n']} runs above chance "
