@@ -14,8 +14,9 @@ REPRODUCTION.md's `<!-- claims:NAME -->` blocks, and the figures beside them
 
 `collect` post-evaluates and robustness-tests (mjvar.evaluate, its default protocol) every
 finished run of the sweep that has no evaluation yet, then writes to `out`:
-- `runs.csv`: one row per run (finished or not): its condition (task, reward, noise
-  preset/levels and posture distribution `init_dist`, episodes, seed, `hidden` units),
+- `runs.csv`: one row per run (finished or not): its condition (task, reward and its
+  `reward_alive` / `reward_stall` when set, noise preset/levels and posture distribution
+  `init_dist`, episodes, seed, `hidden` units),
   budget, generations, steps, wall time, the training's best post-evaluation, IV and SNR
   means over the generations, the standard post-evaluation (10 episodes) mean and std, the robustness test's overall mean and its ten per-level means;
 - `curves.csv`: per run, one row per 100 k steps (and the last generation): steps, best
@@ -97,7 +98,8 @@ def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
         iv = np.array([r["iv"] for r in rows], dtype=float)
         snr = np.array([r["snr"] for r in rows], dtype=float)
         n = cfg["noise"]
-        row = dict(run=d.name, task=cfg["task"], reward=cfg["reward"], noise=_noise_choice(cfg["overrides"]),
+        weights = {k: "" if cfg.get(k) is None else cfg[k] for k in ("reward_alive", "reward_stall")}
+        row = dict(run=d.name, task=cfg["task"], reward=cfg["reward"], **weights, noise=_noise_choice(cfg["overrides"]),
                    init_noise=n["init"], init_dist=n.get("init_dist", "uniform"), action_noise=n["action"], schedule=n["schedule"],
                    action_max="" if n["action_max"] is None else n["action_max"], episodes=cfg["episodes"],
                    seed=cfg["seed"], hidden=cfg.get("hidden", ""), max_steps=cfg["max_steps"], finished=int(done),

@@ -255,6 +255,33 @@ def test_gaussian_posture_runs_are_told_apart_by_their_evaluation_file(tmp_path)
     assert pd[0]["toward_paper"] == R.AGREES      # 0.35 -> 0.24, toward the paper's 0.25
 
 
+def _humanoid_run(seed, posture, posteval, length, distance):
+    return dict(run=f"humanoid_ea_init{posture}_seed{seed}", task="humanoid", reward="ea", init_noise=posture,
+                action_noise=0.01, schedule="fixed", episodes=1, seed=seed, max_steps=10_000_000, finished=1,
+                steps=10_000_000, best_posteval=posteval, posteval_mean=posteval, robustness_mean=posteval,
+                novar_return=posteval, novar_length=length, novar_distance_m=distance, robust_0=posteval)
+
+
+def test_the_humanoid_settings_cause_reads_the_reward_weights_from_the_evaluation_files(tmp_path):
+    rep = tmp_path / "reproduction"
+    paper = [_humanoid_run(s, p, 100 + s, 110, 1.0) for p in (0.1, 0.03) for s in range(5)]
+    _write(rep / "posture_small", paper)
+    authors = [_humanoid_run(s, 0.1, 150 + s, 120, 1.0) for s in range(5)]
+    authors += [_humanoid_run(s, 0.03, 900 + s, 1000, 12.0) for s in range(5)]
+    _write(rep / "posture_authors", authors)
+    (rep / "posture_authors" / "evaluations").mkdir()
+    for r in authors:
+        (rep / "posture_authors" / "evaluations" / f"{r['run']}.json").write_text(json.dumps(
+            {"reward_alive": 1.0, "reward_stall": 0.0, "post_evaluation": {"init_dist": "uniform"}}))
+    three = next(c for c in derive(tmp_path)["claims"] if c["number"] == 3)
+    (part,) = [p for p in three["parts"] if p["part"] == "humanoid, R-EA"]
+    # the paper's settings alone (the authors' runs are another condition, not pooled)
+    assert part["n"] == {"posture 0.1": 5, "posture 0.03": 5} and part["median"]["posture 0.03"] == 102
+    assert part["category"] == R.NO_DIFFERENCE
+    assert part["causes"]["Humanoid settings"].startswith("explains it")
+    assert part["cause"].startswith("Humanoid settings explains it")
+
+
 # ---- the committed verdicts --------------------------------------------------------------------
 
 def test_committed_verdicts_follow_from_the_committed_data():
@@ -284,6 +311,7 @@ def test_collect_writes_the_posture_distribution_and_hidden_units(tmp_path):
     with open(out / "runs.csv") as f:
         (row,) = list(csv.DictReader(f))
     assert (row["init_dist"], row["hidden"], row["finished"]) == ("gaussian", "8", "1")
+    assert (row["reward_alive"], row["reward_stall"]) == ("", "")      # the reward set's own weights
     (run,) = read_folder(out)
     assert (run["init_dist"], run["hidden"]) == ("gaussian", 8.0)
     assert bh.classify(run["novar_length"], run["novar_distance_m"]) in bh.CLASSES

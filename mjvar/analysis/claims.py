@@ -27,6 +27,7 @@ from .data import load_curves, load_learning, load_runs, paper_steps, replicatio
 
 ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
 POP = {"humanoid": 500}
+AUTHORS = {"alive": 1.0, "stall": 0.0, "hidden": 64}   # the authors' code's Humanoid R-EA
 PAPER_SNR = {"hopper": 0.25, "humanoid": 0.03}
 EXP1 = dict(action_noise=0.01, schedule="fixed", episodes=1.0)
 EXP3 = {"fixed .01": dict(action_noise=0.01, schedule="fixed"),
@@ -76,9 +77,10 @@ class Claim:
 # ---- helpers shared by the claims ---------------------------------------------------------------
 
 def _paper_arm(runs, task, iv=False, **where):
-    """One run per seed (`replications`) of `task` with the paper's hidden units and
-    uniform posture (the committed default), matching `where`; with `iv`, IV-on runs."""
-    return select(replications(runs, iv), task=task, hidden=default_hidden(task),
+    """One run per seed (`replications`) of `task` with the paper's hidden units, reward
+    weights and uniform posture (the committed default), matching `where`; with `iv`,
+    IV-on runs."""
+    return select(replications(runs, iv), task=task, hidden=default_hidden(task), reward_alive=None, reward_stall=None,
                   init_dist=where.pop("init_dist", "uniform"), **where)
 
 
@@ -590,17 +592,22 @@ def _causes(part, parts, d: Data) -> dict:
             out["posture distribution"] = f"{_explains(_redo(part, rep))} (with Gaussian posture noise: {_redo(part, rep)})"
         else:
             out["posture distribution"] = "not measured yet (no Gaussian counterpart of every posture-0.1 arm)"
-        # the Humanoid's settings
+        # the Humanoid's settings: the authors' alive 1.0 and no stall term (64 hidden units)
         if part["task"] == "humanoid" or any(r["task"] == "humanoid" for v in part["_arms"].values() for r in v):
             alt = {}
             for n, v in part["_arms"].items():
                 if v and v[0]["task"] == "humanoid":
                     c = v[0]
                     alt[n] = [r for r in replications(d.runs, part["column"] in ("iv_mean", "snr_mean"))
-                              if r["task"] == "humanoid" and r["hidden"] == 64.0
-                              and all(r[k] == c[k] for k in ("reward", "init_noise", "action_noise", "schedule", "episodes"))]
+                              if r["task"] == "humanoid" and r["reward_alive"] == AUTHORS["alive"]
+                              and r["reward_stall"] == AUTHORS["stall"]
+                              and all(r[k] == c[k] for k in ("reward", "init_noise", "init_dist", "action_noise",
+                                                             "schedule", "episodes"))]
             if alt and all(alt.values()):
-                out["Humanoid settings"] = f"{_explains(_redo(part, alt))} (with the authors' settings: {_redo(part, alt)})"
+                hidden = sorted({int(r["hidden"]) for v in alt.values() for r in v})
+                cat = _redo(part, alt)
+                out["Humanoid settings"] = (f"{_explains(cat)} (with alive 1.0, no stall term, hidden "
+                                            f"{'/'.join(map(str, hidden))}: {cat})")
             else:
                 out["Humanoid settings"] = "not measured yet"
     return out

@@ -9,9 +9,11 @@ is deterministic): the first folder's copy is kept. A condition and seed run bot
 on and off (two valid runs: IV-on runs committed before the second sitting drew IV's
 variations from the episode-seed stream) count once: `replications` keeps the IV-off run,
 or the IV-on one where the claim's metric is IV. Columns a folder's runs.csv lacks
-(`init_dist`, `hidden`: written by `collect` since issue 17) come from the run's
-evaluation file (`post_evaluation.init_dist`) or are the defaults (uniform; 250 hidden
-units for the Humanoid, 50 otherwise).
+(`init_dist`, `hidden`, `reward_alive`, `reward_stall`: written by `collect` since issue
+17) come from the run's evaluation file (`post_evaluation.init_dist`, `reward_alive`,
+`reward_stall`, present there when set) or are the defaults (uniform; the reward set's own
+weights; 250 hidden units for the Humanoid, 50 otherwise: the evaluation file does not
+record the hidden units, so a folder of other-sized runs needs the `hidden` column).
 """
 from __future__ import annotations
 
@@ -21,9 +23,10 @@ import pathlib
 
 NUMERIC = ("init_noise", "action_noise", "action_max", "episodes", "seed", "max_steps", "generations", "steps",
            "wall_s", "best_posteval", "iv_mean", "snr_mean", "posteval_mean", "posteval_std", "robustness_mean",
-           "novar_return", "novar_length", "novar_distance_m", "hidden") + tuple(f"robust_{i}" for i in range(10))
-CONDITION = ("task", "reward", "init_noise", "init_dist", "action_noise", "schedule", "action_max", "episodes",
-             "max_steps", "hidden")
+           "novar_return", "novar_length", "novar_distance_m", "hidden", "reward_alive",
+           "reward_stall") + tuple(f"robust_{i}" for i in range(10))
+CONDITION = ("task", "reward", "reward_alive", "reward_stall", "init_noise", "init_dist", "action_noise", "schedule",
+             "action_max", "episodes", "max_steps", "hidden")
 PAPER_HIDDEN = {"humanoid": 250}
 PAPER_STEPS = {"humanoid": 100_000_000}   # the paper's budget per run; 50 M for the others
 
@@ -41,11 +44,9 @@ def _num(v: str):
         return v
 
 
-def _init_dist(folder: pathlib.Path, run: str) -> str:
+def _evaluation(folder: pathlib.Path, run: str) -> dict:
     ev = folder / "evaluations" / f"{run}.json"
-    if ev.exists():
-        return json.loads(ev.read_text())["post_evaluation"].get("init_dist", "uniform")
-    return "uniform"
+    return json.loads(ev.read_text()) if ev.exists() else {}
 
 
 def read_folder(folder: pathlib.Path) -> list:
@@ -60,8 +61,13 @@ def read_folder(folder: pathlib.Path) -> list:
     for r in rows:
         x = {k: (_num(v) if k in NUMERIC else v) for k, v in r.items()}
         x["sweep"] = folder.name
-        if not x.get("init_dist"):
-            x["init_dist"] = _init_dist(folder, r["run"])
+        missing = [k for k in ("init_dist", "reward_alive", "reward_stall") if k not in r]
+        ev = _evaluation(folder, r["run"]) if missing else {}
+        if "init_dist" in missing or not x["init_dist"]:
+            x["init_dist"] = ev.get("post_evaluation", {}).get("init_dist", "uniform") if ev else "uniform"
+        for k in ("reward_alive", "reward_stall"):       # None: the reward set's own weight
+            if k in missing:
+                x[k] = None if ev.get(k) is None else float(ev[k])
         if x.get("hidden") is None:
             x["hidden"] = float(PAPER_HIDDEN.get(x["task"], 50))
         x["seed"] = int(x["seed"])
