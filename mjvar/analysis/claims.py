@@ -632,6 +632,8 @@ def posture_distribution(d: Data) -> dict | None:
     for steps in sorted({r["max_steps"] for r in d.runs if r["init_dist"] == "gaussian"}):
         arms = {dist: _at(_paper_arm(d.runs, "hopper", iv=True, reward="ea", init_noise=0.1, init_dist=dist, **EXP1), steps)
                 for dist in ("uniform", "gaussian")}
+        common_seeds = {r["seed"] for r in arms["uniform"]} & {r["seed"] for r in arms["gaussian"]}
+        arms = {k: [r for r in v if r["seed"] in common_seeds] for k, v in arms.items()}   # at equal seeds
         if not all(arms.values()):
             continue
         snr = _comparison(arms["uniform"], arms["gaussian"], "snr_mean", "gaussian vs uniform", 1, R.IV_MARGIN / 0.333)
