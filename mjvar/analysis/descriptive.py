@@ -186,12 +186,19 @@ def numbers(docs: pathlib.Path) -> dict:
                                           for t in ROBOTS for rw in ("ea", "rl")
                                           for sel in [[r for r in ls if r["task"] == t and r["reward"] == rw]] if sel}
     runs = []
-    for name in ("iv_order_short", "action_noise_small", "posture_small", "episodes_small", "episodes_short"):
+    first = ("iv_order_short", "action_noise_small", "posture_small", "episodes_small", "episodes_short")
+    others = sorted(p.parent.name for p in (docs / "reproduction").glob("*/runs.csv") if p.parent.name not in first)
+    for name in first + tuple(others):
+        path = docs / "reproduction" / name / "runs.csv"
+        if not path.exists():
+            continue
+        with open(path) as f:
+            training = sum(1 for r in csv.DictReader(f) if r["finished"] != "1")
         rr = read_runs(docs, name)
-        if rr:
-            runs.append({"sweep": name, "runs": len(rr), "tasks": sorted({r["task"] for r in rr}),
+        if rr or training:
+            runs.append({"sweep": name, "runs": len(rr), "training": training, "tasks": sorted({r["task"] for r in rr}),
                          "seeds": sorted({int(r["seed"]) for r in rr}),
-                         "steps_per_run_M": round(float(np.median([r["steps"] for r in rr])) / 1e6, 2),
+                         "steps_per_run_M": round(float(np.median([r["steps"] for r in rr])) / 1e6, 2) if rr else 0,
                          "run_wall_h": round(sum(r["wall_s"] for r in rr) / 3600, 2)})
     out["what_ran"] = runs
     return out
@@ -218,11 +225,11 @@ def data_tables(c: dict) -> dict:
     """The tables REPRODUCTION.md shows, as markdown, by name."""
     t = {}
     if c.get("what_ran"):
-        rows = ["| results (docs/reproduction/) | runs, post-evaluated | robots | seeds | steps per run | training wall time, sum over runs |",
-                "|---|---|---|---|---|---|"]
+        rows = ["| results (docs/reproduction/) | runs, post-evaluated | still training | robots | seeds | steps per run | "
+                "training wall time, sum over runs |", "|---|---|---|---|---|---|---|"]
         for w in c["what_ran"]:
-            rows.append(f"| {w['sweep']} | {w['runs']} | {', '.join(w['tasks'])} | {', '.join(map(str, w['seeds']))} | "
-                        f"{w['steps_per_run_M']} M | {w['run_wall_h']} h |")
+            rows.append(f"| {w['sweep']} | {w['runs']} | {w['training']} | {', '.join(w['tasks'])} | "
+                        f"{', '.join(map(str, w['seeds']))} | {w['steps_per_run_M']} M | {w['run_wall_h']} h |")
         t["what_ran"] = "\n".join(rows)
     if "iv_order" in c:
         rows = ["| robot | runs | steps | IV, mean over generations | SNR % | best post-evaluation in training | paper's SNR |",
