@@ -650,6 +650,9 @@ def posture_distribution(d: Data) -> dict | None:
                     "verdict": (f"Gaussian posture noise moves Hopper's SNR toward the paper's 25 % ({cat}): the posture "
                                 f"distribution {_explains(cat)}, the gap to 25 %"
                                 if cat in (R.AGREES, R.AGREES_DIR) else
+                                f"too weak to tell whether the posture distribution explains the gap to the paper's 25 % "
+                                f"(Gaussian median {100 * snr['median'][1]:.1f} %, uniform {100 * snr['median'][0]:.1f} %)"
+                                if cat == R.TOO_WEAK else
                                 f"the posture distribution does not explain the gap to the paper's 25 % (toward it: {cat})")})
     return out or None
 
