@@ -6,6 +6,8 @@ which process, thread or batch evaluated it.
 """
 from __future__ import annotations
 
+import sys
+import time
 from typing import Optional
 
 import numpy as np
@@ -43,13 +45,21 @@ class BackendLost(RuntimeError):
 class RayBackend:
     """Population chunks evaluated by Ray actors, one `PopulationEvaluator` each.
 
-    address=None starts (or reuses) a local Ray instance; "auto" joins the cluster that
-    `ray start --head` started. Each actor uses `workers_per_actor` evaluation threads.
-    An actor that dies is replaced and its chunk re-run, up to MAX_LOST_ACTORS times in a
-    run; then the run stops with an error (its checkpoint is intact).
+    address=None starts a private local Ray instance (Ray's "local": never a cluster that
+    is already running, whatever RAY_ADDRESS or `ray start` say); "auto" joins the cluster
+    that `ray start --head` started on this machine; host:port joins that cluster. Each
+    actor uses `workers_per_actor` evaluation threads.
+
+    An actor that dies (its node lost, its process killed) is dropped: the chunks it held
+    re-run on the surviving actors at once, and a replacement is asked for, which joins the
+    pool when the cluster has a free CPU for it (a cluster without one never stalls the
+    run). With no actor left, the run waits up to REPLACE_TIMEOUT_S for a replacement, then
+    stops with BackendLost; so it does after MAX_LOST_ACTORS lost actors in a run. Either
+    way its checkpoint is intact, and the results do not depend on which actor ran what.
     """
 
     MAX_LOST_ACTORS = 3
+    REPLACE_TIMEOUT_S = 60.0
 
     def __init__(self, task: str, reward: str, noise: NoiseConfig, hidden: int, address=None,
                  actors: int = 0, workers_per_actor: int = 1, weights: Optional[RewardWeights] = None):
@@ -59,7 +69,7 @@ class RayBackend:
             raise ValueError("parallel.backend=ray needs Ray: pip install 'mjvar[ray]'") from e
         self.ray = ray
         if not ray.is_initialized():
-            ray.init(address=address, include_dashboard=False, log_to_driver=False,
+            ray.init(address=address or "local", include_dashboard=False, log_to_driver=False,
                      ignore_reinit_error=True)
         n = actors or max(1, int(ray.cluster_resources().get("CPU", 1)) // max(1, workers_per_actor))
         spec = get_spec(task)
@@ -67,8 +77,67 @@ class RayBackend:
         remote = ray.remote(num_cpus=workers_per_actor)(_EvalActor)
         self._new_actor = lambda: remote.remote(task, reward, noise, hidden, workers_per_actor, weights)
         self.actors = [self._new_actor() for _ in range(n)]
+        self.pending = []          # (actor, its ready() reference): replacements not yet running
         self.lost_actors = 0
 
+    # -- the pool ---------------------------------------------------------------------------
+    def _lose(self, actor) -> None:
+        """`actor` died: drop it, count it, ask for a replacement."""
+        if not any(a is actor for a in self.actors):
+            return                  # already dropped (it held more than one chunk)
+        self.actors = [a for a in self.actors if a is not actor]
+        self._count_loss()
+        print(f"mjvar: Ray lost an evaluation actor ({self.lost_actors} in this run); its chunks re-run on "
+              f"the {len(self.actors)} surviving actors, and a replacement joins when the cluster has a "
+              "free CPU", file=sys.stderr, flush=True)
+        self._ask_replacement()
+
+    def _count_loss(self) -> None:
+        self.lost_actors += 1
+        if self.lost_actors > self.MAX_LOST_ACTORS:
+            raise BackendLost(f"Ray lost {self.lost_actors} evaluation actors in this run (at most "
+                              f"{self.MAX_LOST_ACTORS} are replaced): check the cluster's nodes "
+                              "and memory, then resume the run from its checkpoint")
+
+    def _ask_replacement(self) -> None:
+        actor = self._new_actor()
+        self.pending.append((actor, actor.ready.remote()))
+
+    def _promote(self, timeout: float = 0.0) -> None:
+        """Replacements that are running join the pool (waiting up to `timeout` s for one)."""
+        if not self.pending:
+            return
+        ready, _ = self.ray.wait([ref for _, ref in self.pending], num_returns=1, timeout=timeout)
+        ready_ids = {r.hex() for r in ready}
+        still = []
+        for actor, ref in self.pending:
+            if ref.hex() not in ready_ids:
+                still.append((actor, ref))
+                continue
+            try:
+                self.ray.get(ref)
+                self.actors.append(actor)
+                print(f"mjvar: a replacement Ray actor joined ({len(self.actors)} actors)", file=sys.stderr,
+                      flush=True)
+            except self.ray.exceptions.RayActorError:
+                self._count_loss()
+                self._ask_replacement()
+        self.pending = still
+
+    def _some_actor(self, j: int):
+        """The actor for job j; with none left, wait for a replacement (BackendLost after
+        REPLACE_TIMEOUT_S)."""
+        deadline = time.monotonic() + self.REPLACE_TIMEOUT_S
+        while not self.actors:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise BackendLost(f"Ray lost every evaluation actor and no replacement started within "
+                                  f"{self.REPLACE_TIMEOUT_S:g} s (the cluster has no free CPU for one): "
+                                  "check the cluster's nodes, then resume the run from its checkpoint")
+            self._promote(timeout=min(left, 5.0))
+        return self.actors[j % len(self.actors)]
+
+    # -- evaluation -------------------------------------------------------------------------
     def evaluate(self, params, normalizer: Normalizer, seeds, progress: float = 0.0,
                  noise: Optional[NoiseConfig] = None, record_obs=False) -> EvalResult:
         params = np.atleast_2d(params)
@@ -77,13 +146,16 @@ class RayBackend:
             seeds = seeds[:, None]
         P = len(params)
         record = np.full(P, bool(record_obs)) if np.ndim(record_obs) == 0 else np.asarray(record_obs, bool)
+        self._promote()
+        self._some_actor(0)
         # rows whose observations are wanted go to one actor together, so the
         # observations come back in the order the local backend gives them
         rec_rows, other = np.flatnonzero(record), np.flatnonzero(~record)
         chunks = [c for c in np.array_split(other, min(len(self.actors), max(len(other), 1))) if len(c)]
         jobs = [(c, False) for c in chunks] + ([(rec_rows, True)] if len(rec_rows) else [])
         norm_state = normalizer.state_dict()
-        submit = lambda j: self.actors[j % len(self.actors)].evaluate.remote(   # noqa: E731
+        owners = [self._some_actor(j) for j in range(len(jobs))]
+        submit = lambda j: owners[j].evaluate.remote(   # noqa: E731
             params[jobs[j][0]], norm_state, seeds[jobs[j][0]], progress, noise, jobs[j][1])
         futures = [submit(j) for j in range(len(jobs))]
         parts = [None] * len(jobs)
@@ -92,14 +164,10 @@ class RayBackend:
                 try:
                     parts[j] = self.ray.get(futures[j])
                 except self.ray.exceptions.RayActorError:
-                    # a lost actor (its node or process died): a new one re-runs the chunk;
-                    # the chunk's episodes depend only on their seeds, so results are the same
-                    self.lost_actors += 1
-                    if self.lost_actors > self.MAX_LOST_ACTORS:
-                        raise BackendLost(f"Ray lost {self.lost_actors} evaluation actors in this run (at most "
-                                           f"{self.MAX_LOST_ACTORS} are replaced): check the cluster's nodes "
-                                           "and memory, then resume the run from its checkpoint") from None
-                    self.actors[j % len(self.actors)] = self._new_actor()
+                    # a lost actor: a surviving one re-runs the chunk; the chunk's episodes
+                    # depend only on their seeds, so the results are the same
+                    self._lose(owners[j])
+                    owners[j] = self._some_actor(j)
                     futures[j] = submit(j)
         k = seeds.shape[1]
         returns, lengths = np.zeros((P, k)), np.zeros((P, k), dtype=np.int64)
@@ -112,15 +180,18 @@ class RayBackend:
         return EvalResult(returns, lengths, diverged, obs)
 
     def close(self):
-        for a in self.actors:
+        for a in self.actors + [a for a, _ in self.pending]:
             self.ray.kill(a)
-        self.actors = []
+        self.actors, self.pending = [], []
 
 
 class _EvalActor:
     def __init__(self, task, reward, noise, hidden, workers, weights=None):
         self.backend = LocalBackend(task, reward, noise, hidden, workers, weights=weights)
         self.size = self.backend.policy.obs_size
+
+    def ready(self):
+        return True
 
     def evaluate(self, params, norm_state, seeds, progress, noise, record_obs):
         norm = Normalizer(self.size)

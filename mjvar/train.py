@@ -27,6 +27,7 @@ import numpy as np
 from mjvar import checkpoint as ckpt
 from mjvar.config import TrainConfig
 from mjvar.cli import run_guarded
+from mjvar.cluster import CheckpointOnSignal
 from mjvar.es import OpenAIES
 from mjvar.fileio import RunDirLock, atomic_write
 from mjvar.iv import impact_of_variations, snr
@@ -270,15 +271,19 @@ class Trainer:
             return self._result()
         start_steps, t_start = self.steps, time.perf_counter()
         try:
-            while self.steps < cfg.step_budget and (stop_after is None or done_here < stop_after):
-                row = self.generation_step()
-                done_here += 1
-                if self.generation % cfg.checkpoint_every == 0:
-                    self.save_checkpoint()
-                if cfg.video_every and self.generation % cfg.video_every == 0:
-                    self._clip()
-                if cfg.console:
-                    print(self._progress_line(row, start_steps, t_start), flush=True)
+            # in a Slurm job, a time limit's warning or a cancel waits for the generation's
+            # end and a checkpoint (mjvar/cluster.py)
+            with CheckpointOnSignal() as signals:
+                while self.steps < cfg.step_budget and (stop_after is None or done_here < stop_after):
+                    row = self.generation_step()
+                    done_here += 1
+                    if self.generation % cfg.checkpoint_every == 0 or signals.pending:
+                        self.save_checkpoint()
+                    if cfg.video_every and self.generation % cfg.video_every == 0:
+                        self._clip()
+                    if cfg.console:
+                        print(self._progress_line(row, start_steps, t_start), flush=True)
+                    signals.deliver()
             self.save_checkpoint()
             if cfg.video_every and done_here and self.generation % cfg.video_every:
                 self._clip()   # the end of the run

@@ -86,7 +86,7 @@ SelectType=select/cons_tres
 SelectTypeParameters=CR_Core
 ReturnToService=2
 SlurmdTimeout=30
-KillWait=10
+KillWait=5
 MinJobAge=600
 JobAcctGatherType=jobacct_gather/none
 $acct

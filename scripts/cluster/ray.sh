@@ -1,0 +1,103 @@
+#!/usr/bin/env bash
+# A Ray cluster of N nodes on this machine (a head and N-1 workers, each its own raylet
+# with --num-cpus ${MJVAR_RAY_CPUS:-1}), for mjvar's cluster tests and for trying
+# `parallel.backend=ray` as on many machines.
+#
+#   scripts/cluster/ray.sh start 3    # head + 2 workers; prints the address to give mjvar
+#   scripts/cluster/ray.sh address    # the head's address (parallel.address=...)
+#   scripts/cluster/ray.sh kill I     # node I (1..N-1; 0 is the head) dies as a lost machine would
+#   scripts/cluster/ray.sh stop       # stop exactly the nodes started here
+#   eval "$(scripts/cluster/ray.sh env)"   # the cluster's token for drivers in your shell
+#
+# Everything lives in ${MJVAR_CLUSTER_DIR:-<checkout>/.cluster}/ray: each node's own
+# --temp-dir, its log, the PID of its `ray start --block` (the leader of the node's own
+# process group). Stopping kills those process groups, never `ray stop` (which stops
+# every Ray on the machine). Node I carries the custom resource mjvar_node_I=1, so a
+# test can tell which node an actor runs on. The head listens on 127.0.0.1:${MJVAR_RAY_PORT:-6390}.
+set -euo pipefail
+here=$(cd "$(dirname "$0")/../.." && pwd)
+state=${MJVAR_CLUSTER_DIR:-$here/.cluster}/ray
+port=${MJVAR_RAY_PORT:-6390}
+cpus=${MJVAR_RAY_CPUS:-1}
+RAY=${RAY:-$here/.venv/bin/ray}
+address=127.0.0.1:$port
+# Ray's token authentication (on by default): the cluster's own token, which every node and
+# every driver (mjvar, a test) reads through RAY_AUTH_TOKEN_PATH
+export RAY_AUTH_TOKEN_PATH=$state/auth_token
+
+say() { echo "ray.sh: $*"; }
+alive() { [ -f "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
+
+start_node() {   # start_node I [ray start options...]
+  local i=$1; shift
+  local dir=$state/node$i
+  mkdir -p "$dir"
+  if alive "$dir/pid"; then return; fi
+  # setsid: the node is its own process group (its raylet, object store and workers), so
+  # `kill I` and `stop` reach all of it and nothing else
+  setsid "$RAY" start --block --node-ip-address=127.0.0.1 --num-cpus="$cpus" --num-gpus=0 \
+    --resources="{\"mjvar_node_$i\": 1}" --object-store-memory=$((150 * 1024 * 1024)) \
+    --temp-dir="$dir/tmp" --disable-usage-stats "$@" >"$dir/log" 2>&1 &
+  echo $! > "$dir/pid"
+}
+
+nodes_up() {   # nodes_up N: the cluster reports N alive nodes
+  "$here/.venv/bin/python" - "$address" "$1" <<'EOF' >/dev/null 2>&1
+import sys, ray
+ray.init(address=sys.argv[1], log_to_driver=False, logging_level="ERROR")
+alive = sum(1 for n in ray.nodes() if n["Alive"])
+sys.exit(0 if alive == int(sys.argv[2]) else 1)
+EOF
+}
+
+start() {
+  local n=${1:?usage: ray.sh start N}
+  [ "$n" -ge 1 ] || { echo "ray.sh: N must be >= 1" >&2; exit 2; }
+  [ -x "$RAY" ] || { echo "ray.sh: no $RAY: run scripts/setup.sh (it installs mjvar[ray])" >&2; exit 1; }
+  mkdir -p "$state"
+  if [ ! -s "$RAY_AUTH_TOKEN_PATH" ]; then
+    (umask 077; "$here/.venv/bin/python" -c "import secrets; print(secrets.token_hex(32))" > "$RAY_AUTH_TOKEN_PATH")
+  fi
+  start_node 0 --head --port="$port" --include-dashboard=false --ray-client-server-port=$((port + 1))
+  for _ in $(seq 150); do grep -q "Ray runtime started" "$state/node0/log" 2>/dev/null && break
+    alive "$state/node0/pid" || { say "the head failed: $state/node0/log"; exit 1; }; sleep 0.2; done
+  for i in $(seq 1 $((n - 1))); do start_node "$i" --address="$address"; done
+  for _ in $(seq 60); do nodes_up "$n" && break; sleep 0.5; done
+  nodes_up "$n" || { say "the cluster did not reach $n nodes; see $state/node*/log"; exit 1; }
+  echo "$address" > "$state/address"
+  say "up: $n nodes x $cpus CPU at $address"
+  say "use it with: export RAY_AUTH_TOKEN_PATH=$RAY_AUTH_TOKEN_PATH; python -m mjvar.train parallel.backend=ray parallel.address=$address"
+}
+
+kill_node() {   # the node's whole process group, at once and without warning
+  local pidfile=$state/node$1/pid
+  alive "$pidfile" || { say "node $1 is not running"; exit 1; }
+  kill -KILL -- -"$(cat "$pidfile")"
+  rm -f "$pidfile"
+}
+
+stop_node() {
+  local pidfile=$state/node$1/pid pgid
+  [ -f "$pidfile" ] || return 0
+  pgid=$(cat "$pidfile")
+  kill -TERM -- -"$pgid" 2>/dev/null || true
+  for _ in $(seq 50); do kill -0 -- -"$pgid" 2>/dev/null || break; sleep 0.2; done
+  kill -KILL -- -"$pgid" 2>/dev/null || true
+  rm -f "$pidfile"
+}
+
+stop() {
+  local d
+  for d in $(ls -d "$state"/node* 2>/dev/null | sort -r); do stop_node "${d##*/node}"; done
+  rm -f "$state/address"
+  say "stopped"
+}
+
+case "${1:-}" in
+  start) start "${2:-}" ;;
+  stop) stop ;;
+  kill) kill_node "${2:?usage: ray.sh kill I}" ;;
+  address) cat "$state/address" ;;
+  env) echo "export RAY_AUTH_TOKEN_PATH=$RAY_AUTH_TOKEN_PATH" ;;
+  *) echo "usage: $0 start N|stop|kill I|address|env" >&2; exit 2 ;;
+esac

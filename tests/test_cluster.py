@@ -1,0 +1,324 @@
+"""mjvar on real clusters: a one-node Slurm (scripts/cluster/slurm.sh) and a Ray cluster of
+three nodes on this machine (scripts/cluster/ray.sh). Marked `cluster`; each test skips when
+its cluster is not running (`.ci/run` starts both before the suite and stops them after).
+
+Promises: a sweep through `hydra/launcher=submitit_slurm` ends exactly as through the local
+launcher, also when one of its jobs is cancelled and the same command is run again, and when
+a time limit shorter than the run requeues it; a job that ends without a result is one line
+naming its run and the command that resumes the sweep (with or without Slurm accounting);
+a Ray run ends exactly as a local one on three nodes, also when a node is lost with or
+without a free CPU for a replacement; `parallel.address=null` never joins a running cluster.
+"""
+import json
+import os
+import pathlib
+import re
+import shlex
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from mjvar.checkpoint import load_checkpoint, load_controller
+
+pytestmark = pytest.mark.cluster
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+STATE = pathlib.Path(os.environ.get("MJVAR_CLUSTER_DIR", REPO / ".cluster"))
+SLURM_CONF = STATE / "slurm" / "slurm.conf"
+RAY_STATE = STATE / "ray"
+# experiment 1's preset at a tiny scale: hopper, R-EA, both posture-noise conditions, one seed
+PRESET = ["+experiment=posture", "scale=small", "task=hopper", "reward=ea", "es.seed=0", "es.pop_size=20",
+          "task.hidden=8", "es.max_steps=20000", "parallel.workers=1", "log.console=true", "log.tensorboard=false"]
+RUNS = ["hopper_ea_init0.1_seed0", "hopper_ea_init0.03_seed0"]
+SLURM = ["hydra/launcher=submitit_slurm", "hydra.launcher.cpus_per_task=1", "hydra.launcher.timeout_min=10"]
+
+
+def _env(**extra):
+    env = dict(os.environ, MUJOCO_GL="disable", SLURM_CONF=str(SLURM_CONF),
+               RAY_AUTH_TOKEN_PATH=str(RAY_STATE / "auth_token"))
+    env.pop("RAY_ADDRESS", None)
+    env.update(extra)
+    return env
+
+
+def _train(*args, **popen):
+    return subprocess.Popen([sys.executable, "-m", "mjvar.train", *args], cwd=popen.pop("cwd", REPO),
+                            env=popen.pop("env", _env()), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True, **popen)
+
+
+def _finish(p, timeout=400):
+    try:
+        out, err = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        out, err = p.communicate()
+        pytest.fail(f"still running after {timeout} s; stderr: {err[-3000:]}")
+    return out, err
+
+
+def _result(run):
+    """Everything a run's results are: each generation's row (less its timings), the best
+    controller, the ES state of the final checkpoint."""
+    rows = [json.loads(x) for x in (run / "progress.jsonl").read_text().splitlines()]
+    for r in rows:
+        r.pop("wall_s"), r.pop("steps_per_s")
+    state = load_checkpoint(run / "checkpoint.pt")
+    return rows, load_controller(run / "best.npz").params, state["es"]["center"].numpy(), state["steps"]
+
+
+def _same_results(a, b):
+    ra, rb = _result(a), _result(b)
+    assert ra[0] == rb[0]
+    np.testing.assert_array_equal(ra[1], rb[1])
+    np.testing.assert_array_equal(ra[2], rb[2])
+    assert ra[3] == rb[3]
+
+
+# -- Slurm ----------------------------------------------------------------------------------------
+def _slurm(*args, check=True):
+    return subprocess.run(list(args), env=_env(), capture_output=True, text=True, timeout=60, check=check)
+
+
+@pytest.fixture(scope="module")
+def slurm():
+    if not SLURM_CONF.is_file() or _slurm("sinfo", "-h", "-o", "%T", check=False).returncode != 0:
+        pytest.skip("no Slurm cluster: scripts/cluster/slurm.sh start")
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    return SLURM_CONF
+
+
+def _script(*args):
+    subprocess.run(["bash", str(REPO / "scripts" / "cluster" / args[0]), *args[1:]], check=True, timeout=120,
+                   capture_output=True)
+
+
+@pytest.fixture(scope="module")
+def preset_reference(tmp_path_factory, slurm):
+    """The tiny preset sweep through the local (basic) launcher: the reference."""
+    ref = tmp_path_factory.mktemp("local") / "sweep"
+    out, err = _finish(_train("-m", *PRESET, f"hydra.sweep.dir={ref}"))
+    assert sorted(d.name for d in ref.iterdir() if d.is_dir()) == sorted(RUNS), err[-2000:]
+    return ref
+
+
+def test_a_preset_through_submitit_slurm_ends_as_through_the_local_launcher(tmp_path, preset_reference):
+    sweep = tmp_path / "slurm"
+    p = _train("-m", *PRESET, *SLURM, f"hydra.sweep.dir={sweep}")
+    out, err = _finish(p)
+    assert p.returncode == 0, err[-3000:]
+    jobs = [j.name for j in (sweep / ".submitit").iterdir() if re.fullmatch(r"\d+_\d+", j.name)]
+    assert len(jobs) == 2                   # it did go through Slurm: one array job, two tasks
+    for run in RUNS:
+        _same_results(preset_reference / run, sweep / run)
+
+
+def _wait_for(cond, timeout, what, proc=None):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if cond():
+            return
+        if proc is not None and proc.poll() is not None:
+            pytest.fail(f"the driver ended before {what}: {proc.stderr.read()[-3000:]}")
+        time.sleep(0.2)
+    pytest.fail(f"no {what} in {timeout} s")
+
+
+def _job_of(sweep, num):
+    """The Slurm id of job `num` of the sweep (array task `num`: the folder submitit names by it)."""
+    ids = [d.name for d in (sweep / ".submitit").iterdir() if re.fullmatch(rf"\d+_{num}", d.name)]
+    return ids[0] if len(ids) == 1 else None
+
+
+def _rows(run):
+    f = run / "progress.jsonl"
+    return len(f.read_text().splitlines()) if f.is_file() else 0
+
+
+def test_a_cancelled_job_is_one_line_and_the_same_command_resumes_it(tmp_path, preset_reference):
+    """One job after the other (array_parallelism=1); the second is cancelled after two
+    generations. checkpoint_every=1000: the only checkpoint it has is the one its cancel
+    (SIGTERM, then SIGKILL KillWait=5 s later) made it write."""
+    sweep = tmp_path / "slurm"
+    command = ["-m", *PRESET, "log.checkpoint_every=1000", *SLURM, "hydra.launcher.array_parallelism=1",
+               f"hydra.sweep.dir={sweep}"]
+    p = _train(*command)
+    second = sweep / RUNS[1] / "checkpoint.pt"
+    _wait_for(lambda: _rows(sweep / RUNS[1]) >= 2, 300, "two generations of the second run", p)
+    job = _job_of(sweep, 1)
+    assert job is not None
+    _slurm("scancel", job)
+    t0 = time.time()
+    out, err = _finish(p, timeout=120)
+    assert p.returncode == 1
+    lines = [x for x in err.splitlines() if x.startswith("mjvar.train:")]
+    assert len(lines) == 1, err[-3000:]
+    assert re.fullmatch(rf"mjvar\.train: run {re.escape(str(sweep / RUNS[1]))} \(Slurm job {job}\) ended "
+                        rf"CANCELLED before finishing; its log: \S+; resume the sweep with: "
+                        rf"python -m mjvar\.train .*", lines[0]), lines[0]
+    assert "Traceback" not in err and "UncompletedJobError" not in err
+    assert time.time() - t0 < 60             # noticed at once, not after submitit's minutes
+    resume = shlex.split(lines[0].split("resume the sweep with: ", 1)[1])
+    assert resume[:3] == ["python", "-m", "mjvar.train"] and resume[3:] == command
+    state = load_checkpoint(second)          # written on the cancel's SIGTERM
+    assert 2 <= state["generation"] and state["steps"] < 20000      # the cut left it unfinished
+    finished = {f: f.stat().st_mtime_ns for f in (sweep / RUNS[0]).rglob("*")
+                if f.is_file() and ".hydra" not in f.parts and f.suffix != ".log" and f.name != ".mjvar.lock"}
+
+    p = _train(*resume[3:])                  # the very command the line gave
+    out, err = _finish(p)
+    assert p.returncode == 0, err[-3000:]
+    logs = "".join(f.read_text(errors="replace") for f in (sweep / ".submitit").glob("*/*_log.out"))
+    assert f"{sweep / RUNS[0]}: already finished" in logs
+    assert f"resuming {sweep / RUNS[1]} at generation {state['generation']}" in logs
+    assert {f: f.stat().st_mtime_ns for f in finished} == finished       # the finished run untouched
+    for run in RUNS:
+        _same_results(preset_reference / run, sweep / run)
+
+
+def test_without_accounting_a_vanished_job_is_still_one_line(tmp_path, slurm):
+    _script("slurm.sh", "stop-accounting")
+    try:
+        assert _slurm("sacct", "-j", "1", check=False).returncode != 0    # accounting is down
+        sweep = tmp_path / "s"
+        p = _train("-m", "es.pop_size=4", "task.hidden=4", "es.max_steps=100000", "log.console=true",
+                   "parallel.workers=1", *SLURM, f"hydra.sweep.dir={sweep}")
+        _wait_for(lambda: any(sweep.glob("*/progress.jsonl")), 300, "progress of the run", p)
+        job = next((sweep / ".submitit").iterdir()).name
+        _slurm("scancel", job)
+        out, err = _finish(p, timeout=180)
+        assert p.returncode == 1
+        lines = [x for x in err.splitlines() if x.startswith("mjvar.train:")]
+        assert len(lines) == 1 and f"(Slurm job {job}) ended CANCELLED before finishing" in lines[0], err[-3000:]
+        assert f"hydra.sweep.dir={sweep}" in lines[0]
+    finally:
+        _script("slurm.sh", "start-accounting")
+
+
+TIMED = ["es.pop_size=20", "task.hidden=8", "es.max_steps=40000", "log.checkpoint_every=1000",
+         "parallel.workers=1", "log.console=true", "log.tensorboard=false", "es.seed=3"]
+
+
+def test_a_time_limit_shorter_than_the_run_requeues_it_and_it_ends_as_an_uninterrupted_run(tmp_path, slurm):
+    """timeout_min=1 with the warning 30 s before it: each job segment checkpoints on the
+    warning (checkpoint_every=1000 would write none before the end) and submitit requeues it;
+    the requeued job resumes from that checkpoint."""
+    ref = tmp_path / "local"
+    p = _train("-m", *TIMED, f"hydra.sweep.dir={ref}")
+    _finish(p)
+    assert p.returncode == 0
+    sweep = tmp_path / "slurm"
+    p = _train("-m", *TIMED, "hydra/launcher=submitit_slurm", "hydra.launcher.cpus_per_task=1",
+               "hydra.launcher.timeout_min=1", "hydra.launcher.signal_delay_s=30",
+               "hydra.launcher.max_num_timeout=10", f"hydra.sweep.dir={sweep}")
+    out, err = _finish(p, timeout=580)
+    assert p.returncode == 0, err[-3000:]
+    log = next((sweep / ".submitit").glob("*/*_log.out")).read_text(errors="replace")
+    assert "SIGUSR2 received: checkpoint written" in log
+    assert re.search(r"resuming \S+ at generation [1-9]", log)        # a requeued job went on from it
+    _same_results(ref / "0_hopper_ea", sweep / "0_hopper_ea")
+
+
+# -- Ray ------------------------------------------------------------------------------------------
+def _ray_address():
+    f = RAY_STATE / "address"
+    return f.read_text().strip() if f.is_file() else None
+
+
+def _ray_nodes():
+    """{node index: alive} of the cluster (its nodes carry the resource mjvar_node_I)."""
+    code = ("import json, sys, ray; ray.init(address=sys.argv[1], log_to_driver=False, logging_level='ERROR');"
+            "print(json.dumps([[k for k in n['Resources'] if k.startswith('mjvar_node_')] for n in ray.nodes()"
+            " if n['Alive']]))")
+    out = subprocess.run([sys.executable, "-c", code, _ray_address()], env=_env(), capture_output=True,
+                         text=True, timeout=120)
+    return sorted(int(k[0].rsplit("_", 1)[1]) for k in json.loads(out.stdout.strip().splitlines()[-1]) if k)
+
+
+@pytest.fixture(scope="module")
+def ray_cluster():
+    pytest.importorskip("ray")
+    if _ray_address() is None:
+        pytest.skip("no Ray cluster: scripts/cluster/ray.sh start 3")
+    n = int((RAY_STATE / "nodes").read_text())
+    _script("ray.sh", "start", str(n))        # brings back nodes an earlier test killed
+    assert _ray_nodes() == list(range(n))
+    return _ray_address()
+
+
+RAY_RUN = ["es.pop_size=12", "task.hidden=8", "es.max_steps=16000", "log.checkpoint_every=1", "es.seed=1",
+           "log.console=true", "log.tensorboard=false"]
+
+
+@pytest.fixture(scope="module")
+def ray_reference(tmp_path_factory):
+    ref = tmp_path_factory.mktemp("ray_ref") / "local"
+    p = _train(*RAY_RUN, "parallel.workers=2", f"hydra.run.dir={ref}")
+    _finish(p)
+    assert p.returncode == 0
+    return ref
+
+
+def _actor_nodes(n_nodes):
+    """{node index: PIDs of its mjvar evaluation actors}: an actor is a child of its node's raylet."""
+    procs = {}
+    for d in pathlib.Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text().rsplit(")", 1)[1].split()
+                procs[int(d.name)] = (int(stat[1]), int(stat[2]), (d / "cmdline").read_bytes())
+            except (OSError, IndexError, ValueError):
+                pass
+    out = {}
+    for i in range(n_nodes):
+        pid_file = RAY_STATE / f"node{i}" / "pid"
+        if not pid_file.is_file():
+            continue
+        pgid = int(pid_file.read_text())
+        raylets = {pid for pid, (ppid, pg, cmd) in procs.items() if pg == pgid and b"raylet/raylet" in cmd}
+        out[i] = [pid for pid, (ppid, pg, cmd) in procs.items() if ppid in raylets and cmd.startswith(b"ray::_EvalActor")]
+    return out
+
+
+def test_ray_on_three_nodes_ends_as_the_local_backend(tmp_path, ray_cluster, ray_reference):
+    p = _train(*RAY_RUN, "parallel.backend=ray", f"parallel.address={ray_cluster}", "parallel.ray_tasks=3",
+               f"hydra.run.dir={tmp_path / 'ray'}")
+    out, err = _finish(p)
+    assert p.returncode == 0, err[-3000:]
+    _same_results(ray_reference, tmp_path / "ray")
+
+
+@pytest.mark.parametrize("actors,spare", [(2, True), (3, False)])
+def test_a_lost_ray_node_costs_nothing_with_or_without_a_spare_cpu(tmp_path, ray_cluster, ray_reference,
+                                                                  actors, spare):
+    run = tmp_path / "ray"
+    p = _train(*RAY_RUN, "parallel.backend=ray", f"parallel.address={ray_cluster}",
+               f"parallel.ray_tasks={actors}", f"hydra.run.dir={run}")
+    _wait_for(lambda: (run / "checkpoint.pt").exists() and load_checkpoint(run / "checkpoint.pt")["generation"] >= 2,
+              300, "checkpoint of the Ray run", p)
+    hosts = _actor_nodes(3)
+    victim = next(i for i in (1, 2) if hosts.get(i))      # a worker node with an actor (never the head)
+    _script("ray.sh", "kill", str(victim))
+    out, err = _finish(p)
+    assert p.returncode == 0, err[-3000:]
+    assert "Ray lost an evaluation actor (1 in this run)" in err
+    assert ("a replacement Ray actor joined" in err) == spare
+    _same_results(ray_reference, run)
+
+
+def test_address_null_never_joins_a_running_cluster(tmp_path, ray_cluster):
+    """Even with RAY_ADDRESS naming the cluster (Ray's own discovery would join it), a run with
+    parallel.address=null starts a private local Ray: the cluster never sees its driver."""
+    p = _train("es.pop_size=4", "task.hidden=4", "es.max_steps=600", "log.console=false", "parallel.backend=ray",
+               f"hydra.run.dir={tmp_path / 'r'}", env=_env(RAY_ADDRESS=ray_cluster))
+    out, err = _finish(p)
+    assert p.returncode == 0, err[-3000:]
+    code = ("import json, sys, ray; ray.init(address=sys.argv[1], log_to_driver=False, logging_level='ERROR');"
+            "from ray._private.state import state; print(json.dumps([j['DriverPid'] for j in state.job_table()]))")
+    drivers = subprocess.run([sys.executable, "-c", code, ray_cluster], env=_env(), capture_output=True, text=True,
+                             timeout=120)
+    assert p.pid not in json.loads(drivers.stdout.strip().splitlines()[-1])
