@@ -26,6 +26,7 @@ prints the config.
     python -m mjvar.bench task=hopper,ant out=bench.json      # also task=[hopper,ant]
     python -m mjvar.bench task=hopper curves=true   # cost vs population size and episodes
     python -m mjvar.bench task=hopper controller=outputs/runs/.../best.npz   # around an evolved controller
+    python -m mjvar.bench task=humanoid ray=127.0.0.1:6390   # Ray cluster vs local backend, one generation
 """
 from __future__ import annotations
 
@@ -60,6 +61,9 @@ class BenchConfig:
     reward: str = key("ea", "reward set: ea | rl")
     iv: bool = key(True, "each generation also re-evaluates the population for IV, as training does")
     controller: Optional[str] = key(None, "a controller file: measure the population the ES draws around it")
+    ray: Optional[str] = key(None, "instead: the cost of going wide: one generation on the Ray cluster at this "
+                                   "address (one actor per CPU) against the local backend on as many workers")
+    repeats: int = key(5, "ray=: generations timed on each backend, alternating (medians reported)")
 
 
 ABOUT = """python -m mjvar.bench: throughput of the evaluator against its physics ceiling and
@@ -234,6 +238,42 @@ def cost_curves(task: str, workers: int = 0, seed: int = 0, reward: str = "ea") 
     return out
 
 
+def ray_wide(task: str, address: str, repeats: int = 5, seed: int = 0, reward: str = "ea") -> dict:
+    """One training generation (the trainer's two evaluator calls) on the Ray cluster at
+    `address`, one actor per CPU, against the local backend with as many workers: the
+    generations alternate between the two, and the ratio is of the medians."""
+    from mjvar.parallel import LocalBackend, RayBackend
+    from mjvar.variations import NoiseConfig
+    spec, _, params, norm = _population(task, seed)
+    noise = NoiseConfig(init=0.1, action=0.01)
+    rng = np.random.default_rng([seed, 13])
+    wide = RayBackend(task, reward, noise, spec.hidden, address=address)
+    local = LocalBackend(task, reward, noise, spec.hidden, workers=len(wide.actors))
+    times = {"ray": [], "local": []}
+    steps = {"ray": 0, "local": 0}
+    try:
+        for i in range(repeats + 1):          # the first round warms both up
+            calls = _generation_calls(rng, params, iv=True)
+            for name, backend in (("local", local), ("ray", wide)):
+                t0, n = time.perf_counter(), 0
+                for p, sd in calls:
+                    n += backend.evaluate(p, norm, sd).steps
+                if i:
+                    times[name].append(time.perf_counter() - t0)
+                    steps[name] += n
+    finally:
+        wide.close()
+        local.close()
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    per_gen = steps["local"] / repeats
+    return {"task": task, "pop_size": len(params), "ray_address": address, "actors": len(wide.actors),
+            "local_workers": len(wide.actors), "repeats": repeats, "steps_per_generation": per_gen,
+            "local_s_per_generation": med["local"], "ray_s_per_generation": med["ray"],
+            "local_steps_per_s": per_gen / med["local"], "ray_steps_per_s": per_gen / med["ray"],
+            "ray_to_local": med["local"] / med["ray"],
+            "local_s_all": times["local"], "ray_s_all": times["ray"]}
+
+
 def check_config(cfg: BenchConfig) -> None:
     from mjvar.rewards import check_reward_set
     from mjvar.tasks import get_spec
@@ -246,6 +286,8 @@ def check_config(cfg: BenchConfig) -> None:
     for name in ("workers", "min_steps", "dm_steps", "seed"):
         if getattr(cfg, name) < 0:
             raise UsageError(f"{name}={getattr(cfg, name)} is not allowed: it must be an integer >= 0")
+    if cfg.repeats < 1:
+        raise UsageError(f"repeats={cfg.repeats} is not allowed: it must be an integer >= 1")
     if cfg.controller is not None and not os.path.isfile(cfg.controller):
         raise UsageError(f"controller file {cfg.controller} does not exist")
 
@@ -270,7 +312,10 @@ def bench(opts: BenchConfig) -> int:
         kw = dict(task=task, workers=opts.workers, seed=opts.seed, reward=opts.reward,
                   curves=False, min_steps=opts.min_steps, dm_steps=opts.dm_steps, iv=opts.iv,
                   controller=opts.controller)
-        if opts.curves:
+        if opts.ray:
+            kw = dict(task=task, seed=opts.seed, reward=opts.reward, curves="ray", address=opts.ray,
+                      repeats=opts.repeats)
+        elif opts.curves:
             kw = dict(task=task, workers=opts.workers, seed=opts.seed, reward=opts.reward, curves=True)
         out = subprocess.run([sys.executable, "-m", "mjvar.bench", "--one", json.dumps(kw)],
                              capture_output=True, text=True)
@@ -278,7 +323,13 @@ def bench(opts: BenchConfig) -> int:
             print(out.stderr[-3000:], file=sys.stderr)
             return out.returncode
         res = json.loads(out.stdout.strip().splitlines()[-1])
-        if opts.curves:
+        if opts.ray:
+            curves[task] = res
+            print(f"{task:12s} pop {res['pop_size']:4d}: Ray {res['actors']} actors "
+                  f"{res['ray_s_per_generation']:.3f} s/generation, local {res['local_workers']} workers "
+                  f"{res['local_s_per_generation']:.3f} s/generation: Ray/local {res['ray_to_local']:.2f} "
+                  f"(medians of {res['repeats']})", flush=True)
+        elif opts.curves:
             curves[task] = res
             for row in res["population"]:
                 print(f"{task:12s} pop {row['pop_size']:4d}: {row['s_per_generation']:7.3f} s/generation, "
@@ -294,7 +345,7 @@ def bench(opts: BenchConfig) -> int:
         print(_table(results))
     if opts.out:
         with open(opts.out, "w") as f:
-            json.dump(curves if opts.curves else {r["task"]: r for r in results}, f, indent=2)
+            json.dump(curves if opts.curves or opts.ray else {r["task"]: r for r in results}, f, indent=2)
         print(f"wrote {opts.out}")
     return 0
 
@@ -304,7 +355,8 @@ def main(argv=None) -> int:
     if argv[:1] == ["--one"]:   # child process: one robot, JSON on the last stdout line
         from mjvar.cli import run_guarded
         kw = json.loads(argv[1])
-        fn = cost_curves if kw.pop("curves") else bench_one
+        mode = kw.pop("curves")
+        fn = ray_wide if mode == "ray" else cost_curves if mode else bench_one
 
         def one():
             print(json.dumps(fn(**kw)))

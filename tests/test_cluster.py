@@ -131,6 +131,8 @@ def _wait_for(cond, timeout, what, proc=None):
 def _job_of(sweep, num):
     """The Slurm id of job `num` of the sweep (array task `num`: the folder submitit names by it)."""
     ids = [d.name for d in (sweep / ".submitit").iterdir() if re.fullmatch(rf"\d+_{num}", d.name)]
+    if not ids and num == 0:     # a sweep of one job is submitted as a plain job, not an array
+        ids = [d.name for d in (sweep / ".submitit").iterdir() if re.fullmatch(r"\d+", d.name)]
     return ids[0] if len(ids) == 1 else None
 
 
@@ -188,7 +190,7 @@ def test_without_accounting_a_vanished_job_is_still_one_line(tmp_path, slurm):
         p = _train("-m", "es.pop_size=4", "task.hidden=4", "es.max_steps=100000", "log.console=true",
                    "parallel.workers=1", *SLURM, f"hydra.sweep.dir={sweep}")
         _wait_for(lambda: any(sweep.glob("*/progress.jsonl")), 300, "progress of the run", p)
-        job = next((sweep / ".submitit").iterdir()).name
+        job = _job_of(sweep, 0)
         _slurm("scancel", job)
         out, err = _finish(p, timeout=180)
         assert p.returncode == 1
@@ -217,7 +219,7 @@ def test_a_time_limit_shorter_than_the_run_requeues_it_and_it_ends_as_an_uninter
                "hydra.launcher.max_num_timeout=10", f"hydra.sweep.dir={sweep}")
     out, err = _finish(p, timeout=580)
     assert p.returncode == 0, err[-3000:]
-    log = next((sweep / ".submitit").glob("*/*_log.out")).read_text(errors="replace")
+    log = (sweep / ".submitit" / _job_of(sweep, 0) / f"{_job_of(sweep, 0)}_0_log.out").read_text(errors="replace")
     assert "SIGUSR2 received: checkpoint written" in log
     assert re.search(r"resuming \S+ at generation [1-9]", log)        # a requeued job went on from it
     _same_results(ref / "0_hopper_ea", sweep / "0_hopper_ea")

@@ -7,6 +7,8 @@ where the uninterrupted sweep ends.
 import json
 import os
 import pathlib
+import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -133,3 +135,39 @@ def test_a_re_run_may_change_cores_and_logging_but_not_what_decides_the_results(
     _, err = p.communicate(timeout=300)
     assert p.returncode == 2
     assert "written with another configuration (max_steps differ)" in err
+
+
+def test_a_plain_sweep_names_its_folder_and_the_command_that_resumes_it(tmp_path):
+    """Without a fixed hydra.sweep.dir a sweep lands in a new timestamped folder: the driver's
+    first line names it and the command to resume it, and that command skips the finished runs."""
+    env = dict(os.environ, MUJOCO_GL="disable")
+    args = ["es.pop_size=4", "task.hidden=4", "es.max_steps=1500", "log.console=true", "parallel.workers=1",
+            "es.seed=0,1"]
+    first = subprocess.run([sys.executable, "-m", "mjvar.train", "-m", *args], cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr[-2000:]
+    line = next(x for x in first.stdout.splitlines() if x.startswith("mjvar.train: sweep directory "))
+    m = re.fullmatch(r"mjvar\.train: sweep directory (\S+); to resume it \(finished runs are skipped\): (.+)", line)
+    assert m, line
+    sweep, command = m.groups()
+    assert re.fullmatch(r"outputs/multirun/\d{4}-\d\d-\d\d/\d\d-\d\d-\d\d-\d{6}", sweep)
+    runs = sorted(p.name for p in (tmp_path / sweep).iterdir() if p.is_dir())
+    assert runs == ["0_hopper_ea", "1_hopper_ea"]
+    words = shlex.split(command)
+    assert words == ["python", "-m", "mjvar.train", "-m", *args, f"hydra.sweep.dir={sweep}"]
+    files = {r: _ours(tmp_path / sweep / r) for r in runs}
+    again = subprocess.run([sys.executable, *words[1:]], cwd=tmp_path, env=env, capture_output=True, text=True,
+                           timeout=300)
+    assert again.returncode == 0, again.stderr[-2000:]
+    for r in runs:
+        assert f"{sweep}/{r}: already finished" in again.stdout
+        assert _ours(tmp_path / sweep / r) == files[r]
+    assert sorted(p.name for p in (tmp_path / "outputs" / "multirun").rglob("*_hopper_ea")) == runs   # no new folder
+
+
+def test_a_presets_resume_command_is_the_command_itself():
+    from mjvar.cluster import resume_command
+    argv = ["-m", "+experiment=posture", "scale=small", "task=hopper"]
+    assert resume_command("outputs/experiments/posture_small", argv, fixed=True) == \
+        "python -m mjvar.train -m +experiment=posture scale=small task=hopper"
+    assert resume_command("out/a b", ["-m", "es.seed=0,1"]) == "python -m mjvar.train -m es.seed=0,1 'hydra.sweep.dir=out/a b'"
