@@ -37,6 +37,13 @@ RUNS = ["hopper_ea_init0.1_seed0", "hopper_ea_init0.03_seed0"]
 SLURM = ["hydra/launcher=submitit_slurm", "hydra.launcher.cpus_per_task=1", "hydra.launcher.timeout_min=10"]
 
 
+def _absent(what):
+    """No cluster: a skip, except in CI (CI=true), where .ci/run starts both clusters."""
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"CI=true but {what}")
+    pytest.skip(what)
+
+
 def _env(**extra):
     env = dict(os.environ, MUJOCO_GL="disable", SLURM_CONF=str(SLURM_CONF),
                RAY_AUTH_TOKEN_PATH=str(RAY_STATE / "auth_token"))
@@ -87,7 +94,7 @@ def _slurm(*args, check=True):
 @pytest.fixture(scope="module")
 def slurm():
     if not SLURM_CONF.is_file() or _slurm("sinfo", "-h", "-o", "%T", check=False).returncode != 0:
-        pytest.skip("no Slurm cluster: scripts/cluster/slurm.sh start")
+        _absent("no Slurm cluster: scripts/cluster/slurm.sh start")
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     return SLURM_CONF
 
@@ -201,27 +208,30 @@ def test_without_accounting_a_vanished_job_is_still_one_line(tmp_path, slurm):
         _script("slurm.sh", "start-accounting")
 
 
-TIMED = ["es.pop_size=20", "task.hidden=8", "es.max_steps=40000", "log.checkpoint_every=1000",
+TIMED = ["es.pop_size=20", "task.hidden=8", "es.max_steps=200000", "log.checkpoint_every=1000",
          "parallel.workers=1", "log.console=true", "log.tensorboard=false", "es.seed=3"]
 
 
 def test_a_time_limit_shorter_than_the_run_requeues_it_and_it_ends_as_an_uninterrupted_run(tmp_path, slurm):
-    """timeout_min=1 with the warning 30 s before it: each job segment checkpoints on the
-    warning (checkpoint_every=1000 would write none before the end) and submitit requeues it;
-    the requeued job resumes from that checkpoint."""
+    """timeout_min=2, the warning (USR2) 30 s before it (Slurm sends it up to ~30 s early; a
+    1-minute limit would warn a requeued job as it starts). The run needs more than one
+    segment; checkpoint_every=1000 would write no checkpoint before the end, so the
+    requeued job can only resume from the one written on the warning."""
     ref = tmp_path / "local"
-    p = _train("-m", *TIMED, f"hydra.sweep.dir={ref}")
-    _finish(p)
-    assert p.returncode == 0
+    p_ref = _train("-m", *TIMED, f"hydra.sweep.dir={ref}")        # beside the Slurm job: 2 cores
     sweep = tmp_path / "slurm"
     p = _train("-m", *TIMED, "hydra/launcher=submitit_slurm", "hydra.launcher.cpus_per_task=1",
-               "hydra.launcher.timeout_min=1", "hydra.launcher.signal_delay_s=30",
+               "hydra.launcher.timeout_min=2", "hydra.launcher.signal_delay_s=30",
                "hydra.launcher.max_num_timeout=10", f"hydra.sweep.dir={sweep}")
     out, err = _finish(p, timeout=580)
     assert p.returncode == 0, err[-3000:]
-    log = (sweep / ".submitit" / _job_of(sweep, 0) / f"{_job_of(sweep, 0)}_0_log.out").read_text(errors="replace")
+    _finish(p_ref)
+    assert p_ref.returncode == 0
+    job = _job_of(sweep, 0)
+    log = (sweep / ".submitit" / job / f"{job}_0_log.out").read_text(errors="replace")
     assert "SIGUSR2 received: checkpoint written" in log
-    assert re.search(r"resuming \S+ at generation [1-9]", log)        # a requeued job went on from it
+    assert "Requeued job" in log
+    assert re.search(r"resuming \S+ at generation [1-9]", log)        # the requeued job went on from it
     _same_results(ref / "0_hopper_ea", sweep / "0_hopper_ea")
 
 
@@ -245,7 +255,7 @@ def _ray_nodes():
 def ray_cluster():
     pytest.importorskip("ray")
     if _ray_address() is None:
-        pytest.skip("no Ray cluster: scripts/cluster/ray.sh start 3")
+        _absent("no Ray cluster: scripts/cluster/ray.sh start 3")
     n = int((RAY_STATE / "nodes").read_text())
     _script("ray.sh", "start", str(n))        # brings back nodes an earlier test killed
     assert _ray_nodes() == list(range(n))
