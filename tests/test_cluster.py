@@ -208,19 +208,34 @@ def test_without_accounting_a_vanished_job_is_still_one_line(tmp_path, slurm):
         _script("slurm.sh", "start-accounting")
 
 
-TIMED = ["es.pop_size=20", "task.hidden=8", "es.max_steps=200000", "log.checkpoint_every=1000",
-         "parallel.workers=1", "log.console=true", "log.tensorboard=false", "es.seed=3"]
+TIMED = ["es.pop_size=20", "task.hidden=8", "log.checkpoint_every=1000", "parallel.workers=1", "log.console=true",
+         "log.tensorboard=false", "es.seed=3"]
+
+
+def _budget_for(seconds, tmp_path):
+    """es.max_steps=N such that the TIMED run computes for about `seconds` on this machine now
+    (from a short probe run's own wall time per step)."""
+    probe = tmp_path / "probe"
+    p = _train(*TIMED, "es.max_steps=8000", f"hydra.run.dir={probe}")
+    _finish(p)
+    assert p.returncode == 0
+    rows = [json.loads(x) for x in (probe / "progress.jsonl").read_text().splitlines()]
+    rate = rows[-1]["steps"] / rows[-1]["wall_s"]
+    return max(40_000, int(rate * seconds / 1000) * 1000)
 
 
 def test_a_time_limit_shorter_than_the_run_requeues_it_and_it_ends_as_an_uninterrupted_run(tmp_path, slurm):
-    """timeout_min=2, the warning (USR2) 30 s before it (Slurm sends it up to ~30 s early; a
-    1-minute limit would warn a requeued job as it starts). The run needs more than one
-    segment; checkpoint_every=1000 would write no checkpoint before the end, so the
-    requeued job can only resume from the one written on the warning."""
+    """timeout_min=2, the warning (USR2) 30 s before it: Slurm sends it 60 to 90 s into a job
+    (it may be up to ~30 s early; a 1-minute limit would warn a requeued job as it starts).
+    The run computes for about 110 s, so it needs a second job; checkpoint_every=1000 writes
+    no checkpoint before the end, so the requeued job can only resume from the one written
+    on the warning."""
+    budget = f"es.max_steps={_budget_for(110, tmp_path)}"
+    timed = [*TIMED, budget]
     ref = tmp_path / "local"
-    p_ref = _train("-m", *TIMED, f"hydra.sweep.dir={ref}")        # beside the Slurm job: 2 cores
+    p_ref = _train("-m", *timed, f"hydra.sweep.dir={ref}")        # beside the Slurm job: 2 cores
     sweep = tmp_path / "slurm"
-    p = _train("-m", *TIMED, "hydra/launcher=submitit_slurm", "hydra.launcher.cpus_per_task=1",
+    p = _train("-m", *timed, "hydra/launcher=submitit_slurm", "hydra.launcher.cpus_per_task=1",
                "hydra.launcher.timeout_min=2", "hydra.launcher.signal_delay_s=30",
                "hydra.launcher.max_num_timeout=10", f"hydra.sweep.dir={sweep}")
     out, err = _finish(p, timeout=580)
@@ -262,7 +277,7 @@ def ray_cluster():
     return _ray_address()
 
 
-RAY_RUN = ["es.pop_size=12", "task.hidden=8", "es.max_steps=16000", "log.checkpoint_every=1", "es.seed=1",
+RAY_RUN = ["es.pop_size=12", "task.hidden=8", "es.max_steps=40000", "log.checkpoint_every=1", "es.seed=1",
            "log.console=true", "log.tensorboard=false"]
 
 
@@ -310,15 +325,14 @@ def test_a_lost_ray_node_costs_nothing_with_or_without_a_spare_cpu(tmp_path, ray
     run = tmp_path / "ray"
     p = _train(*RAY_RUN, "parallel.backend=ray", f"parallel.address={ray_cluster}",
                f"parallel.ray_tasks={actors}", f"hydra.run.dir={run}")
-    _wait_for(lambda: (run / "checkpoint.pt").exists() and load_checkpoint(run / "checkpoint.pt")["generation"] >= 2,
-              300, "checkpoint of the Ray run", p)
+    _wait_for(lambda: _rows(run) >= 3, 300, "three generations of the Ray run", p)
     hosts = _actor_nodes(3)
     victim = next(i for i in (1, 2) if hosts.get(i))      # a worker node with an actor (never the head)
     _script("ray.sh", "kill", str(victim))
     out, err = _finish(p)
     assert p.returncode == 0, err[-3000:]
     assert "Ray lost an evaluation actor (1 in this run)" in err
-    assert ("a replacement Ray actor joined" in err) == spare
+    assert ("a replacement Ray actor joined" in err) == spare, err[-3000:]
     _same_results(ray_reference, run)
 
 
