@@ -76,9 +76,13 @@ class RayBackend:
         self.policy = MLPPolicy(spec.obs_size, spec.act_size, hidden)
         remote = ray.remote(num_cpus=workers_per_actor)(_EvalActor)
         self._new_actor = lambda: remote.remote(task, reward, noise, hidden, workers_per_actor, weights)
-        self.actors = [self._new_actor() for _ in range(n)]
-        self.pending = []          # (actor, its ready() reference): replacements not yet running
+        self.actors = []
+        self.pending = []          # (actor, its ready() reference): actors not yet running
         self.lost_actors = 0
+        for _ in range(n):
+            self._ask_replacement()
+        # the actors the cluster can run now; one it has no CPU for joins when it has
+        self._promote(timeout=self.REPLACE_TIMEOUT_S, every=True)
 
     # -- the pool ---------------------------------------------------------------------------
     def _lose(self, actor) -> None:
@@ -103,11 +107,13 @@ class RayBackend:
         actor = self._new_actor()
         self.pending.append((actor, actor.ready.remote()))
 
-    def _promote(self, timeout: float = 0.0) -> None:
-        """Replacements that are running join the pool (waiting up to `timeout` s for one)."""
+    def _promote(self, timeout: float = 0.0, every: bool = False) -> None:
+        """Pending actors that are running join the pool (waiting up to `timeout` s for one,
+        or with `every`, for all of them)."""
         if not self.pending:
             return
-        ready, _ = self.ray.wait([ref for _, ref in self.pending], num_returns=1, timeout=timeout)
+        refs = [ref for _, ref in self.pending]
+        ready, _ = self.ray.wait(refs, num_returns=len(refs) if every else 1, timeout=timeout)
         ready_ids = {r.hex() for r in ready}
         still = []
         for actor, ref in self.pending:
@@ -117,8 +123,9 @@ class RayBackend:
             try:
                 self.ray.get(ref)
                 self.actors.append(actor)
-                print(f"mjvar: a replacement Ray actor joined ({len(self.actors)} actors)", file=sys.stderr,
-                      flush=True)
+                if self.lost_actors:
+                    print(f"mjvar: a replacement Ray actor joined ({len(self.actors)} actors)", file=sys.stderr,
+                          flush=True)
             except self.ray.exceptions.RayActorError:
                 self._count_loss()
                 self._ask_replacement()

@@ -266,7 +266,7 @@ def _ray_nodes():
     return sorted(int(k[0].rsplit("_", 1)[1]) for k in json.loads(out.stdout.strip().splitlines()[-1]) if k)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def ray_cluster():
     pytest.importorskip("ray")
     if _ray_address() is None:

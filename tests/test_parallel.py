@@ -119,6 +119,42 @@ def test_ray_gives_up_with_a_clear_error_after_a_few_lost_actors(ray_local):
         backend.close()
 
 
+def _cpus_free(ray, n, timeout=60):
+    import time
+    deadline = time.monotonic() + timeout
+    while ray.available_resources().get("CPU", 0) != n:
+        assert time.monotonic() < deadline, ray.available_resources()
+        time.sleep(0.1)
+
+
+def test_ray_with_every_actor_lost_and_no_cpu_for_a_replacement_stops_after_its_timeout(ray_local):
+    """No stall: the run waits REPLACE_TIMEOUT_S for a replacement, then a one-line error."""
+    import time
+    from mjvar.parallel import BackendLost, RayBackend
+    spec, params, norm, seeds = _setup("hopper")
+    backend = RayBackend("hopper", "ea", NOISE, spec.hidden, actors=1)
+    backend.REPLACE_TIMEOUT_S = 3.0
+    hog = ray_local.remote(num_cpus=1)(lambda s: time.sleep(s))     # a task holding a CPU while it sleeps
+    hogs = [hog.remote(120)]
+    try:
+        ray_local.get(backend.actors[0].ready.remote())
+        _cpus_free(ray_local, 0)
+        ray_local.kill(backend.actors[0])              # its node is lost ...
+        _cpus_free(ray_local, 1)
+        hogs.append(hog.remote(120))
+        _cpus_free(ray_local, 0)                       # ... and its CPU taken: none is free
+        t0 = time.monotonic()
+        with pytest.raises(BackendLost, match=r"Ray lost every evaluation actor and no replacement started "
+                                              r"within 3 s \(the cluster has no free CPU for one\)"):
+            backend.evaluate(params, norm, seeds)
+        assert 3.0 <= time.monotonic() - t0 < 30
+    finally:
+        backend.close()
+        for h in hogs:
+            ray_local.cancel(h, force=True)
+        _cpus_free(ray_local, 2)
+
+
 def test_training_on_ray_matches_local_training(tmp_path, ray_local):
     a, rows_a = _train_rows(tmp_path, "local")
     b, rows_b = _train_rows(tmp_path, "ray", "parallel.backend=ray", "parallel.ray_tasks=2")

@@ -42,7 +42,7 @@ start_node() {   # start_node I [ray start options...]
 }
 
 nodes_up() {   # nodes_up N: the cluster reports N alive nodes
-  "$here/.venv/bin/python" - "$address" "$1" <<'EOF' >/dev/null 2>&1
+  timeout 60 "$here/.venv/bin/python" - "$address" "$1" <<'EOF' >/dev/null 2>&1
 import sys, ray
 ray.init(address=sys.argv[1], log_to_driver=False, logging_level="ERROR")
 alive = sum(1 for n in ray.nodes() if n["Alive"])
@@ -59,10 +59,11 @@ start() {
     (umask 077; "$here/.venv/bin/python" -c "import secrets; print(secrets.token_hex(32))" > "$RAY_AUTH_TOKEN_PATH")
   fi
   start_node 0 --head --port="$port" --include-dashboard=false --ray-client-server-port=$((port + 1))
-  for _ in $(seq 150); do grep -q "Ray runtime started" "$state/node0/log" 2>/dev/null && break
+  for _ in $(seq 600); do grep -q "Ray runtime started" "$state/node0/log" 2>/dev/null && break
     alive "$state/node0/pid" || { say "the head failed: $state/node0/log"; exit 1; }; sleep 0.2; done
+  grep -q "Ray runtime started" "$state/node0/log" || { say "the head did not start in 120 s: $state/node0/log"; exit 1; }
   for i in $(seq 1 $((n - 1))); do start_node "$i" --address="$address"; done
-  for _ in $(seq 60); do nodes_up "$n" && break; sleep 0.5; done
+  for _ in $(seq 20); do nodes_up "$n" && break; sleep 0.5; done
   nodes_up "$n" || { say "the cluster did not reach $n nodes; see $state/node*/log"; exit 1; }
   echo "$address" > "$state/address"
   say "up: $n nodes x $cpus CPU at $address"
