@@ -248,7 +248,8 @@ def ray_wide(task: str, address: str, repeats: int = 5, seed: int = 0, reward: s
     noise = NoiseConfig(init=0.1, action=0.01)
     rng = np.random.default_rng([seed, 13])
     wide = RayBackend(task, reward, noise, spec.hidden, address=address)
-    local = LocalBackend(task, reward, noise, spec.hidden, workers=len(wide.actors))
+    n = len(wide.actors)
+    local = LocalBackend(task, reward, noise, spec.hidden, workers=n)
     times = {"ray": [], "local": []}
     steps = {"ray": 0, "local": 0}
     try:
@@ -266,8 +267,8 @@ def ray_wide(task: str, address: str, repeats: int = 5, seed: int = 0, reward: s
         local.close()
     med = {k: float(np.median(v)) for k, v in times.items()}
     per_gen = steps["local"] / repeats
-    return {"task": task, "pop_size": len(params), "ray_address": address, "actors": len(wide.actors),
-            "local_workers": len(wide.actors), "repeats": repeats, "steps_per_generation": per_gen,
+    return {"task": task, "pop_size": len(params), "ray_address": address, "actors": n,
+            "local_workers": n, "repeats": repeats, "steps_per_generation": per_gen,
             "local_s_per_generation": med["local"], "ray_s_per_generation": med["ray"],
             "local_steps_per_s": per_gen / med["local"], "ray_steps_per_s": per_gen / med["ray"],
             "ray_to_local": med["local"] / med["ray"],
