@@ -38,9 +38,10 @@ SLURM = ["hydra/launcher=submitit_slurm", "hydra.launcher.cpus_per_task=1", "hyd
 
 
 def _absent(what):
-    """No cluster: a skip, except in CI (CI=true), where .ci/run starts both clusters."""
-    if os.environ.get("CI") == "true":
-        pytest.fail(f"CI=true but {what}")
+    """No cluster: a skip, except under MJVAR_CLUSTER_TESTS=1, where .ci/run starts both
+    clusters and a missing one is a failure."""
+    if os.environ.get("MJVAR_CLUSTER_TESTS") == "1":
+        pytest.fail(f"MJVAR_CLUSTER_TESTS=1 but {what}")
     pytest.skip(what)
 
 
