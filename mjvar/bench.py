@@ -41,7 +41,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from mjvar.cli import UsageError, hydra_app, key
+from mjvar.cli import UsageError, check_writable_file, hydra_app, key
 
 ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
 KEYS = ("steps_per_s", "ceiling_steps_per_s", "dm_control_steps_per_s", "ratio_to_ceiling",
@@ -289,8 +289,18 @@ def check_config(cfg: BenchConfig) -> None:
             raise UsageError(f"{name}={getattr(cfg, name)} is not allowed: it must be an integer >= 0")
     if cfg.repeats < 1:
         raise UsageError(f"repeats={cfg.repeats} is not allowed: it must be an integer >= 1")
-    if cfg.controller is not None and not os.path.isfile(cfg.controller):
-        raise UsageError(f"controller file {cfg.controller} does not exist")
+    if cfg.controller is not None:
+        from mjvar.checkpoint import load_controller
+        try:   # read here, before any robot's process starts: a bad file is one line
+            controller = load_controller(cfg.controller)
+        except (ValueError, FileNotFoundError) as e:
+            raise UsageError(" ".join(str(e).split())) from None
+        other = [t for t in cfg.task if t != controller.task]
+        if other:
+            raise UsageError(f"controller={cfg.controller} is a {controller.task} controller, not task={other[0]}: "
+                             f"give task={controller.task}")
+    if cfg.out is not None:
+        check_writable_file(cfg.out, "out")
 
 
 def _table(results) -> str:

@@ -28,14 +28,6 @@ CONTROLLER_FORMAT = "mjvar-controller-1"
 WEIGHT_KEYS = ("reward_alive", "reward_stall")   # in the header (and run.json) when the run set them
 
 
-def _header_weight(path, header: dict, key: str) -> Optional[float]:
-    from mjvar.rewards import check_weight
-    try:
-        return check_weight(key, header.get(key))
-    except ValueError as e:
-        raise ValueError(f"controller file {path}: {e}") from None
-
-
 @dataclasses.dataclass
 class Controller:
     """An evolved controller with everything needed to run it."""
@@ -122,7 +114,7 @@ def load_controller(path) -> Controller:
             files = set(z.files)
             missing = {"header", "params"} - files
             if not missing:
-                header = json.loads(str(z["header"]))
+                header_text = str(z["header"])
                 params = z["params"].copy()
                 norm = {k.split(".", 1)[1]: z[k].copy() for k in files if k.startswith("normalizer.")}
     # numpy raises ValueError for a file that is not an .npz; json for a damaged header
@@ -132,22 +124,70 @@ def load_controller(path) -> Controller:
                          "expected an mjvar .npz controller written by mjvar.train") from None
     if missing:
         raise ValueError(f"controller file {path} is missing {sorted(missing)}")
+    try:
+        header = json.loads(header_text)
+    except ValueError as e:
+        raise ValueError(f"controller file {path} has a header that is not JSON ({e}); expected an mjvar .npz "
+                         "controller written by mjvar.train") from None
+    try:
+        return _controller_of(header, params, norm)
+    except (ValueError, TypeError, KeyError, AttributeError) as e:
+        # a header with a valid digest is intact, not necessarily mjvar's: held to the rules
+        # of what mjvar.train writes, as a checkpoint is
+        msg = " ".join(str(e).split())
+        raise ValueError(f"controller file {path} {msg}" if msg.startswith(("is ", "has ", "holds "))
+                         else f"controller file {path}: {msg}") from None
+
+
+def _controller_of(header, params: np.ndarray, norm: dict) -> Controller:
+    """The Controller of a read controller file's parts, every field checked."""
+    if not isinstance(header, dict):
+        raise ValueError(f"has a header that is not a JSON object (a {type(header).__name__})")
     if header.get("format") != CONTROLLER_FORMAT:
-        raise ValueError(f"controller file {path} has format {header.get('format')!r}, "
-                         f"expected {CONTROLLER_FORMAT!r}")
+        raise ValueError(f"has format {header.get('format')!r}, expected {CONTROLLER_FORMAT!r}")
     if not norm:
-        raise ValueError(f"controller file {path} has no normaliser statistics")
+        raise ValueError("has no normaliser statistics")
+    missing = sorted({"task", "reward", "hidden", "noise"} - set(header))
+    if missing:
+        raise ValueError(f"has a header without {', '.join(missing)}")
+    from mjvar.rewards import check_reward_set
     from mjvar.tasks import get_spec
-    spec = get_spec(header["task"])
+    task, reward, hidden, noise, meta = (header["task"], header["reward"], header["hidden"], header["noise"],
+                                         header.get("meta", {}))
+    if not isinstance(task, str):
+        raise ValueError(f"has task={task!r}, which is not a task name")
+    try:
+        spec = get_spec(task)
+    except ValueError as e:
+        raise ValueError(f"has task={task!r}: {e}") from None
+    if not isinstance(reward, str):
+        raise ValueError(f"has reward={reward!r}, which is not a reward set's name")
+    check_reward_set(reward)
+    if isinstance(hidden, bool) or not isinstance(hidden, int) or hidden < 1:
+        raise ValueError(f"has hidden={hidden!r}; it must be an integer >= 1")
+    fields = [f.name for f in dataclasses.fields(NoiseConfig)]
+    if not isinstance(noise, dict) or set(noise) - set(fields):
+        extra = sorted(set(noise) - set(fields)) if isinstance(noise, dict) else noise
+        raise ValueError(f"has a noise block with {extra!r}; allowed keys: {', '.join(fields)}")
+    noise = NoiseConfig(**noise)
+    if not isinstance(meta, dict):
+        raise ValueError(f"has meta={meta!r}, which is not a JSON object")
+    if params.dtype.kind != "f" or params.ndim != 1:
+        raise ValueError(f"has params of shape {params.shape} and dtype {params.dtype}; "
+                         "expected a 1-D float array")
     normalizer = Normalizer(spec.obs_size)
-    normalizer.load_state_dict({k: (v.item() if v.ndim == 0 else v) for k, v in norm.items()})
-    controller = Controller(task=header["task"], reward=header["reward"], hidden=int(header["hidden"]),
-                            params=params, normalizer=normalizer, noise=NoiseConfig(**header["noise"]),
-                            meta=header.get("meta", {}),
-                            **{k: _header_weight(path, header, k) for k in WEIGHT_KEYS})
+    try:
+        normalizer.load_state_dict({k: (v.item() if v.ndim == 0 else v) for k, v in norm.items()})
+    except (ValueError, TypeError) as e:
+        raise ValueError(f"has normaliser statistics that do not fit {task}: {e}") from None
+    for name, arr in [("params", params)] + [(f"normaliser.{k}", np.asarray(v)) for k, v in sorted(norm.items())]:
+        if arr.dtype.kind in "fc" and not np.all(np.isfinite(arr)):
+            raise ValueError(f"holds NaN or inf in {name}: such a controller cannot be run")
+    from mjvar.rewards import check_weight
+    controller = Controller(task=task, reward=reward, hidden=hidden, params=params, normalizer=normalizer,
+                            noise=noise, meta=meta, **{k: check_weight(k, header.get(k)) for k in WEIGHT_KEYS})
     if params.shape != (controller.policy.num_params,):
-        raise ValueError(f"controller file {path}: params have shape {params.shape}, "
-                         f"expected ({controller.policy.num_params},)")
+        raise ValueError(f"params have shape {params.shape}, expected ({controller.policy.num_params},)")
     return controller
 
 
@@ -210,8 +250,12 @@ def check_belongs_to_run(controller: Controller, path, run_dir) -> Controller:
         return controller
     try:
         run = json.loads(run_json.read_text())
-    except ValueError as e:
-        raise ValueError(f"{run_json} is unreadable ({e})") from None
+    except (ValueError, UnicodeDecodeError) as e:
+        raise ValueError(f"{run_json} is not JSON ({' '.join(str(e).split())}); it must be the run's "
+                         "configuration as mjvar.train wrote it") from None
+    if not isinstance(run, dict):
+        raise ValueError(f"{run_json} is not a JSON object (it holds a {type(run).__name__}); it must be the "
+                         "run's configuration as mjvar.train wrote it")
     mine = dict(task=controller.task, reward=controller.reward, hidden=controller.hidden,
                 noise=dataclasses.asdict(controller.noise),
                 **{k: getattr(controller, k) for k in WEIGHT_KEYS})

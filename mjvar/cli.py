@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import os
+import pathlib
 import shutil
 import sys
 import tempfile
@@ -198,6 +200,33 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
             cfg[n] = v
         jobs.append(OmegaConf.to_object(cfg))
     return CommandLine(overrides=translated, jobs=jobs, multirun=multirun)
+
+
+# -- output paths ----------------------------------------------------------------------------------
+def check_writable_dir(directory, what: str) -> None:
+    """UsageError (`what`: the key=value it comes from) unless the directory exists or
+    can be created, and files can be made in it: probed by making and removing an empty
+    directory in the deepest part of the path that exists (permission bits alone do not
+    say it: root passes `os.access` under /proc, where nothing can be created)."""
+    directory = pathlib.Path(directory).expanduser().absolute()
+    existing = next(p for p in (directory, *directory.parents) if os.path.lexists(p))
+    if not existing.is_dir():
+        raise UsageError(f"{what}: cannot write {directory}: {existing} is not a directory; give a path you can write")
+    try:
+        probe = tempfile.mkdtemp(prefix=".mjvar-probe-", dir=existing)
+    except OSError as e:
+        raise UsageError(f"{what}: cannot write {directory}: {e.strerror or e} in {existing}; "
+                         "give a path you can write") from None
+    os.rmdir(probe)
+
+
+def check_writable_file(path, key: str) -> None:
+    """check_writable_dir for the file `path` given as `key=path`; also UsageError when
+    `path` is a directory."""
+    p = pathlib.Path(path).expanduser()
+    if p.is_dir():
+        raise UsageError(f"{key}={path}: cannot write {p}: it is a directory; give a file name")
+    check_writable_dir(p.absolute().parent, f"{key}={path}")
 
 
 # -- the app -----------------------------------------------------------------------------------

@@ -109,44 +109,94 @@ def _check_population_fits(pop_size: int, hidden: int, spec) -> None:
 def from_hydra(cfg) -> TrainConfig:
     """Validate a composed Hydra config (conf/config.yaml) into a TrainConfig."""
     from omegaconf import OmegaConf
-    c = OmegaConf.to_container(cfg, resolve=True)
+    return from_container(OmegaConf.to_container(cfg, resolve=True))
+
+
+def layout(tcfg: TrainConfig) -> dict:
+    """`tcfg` in the layout of the composed config (conf/config.yaml's sections): what
+    :func:`from_container` reads, so a configuration read back from a checkpoint is held
+    to the very rules of a fresh one (`from_container(layout(c)) == c`)."""
+    return {"task": {"name": tcfg.task, "hidden": tcfg.hidden}, "reward": {"name": tcfg.reward, "alive": tcfg.reward_alive,
+                                                                    "stall": tcfg.reward_stall},
+            "noise": dataclasses.asdict(tcfg.noise),
+            "es": {**dataclasses.asdict(tcfg.es), "max_steps": tcfg.max_steps, "episodes": tcfg.episodes,
+                   "postevals": tcfg.postevals, "posteval_seeds": tcfg.posteval_seeds, "seed": tcfg.seed},
+            "iv": {"enabled": tcfg.iv_enabled},
+            "parallel": {"workers": tcfg.workers, "backend": tcfg.backend, "address": tcfg.address,
+                         "ray_tasks": tcfg.ray_tasks},
+            "log": {"checkpoint_every": tcfg.checkpoint_every, "console": tcfg.console,
+                    "tensorboard": tcfg.tensorboard, "video_every": tcfg.video_every}}
+
+
+def _name(key: str, value) -> str:
+    if not isinstance(value, str):
+        raise ValueError(f"{key}={value!r} is not allowed: it must be a name (a string)")
+    return value
+
+
+def _section(c: Mapping, key: str) -> dict:
+    value = c.get(key) if isinstance(c, Mapping) else None
+    if not isinstance(value, Mapping):
+        raise ValueError(f"{key}={value!r} is not allowed: {key} is a group of keys ({key}.<name>=value)")
+    return dict(value)
+
+
+def from_container(c: Mapping) -> TrainConfig:
+    """Validate a configuration in the composed config's layout (plain dicts) into a
+    TrainConfig: ValueError naming the first bad key, its value and what is allowed."""
+    try:
+        return _from_container(c)
+    except KeyError as e:
+        raise ValueError(f"the configuration has no {e.args[0]!r}; every key of conf/config.yaml is needed") from None
+
+
+def _from_container(c: Mapping) -> TrainConfig:
     from mjvar.tasks import get_spec
-    task = c["task"]["name"]
+    task = _name("task.name", _section(c, "task")["name"])
     try:
         get_spec(task)
     except ValueError as e:
         raise ValueError(f"task={task!r}: {e}") from None
-    reward = c["reward"]["name"]
+    reward = _name("reward.name", _section(c, "reward")["name"])
     check_reward_set(reward)
-    weights = RewardWeights(alive=check_weight("reward.alive", c["reward"].get("alive")),
-                            stall=check_weight("reward.stall", c["reward"].get("stall")))
+    rw = _section(c, "reward")
+    weights = RewardWeights(alive=check_weight("reward.alive", rw.get("alive")),
+                            stall=check_weight("reward.stall", rw.get("stall")))
     weighted_params(task, get_spec(task).rewards, reward, weights)   # refused where it has no term
-    noise = NoiseConfig(**c["noise"])
-    e = c["es"]
+    noise = _section(c, "noise")
+    unknown = sorted(set(noise) - {f.name for f in dataclasses.fields(NoiseConfig)})
+    if unknown:
+        raise ValueError(f"unknown key noise.{unknown[0]}; allowed: "
+                         + ", ".join(f"noise.{f.name}" for f in dataclasses.fields(NoiseConfig)))
+    noise = NoiseConfig(**noise)
+    e = _section(c, "es")
     for key in ("sigma", "lr", "weight_decay"):
         if isinstance(e[key], bool) or not isinstance(e[key], (int, float)):
             raise ValueError(f"es.{key}={e[key]!r} is not allowed: it must be a number")
     es = ESConfig(pop_size=_int("es.pop_size", e["pop_size"], 2), sigma=float(e["sigma"]),
                   lr=float(e["lr"]), weight_decay=float(e["weight_decay"]))
     es.validate()
-    hidden = _int("task.hidden", c["task"]["hidden"], 1)
+    hidden = _int("task.hidden", _section(c, "task")["hidden"], 1)
     _check_population_fits(es.pop_size, hidden, get_spec(task))
-    if e["posteval_seeds"] not in POSTEVAL_SEEDS:
+    if not isinstance(e["posteval_seeds"], str) or e["posteval_seeds"] not in POSTEVAL_SEEDS:
         raise ValueError(f"es.posteval_seeds={e['posteval_seeds']!r} is unknown; allowed: {', '.join(POSTEVAL_SEEDS)}")
-    p, lg = c["parallel"], c["log"]
+    p, lg = _section(c, "parallel"), _section(c, "log")
     video_every = _int("log.video_every", lg.get("video_every", 0), 0)
     tensorboard = _bool("log.tensorboard", lg["tensorboard"])
     if video_every and not tensorboard:
         raise ValueError(f"log.video_every={video_every} is not allowed with log.tensorboard=false: "
                          "the clips go into TensorBoard; set log.video_every=0 or log.tensorboard=true")
-    if p["backend"] not in BACKENDS:
+    if not isinstance(p["backend"], str) or p["backend"] not in BACKENDS:
         raise ValueError(f"parallel.backend={p['backend']!r} is unknown; allowed: {', '.join(BACKENDS)}")
+    if p["address"] is not None and not isinstance(p["address"], str):
+        raise ValueError(f"parallel.address={p['address']!r} is not allowed: it must be null, auto or host:port")
     return TrainConfig(
         task=task, reward=reward, hidden=hidden, noise=noise, es=es,
         max_steps=_int("es.max_steps", e["max_steps"], 1), episodes=_int("es.episodes", e["episodes"], 1),
         postevals=_int("es.postevals", e["postevals"], 1), seed=_int("es.seed", e["seed"], 0),
         posteval_seeds=e["posteval_seeds"],
-        iv_enabled=_bool("iv.enabled", c["iv"]["enabled"]), workers=_int("parallel.workers", p["workers"], 0),
+        iv_enabled=_bool("iv.enabled", _section(c, "iv")["enabled"]),
+        workers=_int("parallel.workers", p["workers"], 0),
         backend=p["backend"], address=p["address"], ray_tasks=_int("parallel.ray_tasks", p.get("ray_tasks", 0), 0),
         checkpoint_every=_int("log.checkpoint_every", lg["checkpoint_every"], 1),
         console=_bool("log.console", lg["console"]), tensorboard=tensorboard, video_every=video_every,

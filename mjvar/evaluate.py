@@ -134,13 +134,17 @@ def check_run(run_dir) -> ckpt.Controller:
         raise EvaluationError(f"run directory {run_dir} has no best.npz (the controller mjvar.train "
                               "saves after its first generation)")
     try:
-        return ckpt.check_belongs_to_run(ckpt.load_controller(path), path, run_dir)
+        controller = ckpt.load_controller(path)
     except Exception as e:  # a damaged file can fail anywhere inside numpy's reader
         msg = " ".join(str(e).split())
         if str(path) not in msg:  # numpy's own words about a non-archive would mislead
             msg = (f"controller file {path} is unreadable or truncated (not a .npz archive); "
                    "expected an mjvar .npz controller written by mjvar.train")
         raise EvaluationError(msg) from None
+    try:   # the controller is intact: what is wrong now is run.json, or their match
+        return ckpt.check_belongs_to_run(controller, path, run_dir)
+    except ValueError as e:
+        raise EvaluationError(" ".join(str(e).split())) from None
 
 
 # -- the two tests ------------------------------------------------------------------------------

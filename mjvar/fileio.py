@@ -62,12 +62,31 @@ class RunDirLock:
             self._f.seek(0)
             holder = self._f.read().strip() or "?"
             self._f.close()
-            raise RunDirBusy(f"{run_dir} is being written by another mjvar run (pid {holder}); wait for it to "
-                             "finish, or give this run another directory") from None
+            raise self._busy(run_dir, holder) from None
         self._f.seek(0)
         self._f.truncate()
         self._f.write(str(os.getpid()))
         self._f.flush()
+
+    @staticmethod
+    def _busy(run_dir, holder) -> RunDirBusy:
+        return RunDirBusy(f"{run_dir} is being written by another mjvar run (pid {holder}); wait for it to "
+                          "finish, or give this run another directory")
+
+    @classmethod
+    def check_free(cls, run_dir) -> None:
+        """RunDirBusy if a run holds the directory's lock now; probed through a read-only
+        open, so nothing is created or written (a start that is refused later must not
+        have touched the directory)."""
+        path = pathlib.Path(run_dir) / cls.NAME
+        if not path.is_file():
+            return
+        with open(path) as f:
+            try:
+                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise cls._busy(run_dir, f.read().strip() or "?") from None
+            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
 
     def release(self) -> None:
         if not self._f.closed:

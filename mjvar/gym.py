@@ -184,17 +184,40 @@ class LocomotionEnv(gymnasium.Env):
                 raise render.RenderBackendError(render._cannot_render(e)) from e
         return self._camera.render().copy()   # render() returns a reused buffer
 
+    # copy.deepcopy and pickle (vectorised-env libraries copy environments): everything but
+    # the renderer, whose GL context belongs to this environment; a copy makes its own
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_camera"] = None
+        state.pop("_gl", None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        if self.render_mode is not None:
+            from mjvar import rendering as render
+            self._gl = render.import_gl()
+
     def close(self):
         if self._camera is not None:
             self._camera = None
             self._env.physics.free()   # the GL contexts now, not at exit
 
 
+def make_env(**kwargs) -> LocomotionEnv:
+    """The registered ids' entry point. A function, not the class: `gymnasium.make` reads
+    an entry point's `metadata` and, for a render_mode it does not list ("human",
+    "rgb_array_list"), makes the environment with "rgb_array" behind a wrapper instead;
+    with this entry point every render_mode reaches LocomotionEnv, which allows None and
+    "rgb_array" only (README)."""
+    return LocomotionEnv(**kwargs)
+
+
 def register_envs() -> None:
     """Register the five ids (the `gymnasium.envs` entry point; also run on import)."""
     for env_id, robot in IDS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point="mjvar.gym:LocomotionEnv",
+            gymnasium.register(id=env_id, entry_point="mjvar.gym:make_env",
                                kwargs={"robot": robot}, max_episode_steps=EPISODE_STEPS)
 
 

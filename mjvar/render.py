@@ -28,7 +28,7 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from mjvar.cli import UsageError, check_overrides, hydra_app, key
+from mjvar.cli import UsageError, check_overrides, check_writable_dir, check_writable_file, hydra_app, key
 from mjvar.rendering import RenderBackendError, check_episode_args, import_gl, record_episode
 from mjvar.variations import EPISODE_STEPS
 from mjvar.video import GifEncoder, Mp4Writer, VideoWriteError, add_video_to_tensorboard, check_fps
@@ -186,8 +186,19 @@ def render_job(cfg: RenderConfig) -> int:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     # nothing above has imported mujoco: run() chooses the OpenGL backend first
-    return hydra_app("mjvar.render", RenderConfig, render_job, argv, about=ABOUT,
-                     check=lambda cfg: controller_path(check_config(cfg)))
+    return hydra_app("mjvar.render", RenderConfig, render_job, argv, about=ABOUT, check=check_job)
+
+
+def check_job(cfg: RenderConfig) -> pathlib.Path:
+    """Every job's check before any job starts: its settings, its controller file, and
+    that its video can be written where it goes (before any frame is rendered)."""
+    path = controller_path(check_config(cfg))
+    if cfg.out is not None:
+        check_writable_file(cfg.out, "out")
+    else:   # the default name needs the controller's task; its folder does not
+        given = f"run={cfg.run}" if cfg.run is not None else f"controller={cfg.controller}"
+        check_writable_dir(default_out(cfg, "task").parent, f"{given} (the video's default folder)")
+    return path
 
 
 if __name__ == "__main__":

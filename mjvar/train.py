@@ -380,19 +380,37 @@ def check_output_dirs(args) -> None:
             raise ValueError(f"{key}={value}: {existing} is not a directory you can write; give a writable path")
 
 
+def preflight(argv, conf_dir: pathlib.Path) -> None:
+    """The whole command line checked before Hydra starts (mjvar/preflight.py: every
+    override, every job's config, every job's directory): a problem is one line on stderr
+    and exit status 2, with nothing written."""
+    from hydra._internal.utils import get_args_parser
+    from mjvar.fileio import RunDirBusy
+    from mjvar.preflight import train_jobs
+    ns = get_args_parser().parse_args(argv)
+    if ns.help or ns.hydra_help or ns.info or ns.shell_completion or ns.config_name or ns.config_path \
+            or ns.config_dir:
+        return   # Hydra's own screens, or another config than mjvar's
+    try:
+        check_group_choices(ns.overrides, conf_dir)
+        check_scale(ns.overrides)
+        check_output_dirs(ns.overrides)
+        train_jobs(ns.overrides, ns.multirun, validate=not ns.cfg)
+    except (ckpt.CheckpointError, RunDirBusy) as e:
+        print(f"mjvar.train: {e}", file=sys.stderr)
+        sys.exit(2)
+    except ValueError as e:
+        print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
+        sys.exit(2)
+
+
 def main():
     import hydra
     from hydra.core.hydra_config import HydraConfig
     from mjvar.config import from_hydra
 
     conf_dir = str(resource("conf"))
-    try:
-        check_group_choices(sys.argv[1:], pathlib.Path(conf_dir))
-        check_scale(sys.argv[1:])
-        check_output_dirs(sys.argv[1:])
-    except ValueError as e:
-        print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
-        sys.exit(2)
+    preflight(sys.argv[1:], pathlib.Path(conf_dir))
 
     @hydra.main(config_path=conf_dir, config_name="config", version_base="1.3")
     def _main(cfg):

@@ -22,6 +22,20 @@ class RobotPhysics(dm_mujoco.Physics):
 
     layout: robots.RobotLayout
 
+    # dm_control pickles (and so deep-copies) a Physics as its MjData alone, and copy()
+    # rebuilds it from that: the layout goes along (the kernel's view is made anew)
+    def __getstate__(self):
+        return super().__getstate__(), self.layout
+
+    def __setstate__(self, state):
+        data, self.layout = state
+        super().__setstate__(data)
+
+    def copy(self, share_model=False):
+        new = super().copy(share_model=share_model)
+        new.layout = self.layout
+        return new
+
     def quantities(self) -> robots.Quantities:
         d = self.data
         # copies: the quantities must not change under us when the physics steps on

@@ -1,0 +1,308 @@
+"""`python -m mjvar.train`'s command line, checked whole before Hydra starts.
+
+Hydra writes into a job's directory (`.hydra/`, the job's log) before the job's code
+runs, and a multirun's launcher starts job 0 before job 1's config is composed. So
+everything that can refuse a start is checked here first, for every job, and Hydra is
+only started when all of them passed:
+
+1. every override can be read (Hydra's own parser), names a key of mjvar's config or
+   one of its config groups (with or without `+`/`++`), and deletes nothing;
+2. the config composes (Hydra's Compose API) and, under `-m`, the sweep expands into
+   its jobs exactly as Hydra's basic sweeper expands it (its `hydra.sweeper.params`,
+   from the experiment presets, and the command line's sweeps);
+3. each job's composed config validates (:func:`mjvar.config.from_hydra`) or, for
+   `resume=`, the run's checkpoint, its configuration and its run.json agree;
+4. each job's run directory: no two jobs share one; a checkpoint already in it is
+   intact and of the same configuration (else the run would be refused after Hydra
+   rewrote `.hydra/`); no other run is writing it; and it can be created.
+
+Errors are ValueError (a configuration error), CheckpointError or RunDirBusy, each one
+line; `mjvar.train` prints it and exits with status 2. The jobs' own checks stay (a
+directory can still change between this check and the job's start)."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+from typing import List, Optional, Sequence
+
+from mjvar.fileio import RunDirLock
+from mjvar.config import RUN_SETTINGS, TrainConfig, from_container, from_hydra, layout
+from mjvar.resources import resource
+
+CONFIG_NAME = "config"
+JOB_NAME = "train"          # Hydra's job name for python -m mjvar.train
+BASIC_SWEEPER = "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"
+
+
+@dataclasses.dataclass
+class Job:
+    """One job of the command line: its overrides (as the sweeper hands them to the
+    launcher), its validated configuration, and the directory it will write."""
+    overrides: List[str]
+    config: TrainConfig
+    run_dir: pathlib.Path
+    hydra_dir: pathlib.Path     # where Hydra writes the job's .hydra/ (run_dir but for resume=)
+    resume: bool = False
+
+
+def _one_line(e: BaseException) -> str:
+    return " ".join(str(e).split())
+
+
+# -- 1. the overrides --------------------------------------------------------------------------
+def _leaf_keys(node, prefix="") -> set:
+    out = set()
+    for k, v in node.items():
+        path = f"{prefix}{k}"
+        out.add(path)
+        if isinstance(v, dict):
+            out |= _leaf_keys(v, path + ".")
+    return out
+
+
+def known_keys(conf_dir: pathlib.Path) -> set:
+    """Every key mjvar's config has (dotted; sections included): conf/config.yaml's, and
+    those of every option of its config groups, under their group's name."""
+    from omegaconf import OmegaConf
+
+    def keys_of(path, package):
+        c = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+        c = {k: v for k, v in (c or {}).items() if k not in ("defaults", "hydra")}
+        if package:
+            c = {package: c}
+        return _leaf_keys(c)
+
+    keys = keys_of(conf_dir / "config.yaml", None)
+    for group in groups(conf_dir):
+        for option in (conf_dir / group).glob("*.yaml"):
+            global_package = option.read_text().lstrip().startswith("# @package _global_")
+            keys |= keys_of(option, None if global_package else group)
+    return keys
+
+
+def groups(conf_dir: pathlib.Path) -> List[str]:
+    return sorted(p.name for p in conf_dir.iterdir() if p.is_dir())
+
+
+def _unknown(key: str, keys: set, conf_dir: pathlib.Path) -> ValueError:
+    section = key.split(".", 1)[0]
+    if section in keys and "." in key:
+        near = sorted(k for k in keys if k.startswith(section + ".") and k.count(".") == 1)
+        return ValueError(f"unknown key {key!r}; the keys of {section}: {', '.join(near)}")
+    tops = sorted(k for k in keys if "." not in k)
+    return ValueError(f"unknown key {key!r}; allowed: {', '.join(k + ('' if k == 'resume' else '.*') for k in tops)}"
+                      f" and the config groups {', '.join(g + '=' for g in groups(conf_dir))} "
+                      "(python -m mjvar.train --help)")
+
+
+def check_override_keys(args: Sequence[str], conf_dir: pathlib.Path) -> list:
+    """The parsed overrides; ValueError for one that cannot be read, names no key of
+    mjvar's config (`+`/`++` included: mjvar reads only its own keys), adds a key that
+    exists, deletes one, or sets a section as a whole."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+    parser = OverridesParser.create()
+    keys, group_names = known_keys(conf_dir), set(groups(conf_dir))
+    parsed = []
+    for arg in args:
+        try:
+            [o] = parser.parse_overrides([arg])
+        except HydraException as e:
+            raise ValueError(f"argument {arg!r} cannot be read ({_one_line(e)[:200]}); a value with spaces, "
+                             "non-ASCII letters or other special characters must be quoted: key='value'") from None
+        parsed.append(o)
+        if o.is_hydra_override():
+            continue
+        key = o.key_or_group
+        if key in group_names and "." not in key:   # task=ant, +experiment=posture
+            continue
+        if o.is_delete():
+            raise ValueError(f"{arg!r}: keys cannot be removed; give {key}=<value>")
+        if key not in keys:
+            raise _unknown(key, keys, conf_dir)
+        if o.is_add():
+            raise ValueError(f"{arg!r}: {key} already exists (+ adds a key, and mjvar reads only its own); "
+                             f"give {arg.lstrip('+')}")
+        if any(k.startswith(key + ".") for k in keys):
+            near = sorted(k for k in keys if k.startswith(key + ".") and k.count(".") == key.count(".") + 1)
+            raise ValueError(f"{arg!r}: {key} is a group of keys, not a value; give one of {', '.join(near)}")
+    return parsed
+
+
+# -- 2. composing, and the sweep's jobs ----------------------------------------------------------
+def _compose(overrides: Sequence[str]):
+    from hydra import compose
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+    try:
+        return compose(CONFIG_NAME, overrides=list(overrides), return_hydra_config=True)
+    except (HydraException, OmegaConfBaseException) as e:
+        raise ValueError(_one_line(e)) from None
+
+
+def sweep_jobs(master, parsed) -> List[List[str]]:
+    """The jobs' overrides, as Hydra's basic sweeper makes them: the config's
+    `hydra.sweeper.params` first, then the command line's (non-Hydra) overrides, each
+    sweep expanded and all combined (`BasicSweeper.split_arguments`)."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import OmegaConf
+    params = master.hydra.sweeper.get("params")
+    params = {} if params is None else OmegaConf.to_container(params, resolve=False)
+    lines = [f"{k}={v}" for k, v in params.items()] + [o.input_line for o in parsed if not o.is_hydra_override()]
+    try:
+        [jobs] = BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(lines), None)
+    except Exception as e:   # a sweep type the basic sweeper does not take, e.g. interval()
+        raise ValueError(_one_line(e)) from None
+    return jobs
+
+
+# -- 3. the run directory ------------------------------------------------------------------------
+def _app_config(cfg):
+    """The composed config without its `hydra` node: what the job's function gets."""
+    from omegaconf import open_dict
+    app = cfg.copy()
+    with open_dict(app):
+        del app["hydra"]
+    return app
+
+
+def _run_dir(cfg, multirun: bool, num: int) -> pathlib.Path:
+    """The job's directory, resolved as Hydra's launcher resolves it (job number set, the
+    `hydra:` resolver answering from this job's config)."""
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf, open_dict
+    from omegaconf.errors import OmegaConfBaseException
+    with open_dict(cfg):
+        cfg.hydra.job.num = num
+        cfg.hydra.job.id = f"{cfg.hydra.job.name}_{num}"
+    HydraConfig.instance().set_config(cfg)
+    try:
+        if multirun:
+            return pathlib.Path(str(OmegaConf.select(cfg, "hydra.sweep.dir"))) / str(
+                OmegaConf.select(cfg, "hydra.sweep.subdir"))
+        return pathlib.Path(str(OmegaConf.select(cfg, "hydra.run.dir")))
+    except OmegaConfBaseException as e:
+        raise ValueError(f"the job's directory cannot be resolved: {_one_line(e)}") from None
+
+
+def _saved_config(path: pathlib.Path, state) -> TrainConfig:
+    from mjvar.checkpoint import CheckpointError
+    try:
+        saved = TrainConfig.from_dict(state["config"])
+        saved.es.validate()
+        return from_container(layout(saved))
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
+        raise CheckpointError(f"{path} holds a configuration mjvar cannot use ({_one_line(e)}); start a fresh "
+                              "run in another directory, or resume from an intact copy") from None
+
+
+def check_existing_run(cfg: TrainConfig, run_dir: pathlib.Path) -> None:
+    """A fresh run into `run_dir`: a checkpoint already there must be intact and of the
+    same configuration (then the run continues it, as a re-run sweep does)."""
+    from mjvar import checkpoint as ckpt
+    if not run_dir.is_dir():
+        return
+    RunDirLock.check_free(run_dir)
+    path = run_dir / "checkpoint.pt"
+    state = ckpt.load_checkpoint(path)
+    if state is None:
+        return
+    changed = _saved_config(path, state).differences(cfg)
+    if changed:
+        raise ckpt.CheckpointError(f"{path} was written with another configuration ({', '.join(changed)} differ); "
+                                   "resume it with its own (python -m mjvar.train resume=DIR), or give this run "
+                                   "another directory")
+
+
+def check_resume(run_dir: pathlib.Path) -> TrainConfig:
+    """The configuration `resume=run_dir` continues with, once the run's checkpoint is
+    intact and valid and its run.json (when there is one) says the same."""
+    from mjvar import checkpoint as ckpt
+    if not run_dir.is_dir():
+        raise ValueError(f"resume={run_dir}: there is no such directory")
+    path = run_dir / "checkpoint.pt"
+    state = ckpt.load_checkpoint(path)
+    if state is None:
+        raise ValueError(f"resume={run_dir}: no checkpoint.pt in that directory")
+    cfg = _saved_config(path, state)
+    RunDirLock.check_free(run_dir)
+    run_json = run_dir / "run.json"
+    if run_json.is_file():
+        try:
+            saved = json.loads(run_json.read_text())
+        except (ValueError, UnicodeDecodeError) as e:
+            raise ckpt.CheckpointError(f"{run_json} is not JSON ({_one_line(e)}); it must be the run's "
+                                       "configuration as mjvar.train wrote it") from None
+        if not isinstance(saved, dict):
+            raise ckpt.CheckpointError(f"{run_json} is not a JSON object (it holds a {type(saved).__name__}); "
+                                       "it must be the run's configuration as mjvar.train wrote it")
+        mine = cfg.to_dict()
+        for key in mine:
+            if key not in RUN_SETTINGS and key in saved and saved[key] != mine[key]:
+                raise ckpt.CheckpointError(
+                    f"{run_json} says {key}={saved[key]!r} and {path} says {key}={mine[key]!r}: the two files are "
+                    "not of one run; restore the run's run.json, or start a fresh run in another directory")
+    return cfg
+
+
+def check_can_create(path: pathlib.Path, key: str) -> None:
+    """ValueError unless the directory `path` exists or can be made (probed by making and
+    removing a directory beside where it would go: permissions alone do not say it, e.g.
+    for root under /proc)."""
+    from mjvar.cli import UsageError, check_writable_dir
+    try:
+        check_writable_dir(path, key)
+    except UsageError as e:
+        raise ValueError(str(e)) from None
+
+
+# -- all of it -------------------------------------------------------------------------------------
+def train_jobs(args: Sequence[str], multirun: bool, validate: bool = True) -> List[Job]:
+    """Every job of `python -m mjvar.train [-m] <args>` checked as above (`validate=False`:
+    only steps 1 and 2, for --cfg). The first problem raises (see the module's doc)."""
+    from hydra import initialize_config_dir
+    conf_dir = pathlib.Path(resource("conf"))
+    parsed = check_override_keys(args, conf_dir)
+    hydra_args = [o.input_line for o in parsed if o.is_hydra_override()]
+    jobs: List[Job] = []
+    with initialize_config_dir(config_dir=str(conf_dir), version_base="1.3", job_name=JOB_NAME):
+        if multirun:
+            master = _compose([o.input_line for o in parsed if not o.is_sweep_override()])
+            if master.hydra.sweeper.get("_target_") != BASIC_SWEEPER:
+                return []        # another sweeper expands its own jobs; each job checks itself
+            job_args = sweep_jobs(master, parsed)
+            if validate:
+                check_can_create(pathlib.Path(str(master.hydra.sweep.dir)), "hydra.sweep.dir")
+        else:
+            job_args = [[o.input_line for o in parsed if not o.is_hydra_override()]]
+        for num, overrides in enumerate(job_args):
+            cfg = _compose(hydra_args + list(overrides))
+            if not validate:
+                continue
+            where = f" (job {num} of the sweep: {' '.join(overrides)})" if multirun else ""
+            app = _app_config(cfg)
+            run_dir = _run_dir(cfg, multirun, num)
+            try:
+                if app.resume:
+                    resumed = pathlib.Path(str(app.resume))
+                    jobs.append(Job(list(overrides), check_resume(resumed), resumed, run_dir, resume=True))
+                    continue
+                jobs.append(Job(list(overrides), from_hydra(app), run_dir, run_dir))
+            except ValueError as e:
+                raise type(e)(f"{e}{where}") from None
+    if not validate:
+        return jobs
+    seen = {}
+    for num, job in enumerate(jobs):
+        other = seen.setdefault(job.run_dir.resolve(), num)
+        if other != num:
+            raise ValueError(f"jobs {other} and {num} of the sweep would both write {job.run_dir}; give "
+                             "hydra.sweep.subdir a part for every swept key (e.g. ${es.seed})")
+    for job in jobs:
+        if not job.resume:
+            check_existing_run(job.config, job.run_dir)
+    for job in jobs:
+        check_can_create(job.hydra_dir, "hydra.sweep.dir" if multirun else "hydra.run.dir")
+    return jobs
