@@ -33,7 +33,7 @@ from typing import Dict, List, Optional, Sequence
 import mujoco
 import numpy as np
 
-from mjvar.cli import UsageError, hydra_app, key
+from mjvar.cli import UsageError, check_writable_file, hydra_app, key
 
 REFERENCE = pathlib.Path(__file__).with_name("data") / "pybullet_locomotion.json"
 MASS_TOL = 0.01          # relative
@@ -229,6 +229,8 @@ def check_config(cfg: FidelityConfig) -> None:
         raise UsageError(str(e)) from None
     if not 1 <= cfg.seeds <= 10:
         raise UsageError(f"seeds={cfg.seeds}: allowed 1 to 10 (the reference has seeds 0-9)")
+    if cfg.out is not None:
+        check_writable_file(cfg.out, "out")
 
 
 def check(cfg: FidelityConfig) -> int:

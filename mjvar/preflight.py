@@ -27,7 +27,7 @@ import pathlib
 from typing import List, Optional, Sequence
 
 from mjvar.fileio import RunDirLock
-from mjvar.config import RUN_SETTINGS, TrainConfig, from_container, from_hydra, layout
+from mjvar.config import RUN_SETTINGS, TrainConfig, from_container, layout
 from mjvar.resources import resource
 
 CONFIG_NAME = "config"
@@ -158,14 +158,59 @@ def sweep_jobs(master, parsed) -> List[List[str]]:
     return jobs
 
 
+class _JobComposer:
+    """Each job's config as Hydra's launcher composes it (`load_sweep_config`: the
+    command line's Hydra overrides, then the job's), at the cost of one composition per
+    distinct choice of config groups: Hydra composes the defaults list from the group
+    overrides alone and then applies the other overrides, in order, to the result, so the
+    composition of a job's group choices is shared by every job that makes them (a
+    360-job experiment has 36), and the value overrides are applied to a copy of it the
+    way Hydra applies them. A job whose overrides do not fit that split is composed whole."""
+
+    def __init__(self, hydra_args: Sequence[str], group_names: set):
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+        self.parser = OverridesParser.create()
+        self.hydra_args, self.group_names, self.cache = list(hydra_args), group_names, {}
+
+    def _is_group(self, o) -> bool:
+        key = o.key_or_group
+        return "/" in key or (key in self.group_names and "." not in key)
+
+    def compose(self, overrides: List[str]):
+        import copy
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
+        from omegaconf import open_dict
+        lines = self.hydra_args + overrides
+        parsed = self.parser.parse_overrides(lines)
+        key = tuple(o.input_line for o in parsed if self._is_group(o))
+        if key not in self.cache:
+            self.cache[key] = _compose(list(key))
+        cfg = copy.deepcopy(self.cache[key])
+        try:
+            ConfigLoaderImpl._apply_overrides_to_config([o for o in parsed if not self._is_group(o)], cfg)
+        except Exception:
+            return _compose(lines)
+        app = [o for o in parsed if not o.is_hydra_override()]
+        with open_dict(cfg.hydra):
+            cfg.hydra.overrides.hydra = [o.input_line for o in parsed if o.is_hydra_override()]
+            cfg.hydra.overrides.task = [o.input_line for o in app]
+            od = cfg.hydra.job.config.override_dirname
+            cfg.hydra.job.override_dirname = get_overrides_dirname(
+                overrides=app, kv_sep=od.kv_sep, item_sep=od.item_sep, exclude_keys=list(od.exclude_keys))
+        return cfg
+
+
 # -- 3. the run directory ------------------------------------------------------------------------
-def _app_config(cfg):
-    """The composed config without its `hydra` node: what the job's function gets."""
-    from omegaconf import open_dict
-    app = cfg.copy()
-    with open_dict(app):
-        del app["hydra"]
-    return app
+def _app_container(cfg) -> dict:
+    """The composed config without its `hydra` node, resolved: what the job's function
+    gets, as plain dicts (without copying the large `hydra` node)."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+    try:
+        return {k: OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k]) else cfg[k]
+                for k in cfg if k != "hydra"}
+    except OmegaConfBaseException as e:
+        raise ValueError(_one_line(e)) from None
 
 
 def _run_dir(cfg, multirun: bool, num: int) -> pathlib.Path:
@@ -177,7 +222,9 @@ def _run_dir(cfg, multirun: bool, num: int) -> pathlib.Path:
     with open_dict(cfg):
         cfg.hydra.job.num = num
         cfg.hydra.job.id = f"{cfg.hydra.job.name}_{num}"
-    HydraConfig.instance().set_config(cfg)
+    # what HydraConfig.set_config does, less its masked copy of the whole config (the
+    # `hydra:` resolver reads only `.cfg.hydra`)
+    HydraConfig.instance().cfg = cfg
     try:
         if multirun:
             return pathlib.Path(str(OmegaConf.select(cfg, "hydra.sweep.dir"))) / str(
@@ -277,19 +324,20 @@ def train_jobs(args: Sequence[str], multirun: bool, validate: bool = True) -> Li
                 check_can_create(pathlib.Path(str(master.hydra.sweep.dir)), "hydra.sweep.dir")
         else:
             job_args = [[o.input_line for o in parsed if not o.is_hydra_override()]]
+        composer = _JobComposer(hydra_args, set(groups(conf_dir)))
         for num, overrides in enumerate(job_args):
-            cfg = _compose(hydra_args + list(overrides))
+            cfg = composer.compose(list(overrides)) if multirun else _compose(hydra_args + list(overrides))
             if not validate:
                 continue
             where = f" (job {num} of the sweep: {' '.join(overrides)})" if multirun else ""
-            app = _app_config(cfg)
-            run_dir = _run_dir(cfg, multirun, num)
             try:
-                if app.resume:
-                    resumed = pathlib.Path(str(app.resume))
+                app = _app_container(cfg)
+                run_dir = _run_dir(cfg, multirun, num)
+                if app.get("resume"):
+                    resumed = pathlib.Path(str(app["resume"]))
                     jobs.append(Job(list(overrides), check_resume(resumed), resumed, run_dir, resume=True))
                     continue
-                jobs.append(Job(list(overrides), from_hydra(app), run_dir, run_dir))
+                jobs.append(Job(list(overrides), from_container(app), run_dir, run_dir))
             except ValueError as e:
                 raise type(e)(f"{e}{where}") from None
     if not validate:

@@ -60,7 +60,7 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from mjvar.cli import hydra_app, key
+from mjvar.cli import UsageError, check_writable_dir, hydra_app, key
 from mjvar.evaluate import ROBUSTNESS_ACTION_NOISE, EvalSettings, EvaluationError, find_runs
 from mjvar.iv import CHANCE_IV
 from mjvar.report_figures import fig_box, fig_iv_bars, fig_iv_curves, fig_robustness_curves
@@ -314,6 +314,11 @@ def check_options(cfg: ReportConfig) -> None:
     EvalSettings(seed=cfg.seed, workers=cfg.workers)
     for s in cfg.sweep:
         find_runs(s)
+    if cfg.out is not None:
+        try:
+            check_writable_dir(cfg.out, f"out={cfg.out}")
+        except UsageError as e:
+            raise EvaluationError(str(e)) from None
 
 
 def report(cfg: ReportConfig) -> int:
