@@ -354,3 +354,23 @@ def test_item14_evaluate_blames_run_json_not_an_intact_best_npz(run_copy, text, 
     rc, lines, _ = run_cli("mjvar.evaluate", f"run={run_copy}", "workers=1")
     assert_one_line(rc, lines, str(run_copy / "run.json"), *fragments, prog="mjvar.evaluate")
     assert "best.npz" not in lines[0]
+
+
+def test_two_jobs_of_a_sweep_writing_one_directory_are_refused_before_any_starts(tmp_path):
+    from mjvar.preflight import train_jobs
+    with pytest.raises(ValueError, match=r"jobs 0 and 1 of the sweep would both write .*same"):
+        train_jobs(["es.seed=0,1", "es.pop_size=4", f"hydra.sweep.dir={tmp_path}", "hydra.sweep.subdir=same"],
+                   multirun=True)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_configuration_read_back_is_held_to_the_rules_of_a_fresh_one():
+    from hydra import compose, initialize_config_dir
+    from mjvar.config import from_container, from_hydra, layout
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        cfg = from_hydra(compose("config", overrides=["task=ant", "noise=inc_ep055", "es.seed=4"]))
+    assert from_container(layout(cfg)) == cfg
+    bad = layout(cfg)
+    bad["es"]["sigma"] = -1.0
+    with pytest.raises(ValueError, match="es.sigma"):
+        from_container(bad)
