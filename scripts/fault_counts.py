@@ -5,6 +5,7 @@ the Python API, the Gymnasium adapter).
     python scripts/fault_counts.py [flips] [kills] [hostile]     (default: all three)"""
 import json, os, pathlib, signal, subprocess, sys, tempfile, time
 import numpy as np
+os.environ.setdefault("MUJOCO_GL", "disable")   # the hostile API cases import dm_control; nothing here renders
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 from mjvar.checkpoint import load_checkpoint, load_controller, CheckpointError
