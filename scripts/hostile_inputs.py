@@ -129,6 +129,12 @@ def _flip(run, name="checkpoint.pt", at=100):
     (run / name).write_bytes(bytes(data))
 
 
+def _tiny_but(override: str) -> list:
+    """TINY without the key `override` sets (a later override of a key wins in Hydra)."""
+    key = override.lstrip("+~").split("=", 1)[0]
+    return [a for a in TINY if a.split("=", 1)[0] != key]
+
+
 def cli_cases(ref: pathlib.Path, work: pathlib.Path) -> Cases:
     c = Cases(ref, work)
     F = c.forged
@@ -147,12 +153,11 @@ def cli_cases(ref: pathlib.Path, work: pathlib.Path) -> Cases:
               "foo=1", "+foo=1", "++foo=1", "+es.bogus=1", "+es.sigmaa=0.1", "es.bogus=1", "+es.sigma=0.1",
               "~es.sigma", "es=3", "noise.schedule=fïxéd☃", "noise.schedule='fïxéd☃'", "es.sigma=[1,2",
               "task=hopper,foo", "es.sigma=0.02,-1", "résumé=1", "noise.init=0,1", "es.seed=range(3)"]:
-        c.add(f"train {o}", T, [o, "hydra.run.dir={never}", *TINY])
+        c.add(f"train {o}", T, [o, "hydra.run.dir={never}", *_tiny_but(o)])
     for sweep in ["es.sigma=0.02,-1", "es.sigma=0.02,abc", "es.pop_size=4,5", "task=hopper,foo",
                   "noise.init=0.1,100", "es.seed=0,1 hydra.sweep.subdir=same", "iv.enabled=true,no",
                   "es.sigma=interval(0,1)"]:
-        c.add(f"train -m {sweep}", T, ["-m", *sweep.split(), "hydra.sweep.dir={never}",
-                                        *[a for a in TINY if not a.startswith(sweep.split('=')[0] + "=")]])
+        c.add(f"train -m {sweep}", T, ["-m", *sweep.split(), "hydra.sweep.dir={never}", *_tiny_but(sweep)])
     # -- train: paths ---------------------------------------------------------------------------
     (work / "a_file").write_text("x")
     for d in ["/proc/x/y", "/proc", f"{work / 'a_file'}/run", "/sys/mjvar"]:
