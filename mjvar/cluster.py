@@ -189,6 +189,8 @@ def watch_submitit_jobs(command: str) -> None:
         original = getattr(base.launch, "_mjvar_original", base.launch)
 
         def launch(self, job_overrides, initial_job_idx):
+            if getattr(self, "_EXECUTOR", None) != "slurm":   # submitit_local: no queue to watch
+                return original(self, job_overrides, initial_job_idx)
             import submitit
             watched: List[_WatchedJob] = []
             queue = _Queue()

@@ -268,7 +268,8 @@ def check_resume(run_dir: pathlib.Path) -> TrainConfig:
     intact and valid and its run.json (when there is one) says the same."""
     from mjvar import checkpoint as ckpt
     if not run_dir.is_dir():
-        raise ValueError(f"resume={run_dir}: there is no such directory")
+        raise ValueError(f"resume={run_dir}: there is no such directory (resume= takes a run directory "
+                         "holding a checkpoint.pt)")
     path = run_dir / "checkpoint.pt"
     state = ckpt.load_checkpoint(path)
     if state is None:

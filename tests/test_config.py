@@ -21,6 +21,7 @@ from mjvar.config import TrainConfig, from_hydra
 REPO = pathlib.Path(__file__).resolve().parents[1]
 CONF = REPO / "conf"
 RUN_OUTPUTS = ("progress.jsonl", "progress.csv", "checkpoint.pt", "best.npz", "run.json", "tb")
+STARTUP_CPU_S = 12.0   # CPU s a refused start may use (test_cli_exits_2_...: measured 5.6-8.2 here)
 
 # override -> fragments the message must contain: the key, the bad value, what is allowed
 CASES = {
@@ -139,7 +140,10 @@ def test_cli_exits_2_with_a_configuration_error_before_any_compute(cli_results, 
     assert "configuration error" in stderr
     assert_names(stderr, CASES[override])
     assert "Traceback" not in stderr
-    assert cpu_s < 8.0, f"{cpu_s:.1f} CPU s: more than starting up and validating"
+    # starting up is ~4.8 CPU s of imports (torch, mujoco, dm_control, Hydra) plus the
+    # preflight's composition of every job; a refused start must stay within that, far
+    # below a run's first generation with its evaluation and checkpoint
+    assert cpu_s < STARTUP_CPU_S, f"{cpu_s:.1f} CPU s: more than starting up and validating"
     _no_run_output(run_dir)
     assert not (tmp / "outputs").exists()
 
@@ -151,7 +155,7 @@ def test_cli_rejects_an_unknown_config_group_option_before_any_compute(cli_resul
     assert rc == 2, stderr[-2000:]
     assert "configuration error" in stderr and "Traceback" not in stderr
     assert_names(stderr, GROUP_CASES[override])
-    assert cpu_s < 8.0
+    assert cpu_s < STARTUP_CPU_S
     _no_run_output(run_dir)
     assert not (tmp / "outputs").exists()
 
