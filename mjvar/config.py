@@ -157,9 +157,9 @@ def _from_container(c: Mapping) -> TrainConfig:
         get_spec(task)
     except ValueError as e:
         raise ValueError(f"task={task!r}: {e}") from None
-    reward = _name("reward.name", _section(c, "reward")["name"])
-    check_reward_set(reward)
     rw = _section(c, "reward")
+    reward = _name("reward.name", rw["name"])
+    check_reward_set(reward)
     weights = RewardWeights(alive=check_weight("reward.alive", rw.get("alive")),
                             stall=check_weight("reward.stall", rw.get("stall")))
     weighted_params(task, get_spec(task).rewards, reward, weights)   # refused where it has no term
