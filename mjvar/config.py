@@ -180,6 +180,13 @@ def _from_container(c: Mapping) -> TrainConfig:
     _check_population_fits(es.pop_size, hidden, get_spec(task))
     if not isinstance(e["posteval_seeds"], str) or e["posteval_seeds"] not in POSTEVAL_SEEDS:
         raise ValueError(f"es.posteval_seeds={e['posteval_seeds']!r} is unknown; allowed: {', '.join(POSTEVAL_SEEDS)}")
+    max_steps = _int("es.max_steps", e["max_steps"], 1)
+    if es.pop_size > max_steps:
+        # every member takes at least one step per episode: the first generation alone
+        # would overrun the budget (es.pop_size=10000000 would compute for hours first)
+        raise ValueError(f"es.pop_size={es.pop_size} is larger than es.max_steps={max_steps}: a generation takes "
+                         "at least one step per member, so not one generation fits in the budget; allowed: "
+                         "es.pop_size <= es.max_steps")
     p, lg = _section(c, "parallel"), _section(c, "log")
     video_every = _int("log.video_every", lg.get("video_every", 0), 0)
     tensorboard = _bool("log.tensorboard", lg["tensorboard"])
@@ -192,7 +199,7 @@ def _from_container(c: Mapping) -> TrainConfig:
         raise ValueError(f"parallel.address={p['address']!r} is not allowed: it must be null, auto or host:port")
     return TrainConfig(
         task=task, reward=reward, hidden=hidden, noise=noise, es=es,
-        max_steps=_int("es.max_steps", e["max_steps"], 1), episodes=_int("es.episodes", e["episodes"], 1),
+        max_steps=max_steps, episodes=_int("es.episodes", e["episodes"], 1),
         postevals=_int("es.postevals", e["postevals"], 1), seed=_int("es.seed", e["seed"], 0),
         posteval_seeds=e["posteval_seeds"],
         iv_enabled=_bool("iv.enabled", _section(c, "iv")["enabled"]),

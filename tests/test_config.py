@@ -42,6 +42,7 @@ CASES = {
     "log.tensorboard=off": ["log.tensorboard", "'off'", "true or false"],
     "log.console=maybe": ["log.console", "'maybe'", "true or false"],
     "es.pop_size=10000000": ["es.pop_size=10000000", "GiB", "fits in memory"],
+    "es.pop_size=10000000 task.hidden=4 es.max_steps=1000000": ["es.pop_size=10000000", "es.max_steps", "not one generation"],
     "noise.init=100": ["noise.init", "100", "[0, 3.1416]"],
     "log.video_every=-1": ["log.video_every", "-1", "integer >= 0"],
     "log.video_every=2.5": ["log.video_every", "2.5", "integer >= 0"],
@@ -83,11 +84,12 @@ def test_the_default_config_and_a_tiny_one_are_valid():
 
 @pytest.mark.parametrize("override", list(CASES))
 def test_from_hydra_rejects_a_bad_value_naming_key_value_and_what_is_allowed(override):
-    cfg = compose_cfg(override)
-    t0 = time.perf_counter()
+    cfg = compose_cfg(*override.split())
+    from_hydra(compose_cfg())   # the imports validation needs, outside the measurement
+    t0 = time.process_time()
     with pytest.raises(ValueError) as err:
         from_hydra(cfg)
-    assert time.perf_counter() - t0 < 1.0  # validation only: nothing is built or run
+    assert time.process_time() - t0 < 1.0  # validation only (CPU time): nothing is built or run
     assert_names(str(err.value), CASES[override])
 
 
@@ -103,12 +105,12 @@ def test_hydra_rejects_an_unknown_config_group_option_listing_the_options(overri
 def _cli(override, tmp):
     """(returncode, stderr, CPU seconds of the child, its run dir). CPU time, not wall time,
     so the check holds on a loaded machine: it is interpreter start and imports only."""
-    run_dir = tmp / override.replace("=", "_").replace(".", "_")
+    run_dir = tmp / override.replace("=", "_").replace(".", "_").replace(" ", "_")
     err_path = tmp / (run_dir.name + ".stderr")
     env = dict(os.environ)
     env.pop("HYDRA_FULL_ERROR", None)
     with open(err_path, "w") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "mjvar.train", override, f"hydra.run.dir={run_dir}"],
+        proc = subprocess.Popen([sys.executable, "-m", "mjvar.train", *override.split(), f"hydra.run.dir={run_dir}"],
                                 cwd=tmp, env=env, stdout=subprocess.DEVNULL, stderr=err)
         _, status, usage = os.wait4(proc.pid, 0)
     proc.returncode = os.waitstatus_to_exitcode(status)
