@@ -9,6 +9,12 @@
  * construction; mjvar/rewards.py and mjvar/tasks/robots.py keep the same formulas in
  * numpy as their readable reference (tests hold the two together).
  *
+ * Each fact lives once. This file owns the shape of the computation: the array limits
+ * and the reward formulas with their term names (REWARD_KINDS), which Python reads
+ * through mjv_limits and mjv_reward_kinds. Python owns every number the formulas use
+ * (weights, scales, clip, time step, target, the parts' count, the Humanoid's z0): they
+ * arrive in the Robot struct, and no number of a formula is written here.
+ *
  * MuJoCo is not linked: the caller passes the addresses of mj_resetData, mj_forward,
  * mj_step, mj_step1 and mj_step2 from the libmujoco the Python bindings loaded, and
  * the addresses of each MjData's arrays. Compiled without FMA contraction or fast-math,
@@ -23,10 +29,28 @@
 #include <stddef.h>
 #include <mujoco/mujoco.h>
 
-#define MAXJ 32
-#define MAXC 8
-#define MAXP 48
-#define NWARN 7
+/* the kernel's facts, exported to Python by mjv_limits / mjv_reward_kinds below (as
+ * mjv_layout exports the structs): mjvar/_native.py reads them, nothing restates them */
+
+/* the sizes of the Robot struct's arrays: actuated joints, tracked contacts, part sites */
+#define LIMITS(X) X(MAXJ, 32) X(MAXC, 8) X(MAXP, 48)
+
+/* the reward formulas reward_terms computes: each one's name (mjvar.rewards: "rl" for
+ * R-RL, RewardParams.ea_kind for R-EA) and the names of its terms, in the order it fills
+ * them; the kind's number (Robot.reward_kind) is its place in this list */
+#define REWARD_KINDS(X) \
+  X(RL, "rl", "progress,alive,electricity,stall,joints_at_limit") \
+  X(EA_PROGRESS, "progress", "progress") \
+  X(EA_HALFCHEETAH, "halfcheetah", "progress,joints_at_limit") \
+  X(EA_ANT, "ant", "progress,alive,stall,joints_at_limit") \
+  X(EA_HUMANOID, "humanoid", "progress,alive,stall,joints_at_limit,joint_excess,heading")
+
+#define LIMIT_ENUM(name, value) name = value,
+#define LIMIT_TEXT(name, value) #name "=" #value ","
+#define KIND_ENUM(id, name, terms) id,
+#define KIND_TEXT(id, name, terms) name ":" terms ";"
+enum { LIMITS(LIMIT_ENUM) };
+enum { REWARD_KINDS(KIND_ENUM) };
 
 /* the digest of this file, given by the build (setup.py or mjvar/_native.py) */
 #ifndef MJVAR_SOURCE_DIGEST
@@ -35,10 +59,7 @@
 
 /* Sim.warning is read as MuJoCo's mjWarningStat[mjNWARNING] (C99 has no static_assert:
  * an array of negative size stops the compile) */
-typedef char mjv_check_nwarn[(mjNWARNING == NWARN) ? 1 : -1];
 typedef char mjv_check_warning_stat[(sizeof(mjWarningStat) == 2 * sizeof(int)) ? 1 : -1];
-
-enum { RL = 0, EA_PROGRESS = 1, EA_HALFCHEETAH = 2, EA_ANT = 3, EA_HUMANOID = 4 };
 
 typedef struct {
   int nq, nbody, nu, obs_size;
@@ -56,7 +77,10 @@ typedef struct {
    * reward.alive / reward.stall applied; R-RL's electricity weight */
   double alive_bonus, electricity_cost, stall_cost;
   double dt, target_x, target_y, obs_clip, joint_limit;
-  int nparts;             /* PyBullet's `parts` but the floor: sites at link centres of mass and joints */
+  /* the formulas' other numbers (mjvar.rewards, mjvar.tasks.robots): this file has none */
+  double fallen_penalty, limit_cost, excess_cost, heading_cost, velocity_scale, joint_speed_scale;
+  int nparts;             /* PyBullet's `parts`, the floor included (RobotLayout.n_parts) */
+  int npart_sites;        /* the sites of the others: link centres of mass and joints */
   int part_site[MAXP];
   int has_z0;             /* 1: the height observation is z - z0 with this fixed z0 (Humanoid) */
   double z0;
@@ -79,16 +103,21 @@ typedef struct {          /* what every episode of one evaluation shares */
   const double *norm_mean, *norm_std;
   double norm_clip;
   const double *sigma;    /* [T] action-noise sigma per control step */
-  int timing;             /* 1: add the time spent inside MuJoCo's step calls to physics_s */
 } Ctx;
+
+typedef struct {          /* an instrument's record of one episode (mjvar.bench): the evaluator's
+                             recorder hook; training records nothing */
+  double *ctrl_log;       /* [T, nu] applied controls, or NULL */
+  int timing;             /* 1: add the time spent inside MuJoCo's step calls to physics_s */
+  double physics_s;       /* seconds inside mj_step calls */
+} Recorder;
 
 typedef struct {          /* one episode's running state */
   const double *W1, *b1, *W2, *b2;   /* its controller: [obs, hidden], [hidden], [hidden, nu], [nu] */
   double *obs_log;        /* [T, obs] raw observations, or NULL */
-  double *ctrl_log;       /* [T, nu] applied controls, or NULL */
+  Recorder *rec;          /* or NULL */
   double z0, dist, angle, ret;
   int t, done, diverged;
-  double physics_s;       /* seconds inside mj_step calls (with Ctx.timing) */
 } Episode;
 
 typedef struct {
@@ -117,15 +146,15 @@ static void measure(const Robot *r, const Sim *s, Quant *q) {
   q->z = s->sensordata[r->s_z];
   for (int k = 0; k < 3; k++) q->v[k] = s->sensordata[r->s_linvel + k];
   double sx = 0.0, sy = 0.0;
-  for (int k = 0; k < r->nparts; k++) {   /* PyBullet's floor position: the parts' mean, */
-    sx += s->site_xpos[3 * r->part_site[k]];   /* the floor (at 0) one of them */
+  for (int k = 0; k < r->npart_sites; k++) {   /* PyBullet's floor position: the parts' mean, */
+    sx += s->site_xpos[3 * r->part_site[k]];    /* the floor (at 0) one of them */
     sy += s->site_xpos[3 * r->part_site[k] + 1];
   }
-  q->bx = sx / (r->nparts + 1);
-  q->by = sy / (r->nparts + 1);
+  q->bx = sx / r->nparts;
+  q->by = sy / r->nparts;
   for (int j = 0; j < r->nu; j++) {
     q->jp[j] = (s->qpos[r->jq[j]] - r->jmid[j]) / r->jhalf[j];
-    q->js[j] = 0.1 * s->qvel[r->jv[j]];
+    q->js[j] = r->joint_speed_scale * s->qvel[r->jv[j]];
   }
   for (int c = 0; c < r->ncontact; c++) q->contact[c] = s->sensordata[r->s_contact[c]] > 0.0 ? 1.0 : 0.0;
 }
@@ -148,16 +177,16 @@ static int upright(const Robot *r, const Quant *q) {
   return 1;
 }
 
-/* z - z0, sin/cos of the angle to the target, 0.3 x torso velocity in the yaw frame,
- * roll, pitch, (normalised position, 0.1 x velocity) per joint, contacts; clipped */
+/* z - z0, sin/cos of the angle to the target, the scaled torso velocity in the yaw frame,
+ * roll, pitch, (normalised position, scaled velocity) per joint, contacts; clipped */
 static void observe(const Robot *r, const Quant *q, double z0, double angle, double *out) {
   double c = cos(q->yaw), s = sin(q->yaw);
   out[0] = q->z - z0;
   out[1] = sin(angle);
   out[2] = cos(angle);
-  out[3] = 0.3 * (c * q->v[0] + s * q->v[1]);
-  out[4] = 0.3 * (-s * q->v[0] + c * q->v[1]);
-  out[5] = 0.3 * q->v[2];
+  out[3] = r->velocity_scale * (c * q->v[0] + s * q->v[1]);
+  out[4] = r->velocity_scale * (-s * q->v[0] + c * q->v[1]);
+  out[5] = r->velocity_scale * q->v[2];
   out[6] = q->roll;
   out[7] = q->pitch;
   for (int j = 0; j < r->nu; j++) {
@@ -168,7 +197,7 @@ static void observe(const Robot *r, const Quant *q, double z0, double angle, dou
   for (int i = 0; i < r->obs_size; i++) out[i] = clip(out[i], -r->obs_clip, r->obs_clip);
 }
 
-/* the weighted reward terms, in the order mjvar.rewards names them; returns their count */
+/* the weighted reward terms, in REWARD_KINDS' order; returns their count */
 static int reward_terms(const Robot *r, const Quant *q, double dist_prev, double dist, double angle,
                         int up, const double *action, double *terms) {
   int n = r->nu;
@@ -186,27 +215,27 @@ static int reward_terms(const Robot *r, const Quant *q, double dist_prev, double
   terms[0] = progress;
   switch (r->reward_kind) {
     case RL:
-      terms[1] = up ? r->alive_bonus : -1.0;
+      terms[1] = up ? r->alive_bonus : -r->fallen_penalty;
       terms[2] = -r->electricity_cost * elec;
       terms[3] = -r->stall_cost * stall;
-      terms[4] = -0.1 * limits;
+      terms[4] = -r->limit_cost * limits;
       return 5;
     case EA_PROGRESS:
       return 1;
     case EA_HALFCHEETAH:
-      terms[1] = -0.1 * limits;
+      terms[1] = -r->limit_cost * limits;
       return 2;
     case EA_ANT:
       terms[1] = r->alive_bonus;
       terms[2] = -r->stall_cost * stall;
-      terms[3] = -0.1 * limits;
+      terms[3] = -r->limit_cost * limits;
       return 4;
     default: /* EA_HUMANOID */
       terms[1] = r->alive_bonus;
       terms[2] = -r->stall_cost * stall;
-      terms[3] = -0.1 * limits;
-      terms[4] = -10.0 * excess;
-      terms[5] = -0.1 * (angle * angle);
+      terms[3] = -r->limit_cost * limits;
+      terms[4] = -r->excess_cost * excess;
+      terms[5] = -r->heading_cost * (angle * angle);
       return 6;
   }
 }
@@ -216,7 +245,20 @@ static int terminated(const Robot *r, int up) {
   return !up;
 }
 
+/* the height observation's origin z0 of an episode that starts in state q: the robot's
+ * fixed z0 (Humanoid), else the torso height at the start */
+static double height_origin(const Robot *r, const Quant *q) { return r->has_z0 ? r->z0 : q->z; }
+
 /* ---- called from Python for the dm_control task (one Physics) ---------------------- */
+
+/* at the start of an episode (after the reset's forward): *z0 (the height origin) and
+ * *dist (to the target) */
+void mjv_start(const Robot *r, const Sim *s, double *z0, double *dist) {
+  Quant q;
+  measure(r, s, &q);
+  *z0 = height_origin(r, &q);
+  *dist = target_distance(r, &q);
+}
 
 /* raw observation into obs; *z (torso height), *dist (to the target) for the caller */
 void mjv_observe(const Robot *r, const Sim *s, double z0, double *obs, double *z, double *dist) {
@@ -282,14 +324,13 @@ void mjv_episode_begin(const Robot *r, const Ctx *c, const Sim *s, Episode *e, c
   c->forward(c->model, s->data);
   Quant q;
   measure(r, s, &q);
-  e->z0 = r->has_z0 ? r->z0 : q.z;
+  e->z0 = height_origin(r, &q);
   e->dist = target_distance(r, &q);
   e->angle = angle_to_target(r, &q);
   e->ret = 0.0;
   e->t = 0;
   e->done = 0;
   e->diverged = 0;
-  e->physics_s = 0.0;
 }
 
 /* run e's control steps t .. t_end-1 (or until it ends); unit: [t_end - t, nu] N(0,1)
@@ -299,6 +340,7 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
                       const double *unit, double *scratch) {
   int o = r->obs_size, nu = r->nu;
   double *obs = scratch, *hid = scratch + o, *act = hid + c->hidden, *terms = act + nu;
+  Recorder *rec = e->rec;
   Quant q;
   measure(r, s, &q);
   for (int t0 = e->t; e->t < t_end; e->t++) {
@@ -313,16 +355,17 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
       act[k] = act[k] + c->sigma[t] * u[k];
       s->ctrl[k] = clip(act[k], -1.0, 1.0);
     }
-    if (e->ctrl_log) memcpy(e->ctrl_log + (size_t)t * nu, s->ctrl, sizeof(double) * nu);
-    /* dm_control's legacy Physics.step */
+    /* dm_control's legacy Physics.step; an instrument's recorder sees its controls and times it */
     struct timespec t_a, t_b;
-    if (c->timing) clock_gettime(CLOCK_MONOTONIC, &t_a);
+    int timing = rec && rec->timing;
+    if (rec && rec->ctrl_log) memcpy(rec->ctrl_log + (size_t)t * nu, s->ctrl, sizeof(double) * nu);
+    if (timing) clock_gettime(CLOCK_MONOTONIC, &t_a);
     c->step2(c->model, s->data);
     for (int k = 1; k < c->nsub; k++) c->step(c->model, s->data);
     c->step1(c->model, s->data);
-    if (c->timing) {
+    if (timing) {
       clock_gettime(CLOCK_MONOTONIC, &t_b);
-      e->physics_s += (double)(t_b.tv_sec - t_a.tv_sec) + 1e-9 * (double)(t_b.tv_nsec - t_a.tv_nsec);
+      rec->physics_s += (double)(t_b.tv_sec - t_a.tv_sec) + 1e-9 * (double)(t_b.tv_nsec - t_a.tv_nsec);
     }
 
     measure(r, s, &q);
@@ -336,7 +379,7 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
      * robot reaches, which runaway physics does before MuJoCo notices) ends the episode there,
      * scoring only what was earned before it */
     int warned = 0;
-    for (int w = 0; w < NWARN; w++) warned += s->warning[2 * w + 1];
+    for (int w = 0; w < mjNWARNING; w++) warned += s->warning[2 * w + 1];
     double speed2 = q.v[0] * q.v[0] + q.v[1] * q.v[1] + q.v[2] * q.v[2];
     if (warned > 0 || !isfinite(rew) || !(speed2 <= r->runaway_speed * r->runaway_speed)) {
       rew = 0.0;
@@ -367,7 +410,9 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
   X(Robot, pitch_limit) X(Robot, reward_kind) X(Robot, rl_ends_early) \
   X(Robot, alive_bonus) X(Robot, electricity_cost) X(Robot, stall_cost) X(Robot, dt) \
   X(Robot, target_x) X(Robot, target_y) X(Robot, obs_clip) X(Robot, joint_limit) \
-  X(Robot, nparts) X(Robot, part_site) X(Robot, has_z0) X(Robot, z0) \
+  X(Robot, fallen_penalty) X(Robot, limit_cost) X(Robot, excess_cost) X(Robot, heading_cost) \
+  X(Robot, velocity_scale) X(Robot, joint_speed_scale) \
+  X(Robot, nparts) X(Robot, npart_sites) X(Robot, part_site) X(Robot, has_z0) X(Robot, z0) \
   X(Robot, runaway_speed)
 #define SIM_FIELDS(X) \
   X(Sim, data) X(Sim, qpos) X(Sim, qvel) X(Sim, ctrl) X(Sim, sensordata) \
@@ -375,12 +420,12 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
 #define CTX_FIELDS(X) \
   X(Ctx, model) X(Ctx, reset) X(Ctx, forward) X(Ctx, step) X(Ctx, step1) X(Ctx, step2) \
   X(Ctx, nsub) X(Ctx, hidden) X(Ctx, norm_mean) X(Ctx, norm_std) X(Ctx, norm_clip) \
-  X(Ctx, sigma) X(Ctx, timing)
+  X(Ctx, sigma)
+#define RECORDER_FIELDS(X) X(Recorder, ctrl_log) X(Recorder, timing) X(Recorder, physics_s)
 #define EPISODE_FIELDS(X) \
   X(Episode, W1) X(Episode, b1) X(Episode, W2) X(Episode, b2) X(Episode, obs_log) \
-  X(Episode, ctrl_log) X(Episode, z0) X(Episode, dist) X(Episode, angle) \
-  X(Episode, ret) X(Episode, t) X(Episode, done) X(Episode, diverged) \
-  X(Episode, physics_s)
+  X(Episode, rec) X(Episode, z0) X(Episode, dist) X(Episode, angle) \
+  X(Episode, ret) X(Episode, t) X(Episode, done) X(Episode, diverged)
 
 #define OFFSET(T, f) (int)offsetof(T, f),
 #define ONE(T, f) + 1
@@ -388,11 +433,12 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
 #define STRUCT(T, FIELDS) (int)sizeof(T), 0 FIELDS(ONE), FIELDS(OFFSET)
 /* per struct: its size, its number of fields, then each field's offset */
 static const int layout[] = {
-  STRUCT(Robot, ROBOT_FIELDS) STRUCT(Sim, SIM_FIELDS) STRUCT(Ctx, CTX_FIELDS) STRUCT(Episode, EPISODE_FIELDS)
+  STRUCT(Robot, ROBOT_FIELDS) STRUCT(Sim, SIM_FIELDS) STRUCT(Ctx, CTX_FIELDS) STRUCT(Recorder, RECORDER_FIELDS)
+  STRUCT(Episode, EPISODE_FIELDS)
 };
 /* the same structs' names and field names: "Robot:nq,nbody,...;Sim:...;" */
 static const char layout_names[] = "Robot:" ROBOT_FIELDS(NAME) ";Sim:" SIM_FIELDS(NAME) ";Ctx:" CTX_FIELDS(NAME)
-                                   ";Episode:" EPISODE_FIELDS(NAME) ";";
+                                   ";Recorder:" RECORDER_FIELDS(NAME) ";Episode:" EPISODE_FIELDS(NAME) ";";
 
 /* copies up to cap entries of the layout table into out; returns its full length */
 int mjv_layout(int *out, int cap) {
@@ -402,6 +448,12 @@ int mjv_layout(int *out, int cap) {
 }
 
 const char *mjv_layout_names(void) { return layout_names; }
+
+/* the array sizes: "MAXJ=32,MAXC=8,MAXP=48," */
+const char *mjv_limits(void) { return LIMITS(LIMIT_TEXT); }
+
+/* the reward formulas in kind order, each with its terms: "rl:progress,alive,...;progress:progress;..." */
+const char *mjv_reward_kinds(void) { return REWARD_KINDS(KIND_TEXT); }
 
 /* the MuJoCo whose headers this library was compiled with (mjVERSION_HEADER, e.g. 4000001) */
 int mjv_mujoco_version(void) { return mjVERSION_HEADER; }

@@ -14,6 +14,10 @@ once. MuJoCo's functions are passed in as the addresses of the `libmujoco` that 
 created. Before any call, loading checks what the library was built from: the size and
 field offsets of every struct passed through ctypes (the `Structure`s below against the
 C structs) and the MuJoCo version of the headers it was compiled with.
+
+The kernel's own facts are read from the library, not restated here: its array limits
+(`limits()`: MAXJ, MAXC, MAXP, which size the `Robot` struct, declared when the library
+is loaded) and its reward formulas with their term names (`reward_kinds()`).
 """
 from __future__ import annotations
 
@@ -39,16 +43,6 @@ PACKAGE = pathlib.Path(__file__).resolve().parent
 SOURCE = build.SOURCE
 BUILT = PACKAGE / (build.EXTENSION.rpartition(".")[2] + sysconfig.get_config_var("EXT_SUFFIX"))
 CFLAGS = [*build.COMPILE_FLAGS, "-fPIC", "-shared"]
-MAXJ, MAXC, MAXP, NWARN = 32, 8, 48, 7
-KINDS = {"rl": 0, "progress": 1, "halfcheetah": 2, "ant": 3, "humanoid": 4}
-# the names of the reward terms the kernel fills, in its order (mjvar.rewards' order)
-TERM_NAMES = {
-    0: ("progress", "alive", "electricity", "stall", "joints_at_limit"),
-    1: ("progress",),
-    2: ("progress", "joints_at_limit"),
-    3: ("progress", "alive", "stall", "joints_at_limit"),
-    4: ("progress", "alive", "stall", "joints_at_limit", "joint_excess", "heading"),
-}
 
 class KernelError(RuntimeError):
     """The compiled kernel cannot be built or may not be loaded (no compiler, a cache
@@ -64,21 +58,25 @@ c_double_p = P(ctypes.c_double)
 
 
 class Robot(ctypes.Structure):
-    _fields_ = [("nq", ctypes.c_int), ("nbody", ctypes.c_int), ("nu", ctypes.c_int),
-                ("obs_size", ctypes.c_int), ("torso", ctypes.c_int), ("s_z", ctypes.c_int),
-                ("s_linvel", ctypes.c_int), ("ncontact", ctypes.c_int), ("nbad", ctypes.c_int),
-                ("s_contact", ctypes.c_int * MAXC), ("bad", ctypes.c_int * MAXC),
-                ("jq", ctypes.c_int * MAXJ), ("jv", ctypes.c_int * MAXJ),
-                ("jmid", ctypes.c_double * MAXJ), ("jhalf", ctypes.c_double * MAXJ),
-                ("has_z", ctypes.c_int), ("has_pitch", ctypes.c_int),
-                ("upright_z", ctypes.c_double), ("pitch_limit", ctypes.c_double),
-                ("reward_kind", ctypes.c_int), ("rl_ends_early", ctypes.c_int),
-                ("alive_bonus", ctypes.c_double), ("electricity_cost", ctypes.c_double),
-                ("stall_cost", ctypes.c_double), ("dt", ctypes.c_double),
-                ("target_x", ctypes.c_double), ("target_y", ctypes.c_double),
-                ("obs_clip", ctypes.c_double), ("joint_limit", ctypes.c_double),
-                ("nparts", ctypes.c_int), ("part_site", ctypes.c_int * MAXP),
-                ("has_z0", ctypes.c_int), ("z0", ctypes.c_double), ("runaway_speed", ctypes.c_double)]
+    """The kernel's Robot. Its arrays have the kernel's sizes (MAXJ, MAXC, MAXP), so its
+    fields are declared by `_declare_robot` when the library is first loaded, before any
+    Robot is made."""
+
+
+def _declare_robot(limits: dict) -> None:
+    if "_fields_" in Robot.__dict__:
+        return
+    J, C, P = limits["MAXJ"], limits["MAXC"], limits["MAXP"]
+    d, i = ctypes.c_double, ctypes.c_int
+    Robot._fields_ = [
+        ("nq", i), ("nbody", i), ("nu", i), ("obs_size", i), ("torso", i), ("s_z", i), ("s_linvel", i),
+        ("ncontact", i), ("nbad", i), ("s_contact", i * C), ("bad", i * C), ("jq", i * J), ("jv", i * J),
+        ("jmid", d * J), ("jhalf", d * J), ("has_z", i), ("has_pitch", i), ("upright_z", d),
+        ("pitch_limit", d), ("reward_kind", i), ("rl_ends_early", i), ("alive_bonus", d),
+        ("electricity_cost", d), ("stall_cost", d), ("dt", d), ("target_x", d), ("target_y", d),
+        ("obs_clip", d), ("joint_limit", d), ("fallen_penalty", d), ("limit_cost", d), ("excess_cost", d),
+        ("heading_cost", d), ("velocity_scale", d), ("joint_speed_scale", d), ("nparts", i),
+        ("npart_sites", i), ("part_site", i * P), ("has_z0", i), ("z0", d), ("runaway_speed", d)]
 
 
 class Sim(ctypes.Structure):
@@ -94,15 +92,22 @@ class Ctx(ctypes.Structure):
     _fields_ = [("model", ctypes.c_void_p), ("reset", MJFUN), ("forward", MJFUN), ("step", MJFUN),
                 ("step1", MJFUN), ("step2", MJFUN), ("nsub", ctypes.c_int), ("hidden", ctypes.c_int),
                 ("norm_mean", ctypes.c_void_p), ("norm_std", ctypes.c_void_p),
-                ("norm_clip", ctypes.c_double), ("sigma", ctypes.c_void_p), ("timing", ctypes.c_int)]
+                ("norm_clip", ctypes.c_double), ("sigma", ctypes.c_void_p)]
+
+
+class Recorder(ctypes.Structure):
+    """An instrument's record of one episode (the evaluator's recorder hook, mjvar.bench):
+    the applied controls into `ctrl_log` ([T, nu], or NULL), and with `timing` the
+    seconds spent inside MuJoCo's step calls added to `physics_s`."""
+    _fields_ = [("ctrl_log", ctypes.c_void_p), ("timing", ctypes.c_int), ("physics_s", ctypes.c_double)]
 
 
 class Episode(ctypes.Structure):
     _fields_ = [("W1", ctypes.c_void_p), ("b1", ctypes.c_void_p), ("W2", ctypes.c_void_p),
-                ("b2", ctypes.c_void_p), ("obs_log", ctypes.c_void_p), ("ctrl_log", ctypes.c_void_p),
+                ("b2", ctypes.c_void_p), ("obs_log", ctypes.c_void_p), ("rec", ctypes.c_void_p),
                 ("z0", ctypes.c_double), ("dist", ctypes.c_double), ("angle", ctypes.c_double),
                 ("ret", ctypes.c_double), ("t", ctypes.c_int), ("done", ctypes.c_int),
-                ("diverged", ctypes.c_int), ("physics_s", ctypes.c_double)]
+                ("diverged", ctypes.c_int)]
 
 
 def _cache_dir() -> pathlib.Path:
@@ -205,7 +210,52 @@ def cached_library() -> pathlib.Path:
     return out
 
 
-STRUCTS = (Robot, Sim, Ctx, Episode)   # every struct passed through ctypes
+STRUCTS = (Robot, Sim, Ctx, Recorder, Episode)   # every struct passed through ctypes
+
+
+def _predates(so: ctypes.CDLL, path, what: str) -> None:
+    if not hasattr(so, what):
+        raise KernelError(f"mjvar's kernel {path} predates its {what} export: reinstall mjvar (pip install "
+                          "--force-reinstall <mjvar wheel>, or pip install -e . in a checkout)")
+
+
+def kernel_limits(so: ctypes.CDLL, path="") -> dict:
+    """The library's array limits: {"MAXJ": 32, ...}."""
+    _predates(so, path, "mjv_limits")
+    so.mjv_limits.restype = ctypes.c_char_p
+    return {k: int(v) for k, v in (item.split("=") for item in so.mjv_limits().decode().split(",")[:-1])}
+
+
+def kernel_reward_kinds(so: ctypes.CDLL, path="") -> dict:
+    """The library's reward formulas: {name: (kind number, term names in its order)}."""
+    _predates(so, path, "mjv_reward_kinds")
+    so.mjv_reward_kinds.restype = ctypes.c_char_p
+    entries = [e.split(":") for e in so.mjv_reward_kinds().decode().split(";")[:-1]]
+    return {name: (kind, tuple(terms.split(","))) for kind, (name, terms) in enumerate(entries)}
+
+
+def limits() -> dict:
+    """The loaded kernel's array limits (MAXJ actuators, MAXC contacts, MAXP part sites)."""
+    return _facts()[0]
+
+
+def reward_kinds() -> dict:
+    """The loaded kernel's reward formulas: {"rl" or an R-EA kind: (its number, its term
+    names in the order the kernel fills them)}."""
+    return _facts()[1]
+
+
+_facts_cache = None
+
+
+def _facts():
+    global _facts_cache
+    if _facts_cache is None:
+        so = lib()
+        kinds = kernel_reward_kinds(so)
+        names = [terms for _, terms in sorted(kinds.values())]
+        _facts_cache = kernel_limits(so), kinds, names, max(len(t) for t in names)
+    return _facts_cache
 
 
 def kernel_layout(so: ctypes.CDLL) -> dict:
@@ -268,6 +318,7 @@ def check_build(so: ctypes.CDLL, path, structs=None) -> None:
                "checkout)")
     if not hasattr(so, "mjv_layout_names"):
         raise KernelError(f"mjvar's kernel {path} predates its layout check: {rebuild}")
+    _declare_robot(kernel_limits(so, path))
     diff = _layout_difference(kernel_layout(so), expected_layout(structs))
     if diff:
         raise KernelError(f"mjvar's kernel {path} does not match mjvar/_native.py's ctypes structs ({diff}): "
@@ -287,6 +338,8 @@ def load(path) -> ctypes.CDLL:
     vp, ip, dp = ctypes.c_void_p, ctypes.c_int, ctypes.c_double
     so.mjv_observe.argtypes = [vp, vp, dp, vp, vp, vp]
     so.mjv_observe.restype = None
+    so.mjv_start.argtypes = [vp, vp, vp, vp]
+    so.mjv_start.restype = None
     so.mjv_reward.argtypes = [vp, vp, dp, vp, vp, vp, vp, vp]
     so.mjv_reward.restype = dp
     so.mjv_policy.argtypes = [ip, ip, ip, ip, vp, vp, ctypes.c_long, vp, vp, vp]
@@ -335,9 +388,10 @@ def make_robot(spec, layout, model: mujoco.MjModel, reward: str, weights=None) -
     from mjvar import rewards as R
     from mjvar.tasks import robots
     nu, nc = model.nu, len(spec.contact_parts)
-    if nu > MAXJ or nc > MAXC or len(layout.part_sites) > MAXP:
-        raise ValueError(f"{spec.name}: the kernel handles at most {MAXJ} actuators, {MAXC} contacts "
-                         f"and {MAXP} part sites")
+    lim, kinds = limits(), reward_kinds()
+    if nu > lim["MAXJ"] or nc > lim["MAXC"] or len(layout.part_sites) > lim["MAXP"]:
+        raise ValueError(f"{spec.name}: the kernel handles at most {lim['MAXJ']} actuators, {lim['MAXC']} "
+                         f"contacts and {lim['MAXP']} part sites")
     r = Robot()
     r.nq, r.nbody, r.nu, r.obs_size = model.nq, model.nbody, nu, spec.obs_size
     r.torso, r.s_z, r.s_linvel = layout.torso, layout.s_pos.start + 2, layout.s_linvel.start
@@ -352,7 +406,10 @@ def make_robot(spec, layout, model: mujoco.MjModel, reward: str, weights=None) -
     r.has_z, r.upright_z = spec.upright_z is not None, spec.upright_z or 0.0
     r.has_pitch, r.pitch_limit = spec.pitch_limit is not None, spec.pitch_limit or 0.0
     rw = R.weighted_params(spec.name, spec.rewards, reward, weights or R.RewardWeights())
-    r.reward_kind = KINDS["rl"] if reward == "rl" else KINDS[rw.ea_kind]
+    kind = R.formula(reward, rw)
+    if kind not in kinds:
+        raise ValueError(f"{spec.name}: reward formula {kind!r} is unknown; the kernel has {', '.join(kinds)}")
+    r.reward_kind = kinds[kind][0]
     r.rl_ends_early = rw.rl_ends_early
     if reward == "rl":
         r.alive_bonus, r.stall_cost = rw.alive_bonus, rw.stall_cost
@@ -361,7 +418,10 @@ def make_robot(spec, layout, model: mujoco.MjModel, reward: str, weights=None) -
     r.electricity_cost = rw.electricity_cost
     r.dt, (r.target_x, r.target_y) = robots.CONTROL_DT, robots.TARGET
     r.obs_clip, r.joint_limit = robots.OBS_CLIP, R.JOINT_LIMIT
-    r.nparts = len(layout.part_sites)
+    r.fallen_penalty, r.limit_cost, r.excess_cost, r.heading_cost = (
+        R.FALLEN_PENALTY, R.LIMIT_COST, R.EXCESS_COST, R.HEADING_COST)
+    r.velocity_scale, r.joint_speed_scale = robots.VELOCITY_SCALE, robots.JOINT_SPEED_SCALE
+    r.nparts, r.npart_sites = layout.n_parts, len(layout.part_sites)
     for i, v in enumerate(layout.part_sites):
         r.part_site[i] = int(v)
     r.has_z0, r.z0 = spec.obs_z0 is not None, spec.obs_z0 or 0.0
@@ -379,6 +439,15 @@ def make_sim(data: mujoco.MjData) -> Sim:
     return s
 
 
+def start(robot: Robot, sim: Sim):
+    """At the start of an episode (after the reset's forward): (the height observation's
+    origin z0, the distance to the target). The kernel decides z0 (the robot's fixed z0,
+    else the torso height now) for the dm_control task and the evaluator alike."""
+    z0, dist = ctypes.c_double(), ctypes.c_double()
+    lib().mjv_start(ctypes.byref(robot), ctypes.byref(sim), ctypes.byref(z0), ctypes.byref(dist))
+    return z0.value, dist.value
+
+
 def observe(robot: Robot, sim: Sim, z0: float, obs: np.ndarray):
     """The raw observation of `sim`'s current state into `obs` [obs_size]; returns
     (torso height, distance to the target)."""
@@ -392,8 +461,21 @@ def reward(robot: Robot, sim: Sim, dist_prev: float, action: np.ndarray):
     """The step's reward after a physics step, for the noisy unclipped `action` [nu]:
     (total, {term name: weighted value}, distance to the target, terminated)."""
     action = np.ascontiguousarray(action, dtype=np.float64)
-    terms, n, dist, done = np.empty(8), ctypes.c_int(), ctypes.c_double(), ctypes.c_int()
+    names = _term_names()[robot.reward_kind]
+    terms, n, dist, done = np.empty(max_terms()), ctypes.c_int(), ctypes.c_double(), ctypes.c_int()
     total = lib().mjv_reward(ctypes.byref(robot), ctypes.byref(sim), dist_prev, action.ctypes.data,
                              terms.ctypes.data, ctypes.byref(n), ctypes.byref(dist), ctypes.byref(done))
-    names = TERM_NAMES[robot.reward_kind]
+    if n.value != len(names):
+        raise KernelError(f"the kernel filled {n.value} reward terms for a formula it names {len(names)} "
+                          f"({', '.join(names)}): REWARD_KINDS and reward_terms disagree in mjvar/_kernel.c")
     return total, dict(zip(names, terms[:n.value].tolist())), dist.value, bool(done.value)
+
+
+def max_terms() -> int:
+    """The most reward terms the kernel fills in one step (the room a caller gives it)."""
+    return _facts()[3]
+
+
+def _term_names() -> list:
+    """Each kind number's term names."""
+    return _facts()[2]

@@ -98,7 +98,8 @@ def _generation_calls(rng, params, iv: bool, postevals: int = 3):
     """The evaluator calls of one training generation, as `mjvar.train` makes them: the
     population, then IV's re-evaluation together with the post-evaluation of the best
     (the best is taken as individual 0: which one does not change the cost)."""
-    from mjvar.train import SEED_HIGH, _pair_seeds, iv_and_posteval_batch
+    from mjvar.train import _pair_seeds, iv_and_posteval_batch
+    from mjvar.variations import SEED_HIGH
     P = len(params)
     main = (params, _pair_seeds(rng, P, 1))
     iv_seeds = _pair_seeds(rng, P, 1) if iv else np.zeros((0, 1), np.int64)
@@ -106,31 +107,60 @@ def _generation_calls(rng, params, iv: bool, postevals: int = 3):
     return [main, (p2, s2)]
 
 
+class StepRecorder:
+    """The benchmark's instruments, as the evaluator's recorder hook (mjvar.evaluator.
+    Recorder) for the `n` simulations of one call: with `controls`, each episode's state
+    after its reset (mjSTATE_FULLPHYSICS, [n, nstate]) and applied controls ([n, T, nu]),
+    for the open-loop replay; with `timing`, the thread-seconds spent inside MuJoCo's step
+    calls (`physics_seconds`). Rows are simulations: episode e of individual i is e*P + i."""
+
+    def __init__(self, ev, n: int, controls: bool = False, timing: bool = False):
+        import mujoco
+        from mjvar import _native
+        self._kind = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+        self.records = [_native.Recorder(timing=int(timing)) for _ in range(n)]
+        self.controls = np.zeros((n, ev.max_steps, ev.policy.act_size)) if controls else None
+        self.initial_state = np.zeros((n, mujoco.mj_stateSize(ev.model, self._kind))) if controls else None
+
+    def begin(self, sim, model, data):
+        import mujoco
+        rec = self.records[sim]
+        if self.controls is not None:
+            rec.ctrl_log = self.controls[sim].ctypes.data
+            mujoco.mj_getState(model, data, self.initial_state[sim], self._kind)
+        return rec
+
+    @property
+    def physics_seconds(self) -> float:
+        return float(sum(r.physics_s for r in self.records))
+
+
 def _time_evaluator(ev, norm, calls, physics=None):
     """(steps, wall seconds) of the calls; with a list `physics`, appends the
     thread-seconds the same calls spent inside mj_step."""
     steps, t0, phys = 0, time.perf_counter(), 0.0
     for params, seeds in calls:
-        res = ev.evaluate(params, norm, seeds, timing=physics is not None)
+        rec = StepRecorder(ev, seeds.size, timing=True) if physics is not None else None
+        res = ev.evaluate(params, norm, seeds, recorder=rec)
         steps += res.steps
-        phys += res.physics_seconds or 0.0
+        phys += rec.physics_seconds if rec is not None else 0.0
     if physics is not None:
         physics.append(phys)
     return steps, time.perf_counter() - t0
 
 
-def _replay_ceiling(model, res, nthread: int, substeps: int) -> float:
+def _replay_ceiling(model, res, rec: StepRecorder, nthread: int, substeps: int) -> float:
     """Open-loop replay of recorded episodes with mujoco.rollout; seconds of rollout."""
     import mujoco
     import mujoco.rollout as rollout
-    lengths = res.lengths.reshape(-1)
-    state = res.initial_state.copy()
+    lengths = res.lengths.T.reshape(-1)   # [P, k] -> per simulation, e*P + i
+    state = rec.initial_state.copy()
     datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
     bounds = np.unique(lengths)
     t_prev, elapsed = 0, 0.0
     for t_end in bounds:
         ids = np.flatnonzero(lengths >= t_end)
-        ctrl = np.repeat(res.controls[ids, t_prev:t_end], substeps, axis=1)
+        ctrl = np.repeat(rec.controls[ids, t_prev:t_end], substeps, axis=1)
         ctrl = np.ascontiguousarray(ctrl)
         nstep = ctrl.shape[1]
         out_state = np.empty((len(ids), nstep, state.shape[1]))
@@ -185,8 +215,9 @@ def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int
     # the ceiling replays exactly these trajectories (the evaluator is deterministic)
     t_roll = 0.0
     for p, seeds in calls:
-        rec = ev.evaluate(p, norm, seeds, record_controls=True)
-        t_roll += _replay_ceiling(ev.model, rec, nthread, robots.N_SUBSTEPS)
+        rec = StepRecorder(ev, seeds.size, controls=True)
+        res = ev.evaluate(p, norm, seeds, recorder=rec)
+        t_roll += _replay_ceiling(ev.model, res, rec, nthread, robots.N_SUBSTEPS)
     ceiling = steps / t_roll
 
     one = PopulationEvaluator(spec, reward, noise, policy, workers=1)

@@ -66,7 +66,7 @@ import numpy as np
 from mjvar import checkpoint as ckpt
 from mjvar.cli import UsageError, hydra_app, key
 from mjvar.fileio import atomic_write
-from mjvar.variations import NoiseConfig
+from mjvar.variations import SEED_HIGH, NoiseConfig
 
 # the paper's robustness test: 10 sets of 10 episodes, posture noise 0.1, these action noises
 ROBUSTNESS_ACTION_NOISE = np.round(0.01 + 0.06 * np.arange(10), 2)
@@ -74,7 +74,6 @@ ROBUSTNESS_INIT_NOISE = 0.1
 ROBUSTNESS_EPISODES = 10
 POSTEVAL_EPISODES = 10
 POSTEVAL_ACTION_NOISE = 0.01
-SEED_HIGH = 2**31 - 1
 CSV_COLUMNS = ("test", "init_noise", "action_noise", "episode", "seed", "return", "length", "diverged")
 TB_TAGS = ("eval/posteval_mean", "eval/posteval_std", "eval/robustness_mean",
            "eval/robustness/sigma_<level>", "eval/robustness_curve")

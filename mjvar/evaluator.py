@@ -16,6 +16,11 @@ observations and rewards with the same compiled functions; every episode depends
 on its own parameters, normaliser, seed and variations. So for the same controller,
 seed and variations an episode's return and length equal the dm_control environment's,
 whatever the batch composition or the number of threads.
+
+Instruments are not part of this core: `evaluate(..., recorder=...)` takes a recorder
+hook (mjvar.bench has the benchmark's), which sees each episode right after its reset and
+hands the kernel a `_native.Recorder` that records what the instrument asks for (the
+applied controls, the time inside MuJoCo's step calls). Training passes none.
 """
 from __future__ import annotations
 
@@ -25,7 +30,7 @@ import dataclasses
 import heapq
 import os
 import threading
-from typing import Optional
+from typing import Optional, Protocol
 
 import mujoco
 import numpy as np
@@ -35,12 +40,20 @@ from mjvar import rewards as R
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.tasks import robots
 from mjvar.tasks.robots import RobotSpec
-from mjvar.variations import EPISODE_STEPS, EpisodeDraws, NoiseConfig, action_sigma, init_noise
+from mjvar.variations import EPISODE_STEPS, EpisodeDraws, NoiseConfig, action_sigma
 
 # control steps a thread runs of one episode before it takes the next from the queue
 _BLOCK = 50
-_FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _ref = ctypes.byref
+
+
+class Recorder(Protocol):
+    """An instrument's hook into `PopulationEvaluator.evaluate`."""
+
+    def begin(self, sim: int, model: mujoco.MjModel, data: mujoco.MjData) -> Optional[_native.Recorder]:
+        """Called by a worker thread right after simulation `sim` (episode e of individual
+        i is e*P + i) was reset into `data`; returns the kernel's record of this episode
+        (kept alive by the recorder until the call returns), or None."""
 
 
 @dataclasses.dataclass
@@ -49,12 +62,6 @@ class EvalResult:
     lengths: np.ndarray      # [P, k] episode lengths (control steps)
     diverged: np.ndarray     # [P, k] bool: episode ended by a physics divergence
     observations: Optional[np.ndarray] = None  # [sum(lengths), obs] raw obs when recorded
-    # with record_controls (for the benchmark's open-loop replay): the state after reset
-    # [P*k, nstate] (mjSTATE_FULLPHYSICS) and the applied controls [P*k, T, nu]
-    initial_state: Optional[np.ndarray] = None
-    controls: Optional[np.ndarray] = None
-    # with timing: thread-seconds spent inside MuJoCo's mj_step calls, all episodes
-    physics_seconds: Optional[float] = None
 
     @property
     def fitness(self) -> np.ndarray:
@@ -116,15 +123,14 @@ class PopulationEvaluator:
 
     def evaluate(self, params: np.ndarray, normalizer: Normalizer, seeds: np.ndarray,
                  progress: float = 0.0, noise: Optional[NoiseConfig] = None,
-                 record_obs: bool = False, record_controls: bool = False,
-                 timing: bool = False) -> EvalResult:
+                 record_obs: bool = False, recorder: Optional[Recorder] = None) -> EvalResult:
         """Run episode e of individual i from seed seeds[i, e]; returns [P, k] results.
 
         A negative seed means "no episode" (length 0, return 0): rows of different
         episode counts can share one call. `record_obs` is a bool (all episodes) or a
         boolean mask over the P rows whose observations to return, ordered by (step,
-        simulation), simulation e*P + i being episode e of individual i. `timing` adds
-        the time spent in MuJoCo's step calls (for the benchmark).
+        simulation), simulation e*P + i being episode e of individual i. `recorder`: an
+        instrument's hook (`Recorder`), None in training.
         """
         params = np.ascontiguousarray(np.atleast_2d(np.asarray(params, dtype=np.float64)))
         seeds = np.asarray(seeds, dtype=np.int64)
@@ -145,8 +151,7 @@ class PopulationEvaluator:
         owner = np.tile(np.arange(P), k)          # simulation e*P + i: episode e of individual i
         episode_seeds = seeds.T.reshape(-1)
         run = _Run(self, params, owner, episode_seeds, noise, progress, normalizer, record_rows[owner],
-                   record_controls)
-        run.ctx.timing = bool(timing)
+                   recorder)
         live = [int(i) for i in np.flatnonzero(episode_seeds >= 0)]
         todo = _Queue(live)
         threads = min(self.workers, max(1, len(live)))
@@ -167,12 +172,8 @@ class PopulationEvaluator:
             steps = lengths[run.rec_sims]
             mask = np.arange(T)[:, None] < steps[None, :]
             obs = run.obs_log.transpose(1, 0, 2)[mask]
-        init = ctrls = None
-        if record_controls:
-            init, ctrls = _to_individual(run.initial_state, P, k), _to_individual(run.controls, P, k)
-        physics = float(sum(e.physics_s for e in ep)) if timing else None
         return EvalResult(returns.reshape(k, P).T.copy(), lengths.reshape(k, P).T.copy(),
-                          diverged.reshape(k, P).T.copy(), obs, init, ctrls, physics)
+                          diverged.reshape(k, P).T.copy(), obs)
 
 
 class _Run:
@@ -183,13 +184,13 @@ class _Run:
     work while the others wait."""
 
     def __init__(self, ev: PopulationEvaluator, params, owner, episode_seeds, noise, progress, normalizer,
-                 record_sims, record_controls):
+                 record_sims, recorder):
         n, T, model = len(owner), ev.max_steps, ev.model
         self.ev, self.T, self.noise = ev, T, noise
         self.owner, self.seeds = owner, episode_seeds
         o, h, a = ev.policy.obs_size, ev.policy.hidden, ev.policy.act_size
         self.nu = a
-        self.scratch_size = o + h + 2 * a + 8
+        self.scratch_size = o + h + 2 * a + _native.max_terms()
         self.slot = [-1] * n        # each running episode's simulation slot
         # arrays the kernel reads through raw addresses: kept alive by this object
         self.sigma = np.ascontiguousarray(action_sigma(noise, np.arange(T), progress), dtype=np.float64)
@@ -205,8 +206,7 @@ class _Run:
         self.rec_sims = np.flatnonzero(record_sims)
         self.obs_log = np.zeros((self.rec_sims.size, T, o)) if self.rec_sims.size else None
         self.rec_slot = {int(s): j for j, s in enumerate(self.rec_sims)}
-        self.controls = np.zeros((n, T, a)) if record_controls else None
-        self.initial_state = np.zeros((n, mujoco.mj_stateSize(model, _FULLPHYSICS))) if record_controls else None
+        self.recorder = recorder
         self.episodes = [_native.Episode() for _ in range(n)]   # a negative seed's stays empty
         self.draws = [None] * n
 
@@ -217,14 +217,12 @@ class _Run:
         e.W1, e.b1, e.W2, e.b2 = (p + off for off in self.offsets)
         if i in self.rec_slot:
             e.obs_log = self.obs_log[self.rec_slot[i]].ctypes.data
-        if self.controls is not None:
-            e.ctrl_log = self.controls[i].ctypes.data
-        qpos = lay.home_qpos.copy()
-        qpos[lay.joint_qpos] += init_noise(self.noise, d.init_unit)
+        qpos = lay.initial_qpos(self.noise, d.init_unit)
         s = self.slot[i] = ev._take_slot()
         ev._lib.mjv_episode_begin(_ref(ev._robot), _ref(self.ctx), _ref(ev._sims[s]), _ref(e), qpos.ctypes.data)
-        if self.initial_state is not None:
-            mujoco.mj_getState(ev.model, ev._datas[s], self.initial_state[i], _FULLPHYSICS)
+        if self.recorder is not None:
+            rec = self.recorder.begin(i, ev.model, ev._datas[s])
+            e.rec = None if rec is None else ctypes.addressof(rec)
 
     def _block(self, i: int, scratch) -> bool:
         """Run the next block of episode i; True while it has steps left."""
@@ -270,7 +268,3 @@ class _Queue:
         with self._lock:
             heapq.heappush(self._heap, (-steps, i))
 
-
-def _to_individual(x: np.ndarray, P: int, k: int) -> np.ndarray:
-    """Reorder per-simulation rows (episode-major) to individual-major, like seeds.reshape(-1)."""
-    return x.reshape(k, P, *x.shape[1:]).swapaxes(0, 1).reshape(P * k, *x.shape[1:])

@@ -25,16 +25,13 @@ import numpy as np
 from gymnasium import spaces
 
 from mjvar.rewards import check_reward_set
-from mjvar.variations import EPISODE_STEPS, NoiseConfig
+from mjvar.variations import EPISODE_STEPS, SEED_HIGH, NoiseConfig
 
 # Gymnasium id -> mjvar robot
 IDS = {"mjvar/Hopper-v0": "hopper", "mjvar/Walker2d-v0": "walker2d",
        "mjvar/HalfCheetah-v0": "halfcheetah", "mjvar/Ant-v0": "ant",
        "mjvar/Humanoid-v0": "humanoid"}
-OBS_BOUND = 5.0               # the task clips every observation entry to [-5, 5]
 SEED_MAX = 2**32 - 1          # the task's generator (numpy RandomState) takes seeds up to this
-EPISODE_SEED_MAX = 2**31 - 1  # episode seeds, as the task draws them
-RENDER_FPS = 1.0 / 0.0165     # one frame per control step plays in real time
 # the noise keywords and the NoiseConfig fields they set (its errors name the field)
 _NOISE_KWARGS = {"init_noise": "init", "init_dist": "init_dist", "action_noise": "action",
                  "schedule": "schedule", "action_max": "action_max"}
@@ -70,7 +67,9 @@ class LocomotionEnv(gymnasium.Env):
     holds the `episode_seed` and, after a step, the weighted `reward_terms`.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
+    # an environment's own metadata adds render_fps (one frame per control step plays in
+    # real time): the control step is the task's, known once mjvar.tasks is imported
+    metadata = {"render_modes": ["rgb_array"]}
 
     def __init__(self, robot: str, reward: str = "ea", init_noise: float = 0.1,
                  init_dist: str = "uniform", action_noise: float = 0.01, schedule: str = "fixed",
@@ -106,10 +105,12 @@ class LocomotionEnv(gymnasium.Env):
             # not been imported already: then its backend stays)
             self._gl = render.import_gl()
         from mjvar.tasks import get_spec, load
+        from mjvar.tasks.robots import CONTROL_DT, OBS_CLIP
+        self.metadata = {**LocomotionEnv.metadata, "render_fps": 1.0 / CONTROL_DT}
         self.robot_spec = get_spec(robot)
         self._env = load(robot, reward=reward, reward_alive=reward_alive, reward_stall=reward_stall, **given)
         n_obs, n_act = self.robot_spec.obs_size, self.robot_spec.act_size
-        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (n_obs,), np.float64)
+        self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (n_obs,), np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self._obs = None
         self._camera = None
@@ -134,7 +135,7 @@ class LocomotionEnv(gymnasium.Env):
         options = dict(options or {})
         if "episode_seed" in options:
             self.task.next_episode_seed = _seed("episode_seed", options.pop("episode_seed"),
-                                                EPISODE_SEED_MAX)
+                                                SEED_HIGH)
         if options:
             raise ValueError(f"unknown reset option {', '.join(map(repr, options))}; "
                              "allowed: 'episode_seed'")

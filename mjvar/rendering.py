@@ -25,7 +25,7 @@ from typing import Callable, Dict, Optional
 import numpy as np
 
 from mjvar.cli import UsageError
-from mjvar.variations import EPISODE_STEPS
+from mjvar.variations import EPISODE_STEPS, SEED_HIGH
 
 CAMERA = "track"          # every robot's MJCF has this trackcom camera
 MAX_SIDE = 8192           # beyond this, MuJoCo's offscreen buffer is not worth trying
@@ -128,7 +128,7 @@ def _cannot_render(e: Exception) -> str:
 def check_episode_args(width, height, seed, every, steps, init_noise, action_noise) -> None:
     for name, v, lo, hi in (("width", width, 2, MAX_SIDE), ("height", height, 2, MAX_SIDE),
                             ("every", every, 1, None), ("steps", steps, 1, EPISODE_STEPS),
-                            ("seed", seed, 0, 2**31 - 1)):
+                            ("seed", seed, 0, SEED_HIGH)):
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) \
                 or v < lo or (hi is not None and v > hi):
             allowed = f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi}]"

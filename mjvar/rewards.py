@@ -5,6 +5,11 @@ Milano & Nolfi (2020) that the paper uses for evolution. Every function takes ar
 shape [B, ...] and returns [B]. These are the readable definitions; the control loop (the
 dm_control tasks and the population evaluator, which therefore cannot drift apart) runs
 the same formulas compiled in `mjvar/_kernel.c`, held to these by tests/test_kernel.py.
+
+Each fact once: the numbers of the formulas live here (the kernel receives them in its
+Robot struct and writes none of its own); which terms each formula has, and their order,
+live in the kernel (`_native.reward_kinds()`, its REWARD_KINDS list), which
+`reward_terms` follows.
 """
 from __future__ import annotations
 
@@ -17,6 +22,10 @@ import numpy as np
 REWARD_SETS = ("ea", "rl")
 EA_WEIGHTED = ("ant", "humanoid")   # the robots whose R-EA has an alive bonus and a stall cost
 JOINT_LIMIT = 0.99  # |normalised position| above this counts as "at the limit"
+LIMIT_COST = 0.1       # weight of the number of joints at their limit (both reward sets)
+FALLEN_PENALTY = 1.0   # R-RL's alive term when not upright is minus this
+EXCESS_COST = 10.0     # R-EA Humanoid: weight of how far the joints are beyond their limits
+HEADING_COST = 0.1     # R-EA Humanoid: weight of the squared angle to the target
 # the largest alive bonus / stall weight `reward.alive` / `reward.stall` accept: five times
 # the largest per-robot value of either reward set (R-RL's Humanoid alive bonus, 2.0)
 WEIGHT_MAX = 10.0
@@ -81,6 +90,13 @@ def weighted_params(robot: str, params: RewardParams, reward: str, weights: Rewa
                                ea_stall=params.ea_stall if stall is None else stall)
 
 
+def formula(reward: str, params: RewardParams) -> str:
+    """The name of the formula a robot's reward set `reward` uses: "rl" (R-RL), or its
+    R-EA kind (progress | halfcheetah | ant | humanoid): a name of the kernel's
+    `reward_kinds()`."""
+    return "rl" if reward == "rl" else params.ea_kind
+
+
 def check_reward_set(reward: str) -> str:
     if reward not in REWARD_SETS:
         raise ValueError(f"reward={reward!r} is unknown; allowed: {', '.join(REWARD_SETS)} "
@@ -114,33 +130,30 @@ def joint_excess(joint_pos_norm: np.ndarray) -> np.ndarray:
 def reward_terms(reward: str, params: RewardParams, *, progress: np.ndarray, upright: np.ndarray,
                  action: np.ndarray, joint_speed: np.ndarray, joint_pos_norm: np.ndarray,
                  angle_to_target: np.ndarray) -> Dict[str, np.ndarray]:
-    """Weighted per-step terms (their sum is the step's reward), each [B].
+    """Weighted per-step terms (their sum is the step's reward), each [B], in the order
+    the kernel adds them: the terms of this robot's formula (`formula`) as the kernel's
+    `reward_kinds()` lists them (loading the kernel).
 
     `action` is the noisy, unclipped action (as the original computes its costs).
     """
-    zeros = np.zeros_like(progress)
-    if reward == "rl":
-        return {
-            "progress": progress,
-            "alive": np.where(upright, params.alive_bonus, -1.0),
-            "electricity": -params.electricity_cost * electricity(action, joint_speed),
-            "stall": -params.stall_cost * stall(action),
-            "joints_at_limit": -0.1 * joints_at_limit(joint_pos_norm),
-        }
-    kind = params.ea_kind
-    if kind == "progress":
-        return {"progress": progress}
-    if kind == "halfcheetah":
-        return {"progress": progress, "joints_at_limit": -0.1 * joints_at_limit(joint_pos_norm)}
-    if kind == "ant":
-        return {"progress": progress, "alive": zeros + params.ea_alive, "stall": -params.ea_stall * stall(action),
-                "joints_at_limit": -0.1 * joints_at_limit(joint_pos_norm)}
-    if kind == "humanoid":
-        return {"progress": progress, "alive": zeros + params.ea_alive, "stall": -params.ea_stall * stall(action),
-                "joints_at_limit": -0.1 * joints_at_limit(joint_pos_norm),
-                "joint_excess": -10.0 * joint_excess(joint_pos_norm),
-                "heading": -0.1 * np.square(angle_to_target)}
-    raise ValueError(f"unknown R-EA kind {kind!r}")
+    from mjvar import _native
+    kind = formula(reward, params)
+    kinds = _native.reward_kinds()
+    if kind not in kinds:
+        raise ValueError(f"unknown reward formula {kind!r}; the kernel has {', '.join(kinds)}")
+    rl = reward == "rl"
+    alive, stall_cost = (params.alive_bonus, params.stall_cost) if rl else (params.ea_alive, params.ea_stall)
+    term = {
+        "progress": lambda: progress,
+        # R-RL's bonus holds while upright; R-EA's every step (its episode ends when fallen)
+        "alive": lambda: np.where(upright, alive, -FALLEN_PENALTY) if rl else np.zeros_like(progress) + alive,
+        "electricity": lambda: -params.electricity_cost * electricity(action, joint_speed),
+        "stall": lambda: -stall_cost * stall(action),
+        "joints_at_limit": lambda: -LIMIT_COST * joints_at_limit(joint_pos_norm),
+        "joint_excess": lambda: -EXCESS_COST * joint_excess(joint_pos_norm),
+        "heading": lambda: -HEADING_COST * np.square(angle_to_target),
+    }
+    return {name: term[name]() for name in kinds[kind][1]}
 
 
 def total(terms: Dict[str, np.ndarray]) -> np.ndarray:

@@ -36,10 +36,9 @@ from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.resources import resource
 from mjvar.runlog import RunLog
 from mjvar.tasks import get_spec
-from mjvar.variations import EPISODE_STEPS, action_sigma
+from mjvar.variations import EPISODE_STEPS, SEED_HIGH, action_sigma
 from mjvar.clips import VideoRecorder, VideoUnavailable
 
-SEED_HIGH = 2**31 - 1
 # the trainer's scalar state, saved in and restored from checkpoints
 _COUNTERS = ("generation", "steps", "iv_steps", "diverged", "best_posteval", "wall_s")
 

@@ -15,6 +15,10 @@ import numpy as np
 INIT_DISTS = ("uniform", "gaussian")
 SCHEDULES = ("fixed", "inc_episode", "inc_generation")
 EPISODE_STEPS = 1000  # the paper's episode length, in control steps
+# the bound of episode seeds, the largest int32: every draw of one (training, evaluation,
+# the dm_control task's own generator) is in [0, SEED_HIGH), every given one must be in
+# [0, SEED_HIGH]
+SEED_HIGH = 2**31 - 1
 
 
 @dataclasses.dataclass(frozen=True)

@@ -15,7 +15,8 @@ def pybullet_parts(name: str) -> int:
 
 def floor_position(physics) -> np.ndarray:
     """PyBullet's floor position (x, y), from the raw MuJoCo state: the mean over the model's
-    part_* sites (link centres of mass, joint links) and the floor at the origin."""
-    m = physics.model.ptr
-    ids = [i for i in range(m.nsite) if m.site(i).name.startswith("part_")]
-    return physics.data.site_xpos[ids, :2].sum(axis=0) / (len(ids) + 1)
+    part sites (link centres of mass, joint links) and the floor at the origin, counted by
+    mjvar's one parts rule (test_fidelity holds that count to PyBullet's)."""
+    from mjvar.tasks import robots
+    ids = robots.part_sites(physics.model.ptr)
+    return physics.data.site_xpos[ids, :2].sum(axis=0) / robots.n_parts(ids)

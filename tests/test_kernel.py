@@ -5,6 +5,7 @@ their mutual exactness is by construction (tests/test_evaluator.py checks it end
 Here the kernel is held to the readable numpy definitions in mjvar.tasks.robots and
 mjvar.rewards on many random states, and its build is checked.
 """
+import ctypes
 import os
 import subprocess
 import sys
@@ -152,3 +153,43 @@ def test_a_missing_compiler_is_a_clear_error(tmp_path):
     res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert res.returncode != 0
     assert "found no C compiler" in res.stderr and "apt-get install gcc" in res.stderr
+
+
+# ---- the kernel's facts, read by Python -------------------------------------------------
+
+def test_the_kernels_reward_formulas_are_the_ones_the_robots_use():
+    kinds = _native.reward_kinds()
+    assert set(kinds) == {"rl"} | {s.rewards.ea_kind for s in T.SPECS.values()}
+    assert sorted(k for k, _ in kinds.values()) == list(range(len(kinds)))   # numbered in order
+    assert kinds["rl"][1] == ("progress", "alive", "electricity", "stall", "joints_at_limit")
+    assert kinds["humanoid"][1] == ("progress", "alive", "stall", "joints_at_limit", "joint_excess", "heading")
+
+
+def test_the_exported_limits_are_the_c_structs_array_sizes():
+    """mjv_limits against the compiled Robot's field offsets (mjv_layout): two exports of
+    the kernel that must agree, and the ctypes Robot is declared from the first."""
+    lim = _native.limits()
+    assert set(lim) == {"MAXJ", "MAXC", "MAXP"}
+    off = _native.kernel_layout(_native.lib())["Robot"][1]
+    i, d = ctypes.sizeof(ctypes.c_int), ctypes.sizeof(ctypes.c_double)
+    assert off["bad"] - off["s_contact"] == i * lim["MAXC"]
+    assert off["jv"] - off["jq"] == i * lim["MAXJ"] and off["jhalf"] - off["jmid"] == d * lim["MAXJ"]
+    assert off["has_z0"] - off["part_site"] == i * lim["MAXP"]
+
+
+def test_a_robot_beyond_the_kernels_limits_is_refused_naming_them():
+    spec = T.get_spec("hopper")
+    physics = make_physics(spec)
+    lay = physics.layout
+    lay.part_sites = np.zeros(_native.limits()["MAXP"] + 1, dtype=int)
+    with pytest.raises(ValueError, match=r"hopper: the kernel handles at most 32 actuators, 8 contacts and 48 part"):
+        _native.make_robot(spec, lay, physics.model.ptr, "ea")
+
+
+def test_the_parts_count_is_the_one_rule_of_robots_and_the_kernel_divides_by_it():
+    spec = T.get_spec("ant")
+    physics = make_physics(spec)
+    lay = physics.layout
+    robot = _native.make_robot(spec, lay, physics.model.ptr, "ea")
+    assert robot.nparts == lay.n_parts == robots.n_parts(lay.part_sites) == len(lay.part_sites) + 1
+    assert robot.npart_sites == len(lay.part_sites)

@@ -65,7 +65,7 @@ def _compile(tmp_path, name, digest):
 def test_the_kernel_describes_the_same_structs_as_ctypes():
     so = _native.lib()
     have = _native.kernel_layout(so)
-    assert list(have) == ["Robot", "Sim", "Ctx", "Episode"]
+    assert list(have) == ["Robot", "Sim", "Ctx", "Recorder", "Episode"]
     assert have == _native.expected_layout()
     assert have["Sim"] == (64, {f[0]: 8 * i for i, f in enumerate(_native.Sim._fields_)})   # 8 pointers
     _native.check_build(so, "the loaded kernel")   # and the check agrees
@@ -85,11 +85,14 @@ LONG_CTX = _like(_native.Ctx, CTX + [("extra", ctypes.c_int)])
 
 
 @pytest.mark.parametrize("structs,message", [
-    ((_native.Robot, SWAPPED_SIM, _native.Ctx, _native.Episode), r"Sim\.qvel at offset 16 in C, 8 in ctypes"),
-    ((_native.Robot, _native.Sim, _native.Ctx, WIDER_EPISODE), r"Episode\.done at offset 84 in C, 88 in ctypes"),
-    ((_native.Robot, _native.Sim, SHORT_CTX, _native.Episode), r"Ctx\.timing is in the C struct, not in ctypes"),
-    ((_native.Robot, _native.Sim, LONG_CTX, _native.Episode), r"Ctx\.extra is not in the C struct"),
-    ((_native.Robot, _native.Sim, _native.Episode), r"the C struct Ctx has no ctypes Structure"),
+    ((_native.Robot, SWAPPED_SIM, _native.Ctx, _native.Recorder, _native.Episode),
+     r"Sim\.qvel at offset 16 in C, 8 in ctypes"),
+    ((_native.Robot, _native.Sim, _native.Ctx, _native.Recorder, WIDER_EPISODE),
+     r"Episode\.done at offset 84 in C, 88 in ctypes"),
+    ((_native.Robot, _native.Sim, SHORT_CTX, _native.Recorder, _native.Episode),
+     r"Ctx\.sigma is in the C struct, not in ctypes"),
+    ((_native.Robot, _native.Sim, LONG_CTX, _native.Recorder, _native.Episode), r"Ctx\.extra is not in the C struct"),
+    ((_native.Robot, _native.Sim, _native.Recorder, _native.Episode), r"the C struct Ctx has no ctypes Structure"),
 ])
 def test_a_library_whose_structs_differ_from_ctypes_is_refused(structs, message):
     with pytest.raises(_native.KernelError, match=message + r".*would corrupt memory.*reinstall mjvar"):

@@ -151,3 +151,14 @@ def test_standing_still_from_a_noiseless_reset_does_not_sink_into_the_floor(name
         d = env.physics.data
         worst = min([worst] + [d.contact[i].dist for i in range(d.ncon)])
     assert worst > -0.02, f"penetration of {-worst} m while settling"
+
+
+def test_a_model_whose_timestep_is_not_the_control_step_over_the_substeps_is_refused():
+    from mjvar.tasks import robots
+    spec = T.get_spec("hopper")
+    model = mujoco.MjModel.from_xml_path(str(spec.xml_path))
+    robots.RobotLayout(spec, model)                    # the model as shipped: 4 x 0.004125 s
+    model.opt.timestep = 0.005
+    with pytest.raises(ValueError, match=r"hopper.xml: timestep 0.005 s x 4 substeps is not the control step "
+                                         r"CONTROL_DT = 0.0165 s"):
+        robots.RobotLayout(spec, model)

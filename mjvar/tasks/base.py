@@ -13,8 +13,7 @@ from dm_env import specs
 from mjvar import _native
 from mjvar import rewards as R
 from mjvar.tasks import robots
-from mjvar.variations import (EPISODE_STEPS, NoiseConfig, action_noise, draw_episode_noise,
-                              init_noise)
+from mjvar.variations import EPISODE_STEPS, SEED_HIGH, NoiseConfig, action_noise, draw_episode_noise
 
 
 class RobotPhysics(dm_mujoco.Physics):
@@ -100,11 +99,9 @@ class LocomotionTask(base.Task):
         if self.next_episode_seed is not None:
             self.episode_seed, self.next_episode_seed = int(self.next_episode_seed), None
         else:
-            self.episode_seed = int(self.random.randint(0, 2**31 - 1))
+            self.episode_seed = int(self.random.randint(0, SEED_HIGH))
         self._noise = draw_episode_noise([self.episode_seed], self.spec.act_size, self.noise.init_dist)
-        qpos = lay.home_qpos.copy()
-        qpos[lay.joint_qpos] += init_noise(self.noise, self._noise.init_unit[0])
-        physics.data.qpos[:] = qpos
+        physics.data.qpos[:] = lay.initial_qpos(self.noise, self._noise.init_unit[0])
         physics.data.qvel[:] = 0.0
         physics.forward()  # reset_context forwards again afterwards; mj_forward is idempotent
         self.step_count = 0
@@ -112,8 +109,7 @@ class LocomotionTask(base.Task):
         # population evaluator runs (mjvar/_kernel.c)
         self._robot = _native.make_robot(self.spec, lay, physics.model.ptr, self.reward, self.weights)
         self._obs = np.empty(self.spec.obs_size)
-        z, self._dist = _native.observe(self._robot, physics.kernel_sim(), 0.0, self._obs)
-        self._z0 = z if self.spec.obs_z0 is None else self.spec.obs_z0
+        self._z0, self._dist = _native.start(self._robot, physics.kernel_sim())
         self._terminated = False
         self._reward = 0.0
         self.reward_terms = {}

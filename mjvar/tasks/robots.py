@@ -10,10 +10,13 @@ These numpy functions are the readable definition. What runs in the control loop
 the dm_control task and in the population evaluator alike — is the compiled kernel
 (`mjvar/_kernel.c`), which computes the same formulas; tests/test_kernel.py holds the two
 together on random states. `RobotPhysics.quantities()` uses them to name a Physics' state.
+The numbers here (time step, target, clip, scales, the parts' count) are the kernel's
+too: it receives them in its Robot struct (`mjvar._native.make_robot`).
 """
 from __future__ import annotations
 
 import dataclasses
+import math
 import pathlib
 from typing import Tuple
 
@@ -22,12 +25,16 @@ import numpy as np
 
 from mjvar.resources import resource
 from mjvar.rewards import RewardParams
+from mjvar.variations import NoiseConfig, init_noise
 
 ASSETS = resource("assets")
 CONTROL_DT = 0.0165       # one control step, seconds of simulated time (the original's)
 N_SUBSTEPS = 4            # physics substeps per control step (timestep 0.004125 s)
 TARGET = (1000.0, 0.0)    # the walking target on the floor
 OBS_CLIP = 5.0
+VELOCITY_SCALE = 0.3      # the observation's torso velocity is this x m/s
+JOINT_SPEED_SCALE = 0.1   # the observation's joint speed is this x rad/s (also in R-RL's electricity)
+PART_SITE_PREFIX = "part_"   # the model's sites that mark PyBullet's parts
 # a torso speed (m/s) beyond any robot's reach: a step that ends faster is runaway physics
 # (it ends the episode as a divergence, scoring only what came before; the fastest evolved
 # robots make a few m/s)
@@ -62,6 +69,9 @@ class RobotLayout:
         self.spec = spec
         if model.nu != spec.act_size:
             raise ValueError(f"{spec.xml}: {model.nu} actuators, expected {spec.act_size}")
+        if not math.isclose(N_SUBSTEPS * model.opt.timestep, CONTROL_DT, rel_tol=1e-12):
+            raise ValueError(f"{spec.xml}: timestep {model.opt.timestep:g} s x {N_SUBSTEPS} substeps is not the "
+                             f"control step CONTROL_DT = {CONTROL_DT:g} s")
         joints = model.actuator_trnid[:, 0]
         self.joint_qpos = model.jnt_qposadr[joints].copy()
         self.joint_qvel = model.jnt_dofadr[joints].copy()
@@ -84,16 +94,10 @@ class RobotLayout:
         self.bad_idx = _as_slice(self.bad_contact_idx)
         self.qpos_idx = _as_slice(self.joint_qpos)
         self.qvel_idx = _as_slice(self.joint_qvel)
-        # "the robot's floor position" as PyBullet computes it: the mean over its `parts`,
-        # which are every link's centre of mass, a massless link at every joint (for the
-        # planar robots' root joints: at the torso's file origin) and the floor at x = 0.
-        # The model marks them with sites named part_*; the floor is the N-th part.
-        self.part_sites = np.array([i for i in range(model.nsite)
-                                    if mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, i).startswith("part_")],
-                                   dtype=int)
+        self.part_sites = part_sites(model)
         if not len(self.part_sites):
-            raise ValueError(f"{spec.xml} has no part_* sites (PyBullet's parts)")
-        self.n_parts = len(self.part_sites) + 1
+            raise ValueError(f"{spec.xml} has no {PART_SITE_PREFIX}* sites (PyBullet's parts)")
+        self.n_parts = n_parts(self.part_sites)
         self.torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         if key < 0:
@@ -102,6 +106,32 @@ class RobotLayout:
         obs = 8 + 2 * spec.act_size + len(spec.contact_parts)
         if obs != spec.obs_size:
             raise ValueError(f"{spec.name}: observation has {obs} values, spec says {spec.obs_size}")
+
+    def initial_qpos(self, noise: NoiseConfig, init_unit: np.ndarray) -> np.ndarray:
+        """An episode's initial posture: the 'home' keyframe with the posture noise of
+        unit draws `init_unit` [nu] on the actuated joints (velocities start at zero).
+        The dm_control task and the evaluator both start their episodes here."""
+        qpos = self.home_qpos.copy()
+        qpos[self.joint_qpos] += init_noise(noise, init_unit)
+        return qpos
+
+
+# "the robot's floor position" as PyBullet computes it: the mean over its `parts`, which
+# are every link's centre of mass, a massless link at every joint (for the planar robots'
+# root joints: at the torso's file origin) and the floor at x = 0. The model marks all but
+# the floor with sites named part_*.
+
+def part_sites(model: mujoco.MjModel) -> np.ndarray:
+    """The model's part_* sites: PyBullet's parts, less the floor."""
+    return np.array([i for i in range(model.nsite)
+                     if mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, i).startswith(PART_SITE_PREFIX)],
+                    dtype=int)
+
+
+def n_parts(sites) -> int:
+    """How many parts PyBullet's floor position averages over: the part sites and the
+    floor (at the origin, so it adds nothing to the sum, only to the count)."""
+    return len(sites) + 1
 
 
 def _as_slice(idx: np.ndarray):
@@ -123,7 +153,7 @@ class Quantities:
     torso_velocity: np.ndarray   # [B, 3], world frame
     body_xy: np.ndarray          # [B, 2], PyBullet's floor position: mean of its parts
     joint_pos: np.ndarray        # [B, n] normalised to [-1, 1] between the limits
-    joint_speed: np.ndarray      # [B, n] 0.1 x joint velocity
+    joint_speed: np.ndarray      # [B, n] JOINT_SPEED_SCALE x joint velocity
     contacts: np.ndarray         # [B, k] 0/1 floor contact of each tracked part
 
 
@@ -143,7 +173,7 @@ def measure(layout: RobotLayout, qpos, qvel, sensordata, site_xpos, xmat) -> Qua
         torso_velocity=sensordata[:, layout.s_linvel],
         body_xy=parts.sum(axis=1) / layout.n_parts,
         joint_pos=(qpos[:, layout.qpos_idx] - layout.joint_mid) / layout.joint_half_range,
-        joint_speed=0.1 * qvel[:, layout.qvel_idx],
+        joint_speed=JOINT_SPEED_SCALE * qvel[:, layout.qvel_idx],
         contacts=(sensordata[:, layout.contacts_idx] > 0).astype(np.float64),
     )
 
@@ -174,8 +204,9 @@ OBS_GROUPS = ("height", "heading", "velocity", "roll_pitch", "joints", "contacts
 
 def observe_raw(q: Quantities, z0: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """The flat observation [B, obs_size] before clipping, in DESIGN's order:
-    z - z0, sin/cos of the angle to the target, 0.3 x torso velocity in the yaw frame,
-    roll, pitch, then per joint (normalised position, 0.1 x velocity), then contacts."""
+    z - z0, sin/cos of the angle to the target, VELOCITY_SCALE x torso velocity in the
+    yaw frame, roll, pitch, then per joint (normalised position, JOINT_SPEED_SCALE x
+    velocity), then contacts."""
     B, n = q.joint_pos.shape
     out = np.empty((B, 8 + 2 * n + q.contacts.shape[1]))
     c, s = np.cos(q.yaw), np.sin(q.yaw)
@@ -183,9 +214,9 @@ def observe_raw(q: Quantities, z0: np.ndarray, angle: np.ndarray) -> np.ndarray:
     np.subtract(q.torso_z, z0, out=out[:, 0])
     np.sin(angle, out=out[:, 1])
     np.cos(angle, out=out[:, 2])
-    out[:, 3] = 0.3 * (c * v[:, 0] + s * v[:, 1])
-    out[:, 4] = 0.3 * (-s * v[:, 0] + c * v[:, 1])
-    out[:, 5] = 0.3 * v[:, 2]
+    out[:, 3] = VELOCITY_SCALE * (c * v[:, 0] + s * v[:, 1])
+    out[:, 4] = VELOCITY_SCALE * (-s * v[:, 0] + c * v[:, 1])
+    out[:, 5] = VELOCITY_SCALE * v[:, 2]
     out[:, 6] = q.roll
     out[:, 7] = q.pitch
     out[:, 8:8 + 2 * n:2] = q.joint_pos
@@ -211,9 +242,9 @@ def observe_groups(q: Quantities, z0: np.ndarray, angle: np.ndarray):
 
 
 def observe(q: Quantities, z0: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """The flat observation [B, obs_size], clipped to [-5, 5]."""
+    """The flat observation [B, obs_size], clipped to [-OBS_CLIP, OBS_CLIP]."""
     raw = observe_raw(q, z0, angle)
-    # np.clip(raw, -5, 5) as two ufunc calls (np.clip's wrapper costs more per step)
+    # np.clip(raw, -OBS_CLIP, OBS_CLIP) as two ufunc calls (np.clip's wrapper costs more per step)
     np.maximum(raw, -OBS_CLIP, out=raw)
     return np.minimum(raw, OBS_CLIP, out=raw)
 
