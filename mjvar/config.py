@@ -51,10 +51,6 @@ class TrainConfig:
         """es.max_steps x es.episodes: k episodes per evaluation multiply the budget."""
         return self.max_steps * self.episodes
 
-    @property
-    def n_workers(self) -> int:
-        return self.workers or (os.cpu_count() or 1)
-
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 

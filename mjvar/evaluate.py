@@ -75,8 +75,6 @@ ROBUSTNESS_EPISODES = 10
 POSTEVAL_EPISODES = 10
 POSTEVAL_ACTION_NOISE = 0.01
 CSV_COLUMNS = ("test", "init_noise", "action_noise", "episode", "seed", "return", "length", "diverged")
-TB_TAGS = ("eval/posteval_mean", "eval/posteval_std", "eval/robustness_mean",
-           "eval/robustness/sigma_<level>", "eval/robustness_curve")
 
 
 class EvaluationError(UsageError):
@@ -137,8 +135,8 @@ def check_run(run_dir) -> ckpt.Controller:
     except Exception as e:  # a damaged file can fail anywhere inside numpy's reader
         msg = " ".join(str(e).split())
         if str(path) not in msg:  # numpy's own words about a non-archive would mislead
-            msg = (f"controller file {path} is unreadable or truncated (not a .npz archive); "
-                   "expected an mjvar .npz controller written by mjvar.train")
+            msg = (f"controller file {path} is unreadable or truncated; "
+                   "expected an mjvar controller written by mjvar.train")
         raise EvaluationError(msg) from None
     try:   # the controller is intact: what is wrong now is run.json, or their match
         return ckpt.check_belongs_to_run(controller, path, run_dir)

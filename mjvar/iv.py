@@ -1,4 +1,4 @@
-"""Impact of Variations (IV) and its signal-to-noise ratio (DESIGN "Impact of Variations").
+"""Impact of Variations (IV) and its signal-to-noise ratio (Carvalho & Nolfi; README "Training").
 
 Every generation the population is evaluated twice under independent variations; IV is
 the mean normalised displacement of each individual's rank position between the two:

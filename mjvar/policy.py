@@ -65,7 +65,7 @@ class Weights(NamedTuple):
 
 
 class MLPPolicy:
-    """inputs -> ``hidden`` tanh units -> linear outputs, with biases (DESIGN "Controller").
+    """inputs -> ``hidden`` tanh units -> linear outputs, with biases (the paper's controller).
 
     The object holds only the architecture; parameters live in flat float64 vectors
     (layout in the module docstring) so that the ES can treat them as points in R^D.
@@ -184,7 +184,7 @@ class Normalizer:
     """Running mean/std observation normaliser, cumulative over a whole run.
 
     ``__call__`` maps raw observations to ``clip((obs - mean) / std, -clip, clip)`` with
-    ``std`` floored at ``std_floor`` (DESIGN: 0.1 and 5). Statistics are kept as count,
+    ``std`` floored at ``std_floor`` (0.1, with clip 5). Statistics are kept as count,
     sum and sum of squares in float64, as in the authors' code.
 
     The normaliser must stay frozen within a generation so every member of a population

@@ -268,7 +268,7 @@ class Trainer:
                 print(f"{self.dir}: already finished ({self.generation} generations, {self.steps} steps); skipped",
                       flush=True)
             return self._result()
-        start_steps, t_start = self.steps, time.perf_counter()
+        bar = _ProgressBar(self.steps, cfg.step_budget) if cfg.console else None
         try:
             # in a Slurm job, a time limit's warning or a cancel waits for the generation's
             # end and a checkpoint (mjvar/cluster.py)
@@ -280,13 +280,15 @@ class Trainer:
                         self.save_checkpoint()
                     if cfg.video_every and self.generation % cfg.video_every == 0:
                         self._clip()
-                    if cfg.console:
-                        print(self._progress_line(row, start_steps, t_start), flush=True)
+                    if bar is not None:
+                        bar.show(row)
                     signals.deliver()
             self.save_checkpoint()
             if cfg.video_every and done_here and self.generation % cfg.video_every:
                 self._clip()   # the end of the run
         finally:
+            if bar is not None:
+                bar.close()
             self.log.close()
         return self._result()
 
@@ -299,28 +301,40 @@ class Trainer:
         beside the training by the video worker (it reads a copy: nothing flows back)."""
         self.video.submit(self.dir / "best.npz", self.steps, self.steps / self.cfg.step_budget)
 
-    def _progress_line(self, row, start_steps, t_start):
-        rate = (self.steps - start_steps) / max(time.perf_counter() - t_start, 1e-9)
-        eta = (self.cfg.step_budget - self.steps) / rate if rate > 0 else float("inf")
+
+class _ProgressBar:
+    """The console's progress (log.console): a tqdm bar over the step budget with the
+    generation, its best fitness, its post-evaluation, the run's best post-evaluation and
+    IV/SNR; tqdm adds the steps, the rate and the ETA. Live on a terminal; elsewhere (a
+    log file, a Slurm job's output) the same text, one line per generation."""
+
+    def __init__(self, steps: int, budget: int):
+        from tqdm import tqdm
+        self.live = sys.stdout.isatty()
+        self.bar = tqdm(total=budget, initial=steps, unit=" steps", unit_scale=True, mininterval=0,
+                        dynamic_ncols=True, file=sys.stdout if self.live else _Discard())
+
+    def show(self, row: dict) -> None:
         iv = "" if math.isnan(row["iv"]) else f" | IV {row['iv']:.3f} SNR {100 * row['snr']:.0f}%"
-        return (f"gen {self.generation:5d} | steps {_si(self.steps)}/{_si(self.cfg.step_budget)} "
-                f"({100 * self.steps / self.cfg.step_budget:4.1f}%) | best {row['fitness_best']:8.1f} "
-                f"| post {row['posteval']:8.1f} (best {self.best_posteval:8.1f}){iv} "
-                f"| {row['steps_per_s'] / 1e3:5.1f}k steps/s | ETA {_duration(eta)}")
+        self.bar.set_description_str(f"gen {row['generation']}", refresh=False)
+        self.bar.set_postfix_str(f"best {row['fitness_best']:.1f} | post {row['posteval']:.1f} "
+                                 f"(best {row['best_posteval']:.1f}){iv}", refresh=False)
+        self.bar.update(row["steps"] - self.bar.n)
+        if not self.live:
+            print(self.bar, flush=True)
+
+    def close(self) -> None:
+        self.bar.close()
 
 
-def _si(n: float) -> str:
-    for unit, div in (("G", 1e9), ("M", 1e6), ("k", 1e3)):
-        if n >= div:
-            return f"{n / div:.2f}{unit}"
-    return str(int(n))
+class _Discard:
+    """Where the bar draws itself when stdout is no terminal (its lines are printed instead)."""
 
+    def write(self, text):
+        pass
 
-def _duration(s: float) -> str:
-    if not math.isfinite(s):
-        return "?"
-    s = int(s)
-    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
+    def flush(self):
+        pass
 
 
 def train(cfg: TrainConfig, run_dir, stop_after: Optional[int] = None, run_json=None) -> dict:

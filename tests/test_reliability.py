@@ -1,15 +1,21 @@
 """Files a run reads back can never run code, and a damaged one is refused in one line.
 
-Checkpoints are mjvar's own format (JSON + raw arrays + SHA-256, no pickle); controller
-files are .npz read without pickle, with a SHA-256 of the whole file in the zip comment.
+Checkpoints and controller files are safetensors files (no pickle) whose one metadata
+entry carries a SHA-256 of the whole file; mjvar 0.1's files are refused naming their
+version, and `python -m mjvar.checkpoint convert` rewrites them with their content as it was.
 """
+import hashlib
+import json
 import os
+import pathlib
 import pickle
+import shutil
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+import safetensors.numpy
 import torch
 
 from mjvar.checkpoint import CheckpointError, Controller, load_checkpoint, load_controller, save_checkpoint, save_controller
@@ -105,20 +111,106 @@ def test_every_single_byte_flip_in_a_controller_file_is_refused_in_one_line(tmp_
     assert_every_byte_flip_refused(tmp_path / "best.npz", load_controller, ValueError)
 
 
+def _tensors_and_metadata(path):
+    data = path.read_bytes()
+    header = json.loads(data[8:8 + int.from_bytes(data[:8], "little")])
+    return safetensors.numpy.load(data), header["__metadata__"]
+
+
 def test_a_controller_whose_numbers_were_changed_consistently_is_refused(tmp_path):
     c = a_controller()
     save_controller(tmp_path / "best.npz", c)
-    with np.load(tmp_path / "best.npz") as z:
-        members = {k: z[k] for k in z.files}
-    members["params"] = members["params"] + 1.0      # a rewritten member, valid zip and CRC
-    np.savez(tmp_path / "forged.npz", **members)
-    with pytest.raises(ValueError, match="carries no SHA-256"):
+    tensors, metadata = _tensors_and_metadata(tmp_path / "best.npz")
+    tensors["params"] = tensors["params"] + 1.0      # a rewritten tensor in a valid safetensors file
+    (tmp_path / "forged.npz").write_bytes(safetensors.numpy.save(tensors))
+    with pytest.raises(ValueError, match="carries no 'mjvar' header"):
         load_controller(tmp_path / "forged.npz")
-    # and with the old digest pasted on: it no longer matches
-    (tmp_path / "pasted.npz").write_bytes((tmp_path / "forged.npz").read_bytes()[:-1] +
-                                          (tmp_path / "best.npz").read_bytes()[-77:])
-    with pytest.raises(ValueError, match="SHA-256 does not match|carries no SHA-256|unreadable"):
+    # and with the old header, its digest included, pasted on: it no longer matches
+    (tmp_path / "pasted.npz").write_bytes(safetensors.numpy.save(tensors, metadata=metadata))
+    with pytest.raises(ValueError, match="SHA-256 does not match"):
         load_controller(tmp_path / "pasted.npz")
+
+
+def test_the_same_state_gives_the_same_bytes(tmp_path):
+    # one metadata entry: safetensors writes several in no fixed order
+    for name in ("a.pt", "b.pt"):
+        save_checkpoint(tmp_path / name, a_state())
+        save_controller(tmp_path / (name + ".npz"), a_controller())
+    assert (tmp_path / "a.pt").read_bytes() == (tmp_path / "b.pt").read_bytes()
+    assert (tmp_path / "a.pt.npz").read_bytes() == (tmp_path / "b.pt.npz").read_bytes()
+    tensors, metadata = _tensors_and_metadata(tmp_path / "a.pt")
+    assert list(metadata) == ["mjvar"] and "es.center" in tensors
+
+
+# ---- mjvar 0.1's files: refused naming the version, converted with their content as it was ----
+# tests/data/v1_run: a Hopper run of mjvar 0.1 (commit f375f64) stopped after 2 generations
+# (task=hopper es.pop_size=4 task.hidden=4 es.max_steps=1000000), with that code's own digests
+# of its ES centre and best controller's parameters
+V1_RUN = pathlib.Path(__file__).resolve().parent / "data" / "v1_run"
+V1_CENTRE = "3239ac31f870492d0e5e77daea6d69461ff684b4a7409b9c59b8c68c78b86daa"
+V1_PARAMS = "9b5fc5841d11a4b985fa4cddcdae06530dc9c97d94a311942044388e6fdacdf7"
+
+
+def _convert(*paths):
+    return subprocess.run([sys.executable, "-m", "mjvar.checkpoint", "convert", *map(str, paths)],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_mjvar_0_1_files_are_refused_in_one_line_naming_their_version_and_the_converter():
+    for name, load, version in [("checkpoint.pt", load_checkpoint, "MJVAR-CHECKPOINT-1"),
+                                ("best.npz", load_controller, "mjvar-controller-1")]:
+        with pytest.raises(ValueError) as err:
+            load(V1_RUN / name)
+        msg = str(err.value)
+        assert "\n" not in msg and str(V1_RUN / name) in msg and version in msg, msg
+        assert f"python -m mjvar.checkpoint convert {V1_RUN / name}" in msg, msg
+
+
+def test_converted_0_1_files_hold_what_0_1_saved_and_the_run_resumes_as_if_never_converted(tmp_path):
+    from mjvar.config import TrainConfig
+    from mjvar.train import train
+    run = tmp_path / "run"
+    shutil.copytree(V1_RUN, run)
+    proc = _convert(run)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines() == [f"{run / 'best.npz'}: mjvar-controller-1 -> mjvar-controller-2",
+                                        f"{run / 'checkpoint.pt'}: mjvar-checkpoint-1 -> mjvar-checkpoint-2"]
+    state = load_checkpoint(run / "checkpoint.pt")
+    assert hashlib.sha256(state["es"]["center"].numpy().tobytes()).hexdigest() == V1_CENTRE
+    assert hashlib.sha256(load_controller(run / "best.npz").params.tobytes()).hexdigest() == V1_PARAMS
+    before = {f.name: f.read_bytes() for f in run.iterdir()}
+    again = _convert(run / "checkpoint.pt", run / "best.npz")        # already converted: left as it is
+    assert again.returncode == 0 and again.stdout.count("already in this version's format") == 2, again
+    assert {f.name: f.read_bytes() for f in run.iterdir()} == before
+    # two more generations from the converted files = four from scratch in this version
+    cfg = TrainConfig.from_dict(state["config"])
+    assert train(cfg, run, stop_after=2)["generation"] == 4
+    train(cfg, tmp_path / "fresh", stop_after=4)
+    (rows, params, meta, centre, norm), fresh = _result(run), _result(tmp_path / "fresh")
+    assert len(rows) == 4 and rows == fresh[0] and meta == fresh[2]   # every generation's row
+    for got, want in zip((params, centre, norm), fresh[1:2] + fresh[3:]):
+        np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("case", ["no_path", "missing", "not_mjvar", "damaged_0_1"])
+def test_the_converter_refuses_bad_input_in_one_line_before_rewriting_anything(tmp_path, case):
+    shutil.copytree(V1_RUN, tmp_path / "run")
+    args, fragment = {
+        "no_path": ([], "usage: python -m mjvar.checkpoint convert PATH"),
+        "missing": ([tmp_path / "nope"], f"{tmp_path / 'nope'} does not exist"),
+        "not_mjvar": ([tmp_path / "run", tmp_path / "run" / "run.json"], "neither an mjvar checkpoint"),
+        "damaged_0_1": ([tmp_path / "run"], "damaged"),
+    }[case]
+    if case == "damaged_0_1":
+        data = bytearray((tmp_path / "run" / "best.npz").read_bytes())
+        data[200] ^= 1
+        (tmp_path / "run" / "best.npz").write_bytes(bytes(data))
+    before = {f.name: f.read_bytes() for f in (tmp_path / "run").iterdir()}
+    proc = _convert(*args)
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert proc.returncode == 2 and len(lines) == 1 and fragment in lines[0], proc.stderr
+    assert lines[0].startswith("mjvar.checkpoint: error:") and not proc.stdout
+    assert {f.name: f.read_bytes() for f in (tmp_path / "run").iterdir()} == before
 
 
 def test_resume_from_a_damaged_checkpoint_exits_2_with_one_line(tmp_path):

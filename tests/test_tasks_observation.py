@@ -1,4 +1,4 @@
-"""The observation: its layout, its names, and what each component means (DESIGN)."""
+"""The observation: its layout, its names, and what each component means (README "Observation")."""
 import mujoco
 import numpy as np
 import pytest
@@ -10,7 +10,7 @@ from mjvar.tasks import robots
 ROBOTS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid"]
 PLANAR = ["hopper", "walker2d", "halfcheetah"]
 FREE = ["ant", "humanoid"]
-CONTACT_PARTS = {  # DESIGN: contact-tracked parts
+CONTACT_PARTS = {  # README "Observation": contact-tracked parts
     "hopper": {"foot"},
     "walker2d": {"foot", "foot_left"},
     "halfcheetah": {"ffoot", "fshin", "fthigh", "bfoot", "bshin", "bthigh"},

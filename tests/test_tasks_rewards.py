@@ -1,4 +1,4 @@
-"""Rewards, termination and episode length (DESIGN's reward table)."""
+"""Rewards, termination and episode length (README "Rewards")."""
 import mujoco
 import numpy as np
 import pytest
@@ -10,7 +10,7 @@ from mjvar import rewards as R
 ROBOTS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid"]
 PLANAR = ["hopper", "walker2d", "halfcheetah"]
 DT = 0.0165
-# DESIGN, R-RL: (alive bonus, electricity weight, stall weight, ends when fallen)
+# README "Rewards", R-RL: (alive bonus, electricity weight, stall weight, ends when fallen)
 RL = {"hopper": (1.0, 2.0, 0.1, True), "walker2d": (1.0, 2.0, 0.1, True),
       "halfcheetah": (1.0, 2.0, 0.1, False), "ant": (1.0, 2.0, 0.1, True),
       "humanoid": (2.0, 8.5, 0.425, True)}
@@ -250,7 +250,7 @@ def _pitch(quat):
 
 
 def fallen_by_design(name, physics):
-    """DESIGN's upright test, computed from the raw MuJoCo state."""
+    """The upright test (README "Rewards"), computed from the raw MuJoCo state."""
     m, d = physics.model.ptr, physics.data.ptr
     torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "torso")
     z, pitch = d.xpos[torso, 2], _pitch(d.xquat[torso])
@@ -316,7 +316,7 @@ def test_a_pitched_torso_ends_the_episode_at_once(name, reward):
 @pytest.mark.parametrize("name", ["ant", "humanoid"])
 @pytest.mark.parametrize("reward", ["rl", "ea"])
 def test_a_low_torso_ends_the_episode(name, reward):
-    # lying on its side/back, the torso drops below DESIGN's height bound
+    # lying on its side/back, the torso drops below the upright test's height bound
     env = quiet_env(name, reward)
     env.reset()
     p = env.physics
