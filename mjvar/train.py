@@ -312,7 +312,9 @@ class _ProgressBar:
         from tqdm import tqdm
         self.live = sys.stdout.isatty()
         self.bar = tqdm(total=budget, initial=steps, unit=" steps", unit_scale=True, mininterval=0,
-                        dynamic_ncols=True, file=sys.stdout if self.live else _Discard())
+                        dynamic_ncols=True, file=sys.stdout if self.live else _Discard(),
+                        bar_format=None if self.live else "{desc} | {percentage:3.0f}% | {n_fmt}/{total_fmt} "
+                                                          "[{elapsed}<{remaining}, {rate_fmt}{postfix}]")
 
     def show(self, row: dict) -> None:
         iv = "" if math.isnan(row["iv"]) else f" | IV {row['iv']:.3f} SNR {100 * row['snr']:.0f}%"

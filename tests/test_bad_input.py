@@ -6,7 +6,6 @@ with nothing written (an existing run's files byte-identical afterwards).
 Entry points run as subprocesses, as a user runs them; one tiny real Hopper run is
 trained once for the module and copied by the tests that need a run directory."""
 import copy
-import io
 import json
 import os
 import pathlib
@@ -16,8 +15,9 @@ import sys
 
 import numpy as np
 import pytest
+import safetensors.numpy
 
-from mjvar.checkpoint import _with_file_digest, load_controller, save_controller
+from mjvar.checkpoint import META_KEY, _sealed, _unsealed, load_controller, save_controller
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 TINY = ["es.pop_size=4", "task.hidden=4", "es.max_steps=2000", "log.console=false", "parallel.workers=1",
@@ -200,15 +200,21 @@ def test_item12_a_gymnasium_env_deep_copies_into_an_independent_identical_env():
 # ---- 5 and 11. controller files: non-finite numbers, forged headers -----------------------------
 
 def _forge(path, header_text, params, norm):
-    buf = io.BytesIO()
-    np.savez(buf, header=np.array(header_text), params=params, **{f"normalizer.{k}": v for k, v in norm.items()})
-    path.write_bytes(_with_file_digest(buf.getvalue()))
+    """A controller file of these parts, sealed with a valid SHA-256 when the header is a JSON
+    object (a header that is not one has no place for the digest: written as it is)."""
+    tensors = {"params": params, **{f"normalizer.{k}": np.asarray(v) for k, v in norm.items()}}
+    try:
+        header = json.loads(header_text)
+    except ValueError:
+        header = None
+    path.write_bytes(_sealed(tensors, header) if isinstance(header, dict) else
+                     safetensors.numpy.save(tensors, metadata={META_KEY: header_text}))
 
 
 def _parts(good):
-    with np.load(good) as z:
-        header = json.loads(str(z["header"]))
-        return header, z["params"].copy(), {k.split(".", 1)[1]: z[k].copy() for k in z.files if "." in k}
+    header, tensors = _unsealed(good.read_bytes(), str(good))
+    norm = {k.split(".", 1)[1]: v for k, v in tensors.items() if k.startswith("normalizer.")}
+    return header, tensors["params"], norm
 
 
 def _forged(trained, tmp_path, change):
@@ -341,7 +347,7 @@ def test_item10_bench_refuses_a_file_that_is_not_a_controller_in_one_line(tmp_pa
     text = tmp_path / "notes.txt"
     text.write_text("hello\n")
     rc, lines, _ = run_cli("mjvar.bench", "task=hopper", f"controller={text}")
-    assert_one_line(rc, lines, str(text), "mjvar .npz controller", prog="mjvar.bench")
+    assert_one_line(rc, lines, str(text), "expected an mjvar controller", prog="mjvar.bench")
     rc, lines, _ = run_cli("mjvar.bench", "task=ant", f"controller={trained / 'best.npz'}")
     assert_one_line(rc, lines, "hopper controller", "task=ant", prog="mjvar.bench")
 

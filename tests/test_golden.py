@@ -21,6 +21,7 @@ import pytest
 
 from mjvar import checkpoint as ckpt
 
+pytestmark = pytest.mark.slow   # two training runs from the command line
 REPO = pathlib.Path(__file__).resolve().parents[1]
 TIMING = {"wall_s", "steps_per_s"}
 

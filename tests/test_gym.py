@@ -29,13 +29,13 @@ def test_importing_mjvar_gym_registers_the_five_ids_with_the_1000_step_limit():
         assert gymnasium.spec(env_id).max_episode_steps == 1000
 
 
-def test_pyproject_declares_the_entry_point_and_the_gym_extra():
-    tomllib = pytest.importorskip("tomllib")   # Python >= 3.11
-    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-    assert project["entry-points"]["gymnasium.envs"]["mjvar"] == "mjvar.gym:register_envs"
-    assert any(r.startswith("gymnasium>=1.0") for r in project["optional-dependencies"]["gym"])
-    G.register_envs()   # the entry point's function: idempotent
-    assert "gym" in (ROOT / "scripts" / "setup.sh").read_text().split(".[", 1)[1].split("]")[0]
+def test_the_installed_package_declares_the_entry_point_gymnasium_loads_and_the_gym_extra():
+    from importlib import metadata
+    [entry] = [e for e in metadata.entry_points(group="gymnasium.envs") if e.name == "mjvar"]
+    assert entry.load() is G.register_envs   # what gymnasium calls on its import
+    G.register_envs()                        # ... idempotent
+    assert gymnasium.spec("mjvar/Hopper-v0").entry_point is not None
+    assert 'gymnasium>=1.0; extra == "gym"' in metadata.requires("mjvar")
 
 
 def test_module_colon_id_makes_an_environment_without_an_import():

@@ -386,10 +386,25 @@ def test_a_fresh_run_with_another_config_leaves_the_directory_as_it_was(tmp_path
 
 
 def test_two_default_run_directories_started_in_one_second_differ():
-    import pathlib
-    text = (pathlib.Path(__file__).resolve().parents[1] / "conf" / "config.yaml").read_text()
-    assert "${now:%H-%M-%S-%f}_${task.name}_${reward.name}" in text
-    assert "multirun/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}" in text
+    import time
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+    conf = pathlib.Path(__file__).resolve().parents[1] / "conf"
+
+    def dirs():   # what Hydra resolves for a run (and a sweep) started now
+        with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+            cfg = compose("config", overrides=["task=ant", "reward=rl"], return_hydra_config=True)
+        return OmegaConf.select(cfg, "hydra.run.dir"), OmegaConf.select(cfg, "hydra.sweep.dir")
+    for _ in range(20):   # two starts a few ms apart, within one second of the clock
+        t0, first = int(time.time()), dirs()
+        time.sleep(0.001)
+        second = dirs()
+        if int(time.time()) == t0:
+            break
+    for a, b in zip(first, second):
+        assert a != b and a.split("/")[:3] == b.split("/")[:3], (a, b)
+    assert first[0].endswith("_ant_rl") and first[0].startswith("outputs/runs/")
+    assert first[1].startswith("outputs/multirun/")
 
 
 def test_the_kernels_errors_are_one_line_exits_of_train(tmp_path):
@@ -465,6 +480,7 @@ def _result(run):
     return rows, best.params, best.meta, state["es"]["center"].numpy(), state["normalizer"]["sum"]
 
 
+@pytest.mark.slow
 def test_kill_9_during_any_write_then_resume_gives_the_uninterrupted_run(tmp_path):
     import signal
     import time

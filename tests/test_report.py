@@ -149,20 +149,55 @@ def test_kruskal_wallis_table_equals_scipy_on_the_same_data(sweep, report):
     assert (sweep / "report" / "pairwise.csv").read_text().startswith("task,reward,measure,condition_a")
 
 
-@pytest.mark.parametrize("seed", range(20))
-def test_kruskal_wallis_equals_scipy_with_and_without_ties(seed):
-    rng = np.random.default_rng(seed)
-    k = int(rng.integers(2, 6))
-    groups = [rng.normal(rng.normal(), 1.0, int(rng.integers(1, 12))) for _ in range(k)]
-    if seed % 2:      # many ties
-        groups = [np.round(g) for g in groups]
-    if sum(len(g) for g in groups) < 3 or np.ptp(np.concatenate(groups)) == 0:
-        groups[0] = np.append(groups[0], [10.0, -10.0])
+def _average_ranks(values):
+    """1-based ranks, ties given their average (the test's own, not scipy's)."""
+    order = sorted(range(len(values)), key=lambda i: values[i])
+    ranks, i = [0.0] * len(values), 0
+    while i < len(order):
+        j = i
+        while j + 1 < len(order) and values[order[j + 1]] == values[order[i]]:
+            j += 1
+        for t in order[i:j + 1]:
+            ranks[t] = (i + j) / 2 + 1
+        i = j + 1
+    return ranks
+
+
+def _kruskal_by_hand(groups):
+    """H = 12 / (N (N+1)) sum R_i^2 / n_i - 3 (N+1), over the tie correction."""
+    pooled = [float(x) for g in groups for x in g]
+    ranks, n, at, total = _average_ranks(pooled), len(pooled), 0, 0.0
+    for g in groups:
+        total += sum(ranks[at:at + len(g)]) ** 2 / len(g)
+        at += len(g)
+    h = 12 / (n * (n + 1)) * total - 3 * (n + 1)
+    ties = sum(t ** 3 - t for t in (pooled.count(v) for v in set(pooled)))
+    return h / (1 - ties / (n ** 3 - n))
+
+
+# (groups, H by hand): 27/7 is the textbook 2 x 3 case without ties
+KW_CASES = [([[1, 2, 3], [4, 5, 6]], 27 / 7),
+            ([[1, 1, 2], [2, 3, 3]], None),
+            ([[0.5, 2.0], [1.0, 3.0, 3.0], [4.0]], None),
+            ([[7, 1, 3], [], [2, 2, 9, 4]], None)]   # an empty group is dropped
+
+
+@pytest.mark.parametrize("case", range(len(KW_CASES)))
+def test_kruskal_wallis_is_the_tie_corrected_h_with_its_chi_square_p(case):
+    import math
+    groups, known = KW_CASES[case]
     h, df, p = stats.kruskal_wallis(groups)
-    expected = scipy.stats.kruskal(*groups)
-    assert df == k - 1
-    assert h == pytest.approx(expected.statistic, rel=1e-10, abs=1e-12)
-    assert p == pytest.approx(expected.pvalue, rel=1e-10, abs=1e-12)
+    kept = [g for g in groups if g]
+    want = _kruskal_by_hand(kept)
+    if known is not None:
+        assert want == pytest.approx(known, rel=1e-12)
+    assert df == len(kept) - 1
+    assert h == pytest.approx(want, rel=1e-12)
+    # the chi-square survival function in closed form: 1 df erfc(sqrt(H/2)), 2 df exp(-H/2)
+    assert p == pytest.approx(math.erfc(math.sqrt(h / 2)) if df == 1 else math.exp(-h / 2), rel=1e-9)
+    # a rank test: any increasing transform of the data, and the groups' order, leave it as it is
+    moved = [[math.exp(x) * 3 - 1 for x in g] for g in reversed(groups)]
+    assert stats.kruskal_wallis(moved) == pytest.approx((h, df, p), rel=1e-12)
 
 
 def test_kruskal_wallis_edge_cases():
@@ -172,17 +207,34 @@ def test_kruskal_wallis_edge_cases():
         stats.kruskal_wallis([[1.0, 2.0], []])
 
 
-@pytest.mark.parametrize("seed", range(12))
-def test_mann_whitney_is_scipys_two_sided_test_exact_for_small_samples_without_ties(seed):
-    rng = np.random.default_rng(seed)
-    a, b = rng.normal(0, 1, int(rng.integers(2, 12))), rng.normal(0.5, 1, int(rng.integers(2, 12)))
-    if seed % 3 == 0:     # ties: the normal approximation with tie and continuity corrections
-        a, b = np.round(a), np.round(b)
+def _u_by_hand(a, b):
+    return sum((x > y) + 0.5 * (x == y) for x in a for y in b)
+
+
+@pytest.mark.parametrize("a,b", [([0.1, 0.5, 2.0], [1.0, 3.0, 4.0, 5.0]), ([3.2, 1.1, 0.4, 2.2, 5.0], [0.3, 0.2])])
+def test_mann_whitney_without_ties_is_the_exact_two_sided_test(a, b):
+    import itertools
     u, p = stats.mann_whitney(a, b)
-    ties = len(np.unique(np.concatenate([a, b]))) < len(a) + len(b)
-    method = "exact" if min(len(a), len(b)) <= 8 and not ties else "asymptotic"
-    expected = scipy.stats.mannwhitneyu(a, b, alternative="two-sided", method=method)
-    assert u == pytest.approx(expected.statistic) and p == pytest.approx(expected.pvalue, rel=1e-12)
+    assert u == _u_by_hand(a, b)
+    # exact: every way of drawing len(a) of the pooled values, U counted as for a
+    pooled = a + b
+    us = [_u_by_hand([pooled[i] for i in pick], [pooled[i] for i in range(len(pooled)) if i not in pick])
+          for pick in itertools.combinations(range(len(pooled)), len(a))]
+    lo = min(u, len(a) * len(b) - u)
+    assert p == pytest.approx(min(1.0, 2 * sum(x <= lo for x in us) / len(us)), rel=1e-12)
+
+
+def test_mann_whitney_with_ties_is_the_tie_corrected_normal_approximation():
+    import math
+    a, b = [1, 2, 2, 3, 5, 5, 6], [2, 3, 3, 4, 7, 8, 8, 9]
+    u, p = stats.mann_whitney(a, b)
+    n1, n2, pooled = len(a), len(b), a + b
+    n = n1 + n2
+    ties = sum(t ** 3 - t for t in (pooled.count(v) for v in set(pooled)))
+    sigma = math.sqrt(n1 * n2 / 12 * ((n + 1) - ties / (n * (n - 1))))
+    z = (abs(u - n1 * n2 / 2) - 0.5) / sigma      # with the continuity correction
+    assert u == _u_by_hand(a, b)
+    assert p == pytest.approx(math.erfc(z / math.sqrt(2)), rel=1e-12)
     assert np.isnan(stats.mann_whitney([2.0, 2.0], [2.0])).all()
     assert stats.bonferroni(0.2, 3) == pytest.approx(0.6) and stats.bonferroni(0.5, 3) == 1.0
 

@@ -51,11 +51,20 @@ def run_digest(run: pathlib.Path):
     rows = [json.loads(line) for line in (run / "progress.jsonl").read_text().splitlines() if line.strip()]
     rows = [{k: v for k, v in r.items() if k not in NOT_REPRODUCIBLE} for r in rows]
     h = hashlib.sha256(json.dumps(rows, sort_keys=True).encode())
-    with np.load(run / "best.npz") as z:   # the arrays, not the zip (it holds write times)
-        for name in sorted(z.files):
-            h.update(name.encode())
-            h.update(z[name].tobytes())
+    members = controller_members(run / "best.npz")
+    for name in sorted(members):
+        h.update(name.encode())
+        h.update(members[name].tobytes())
     return len(rows), h.hexdigest()
+
+
+def controller_members(path):
+    """best.npz's content as the members of mjvar 0.1's .npz, on which the pins were
+    computed: the header (as JSON, its format named as 0.1 named it, without the file's
+    own SHA-256), the parameters and the normaliser's arrays."""
+    header, tensors = ckpt._unsealed(path.read_bytes(), str(path))
+    assert header["format"] == ckpt.CONTROLLER_FORMAT
+    return {"header": np.array(json.dumps({**header, "format": "mjvar-controller-1"})), **tensors}
 
 
 def trained(tmp_path_factory, name, *overrides):
@@ -89,12 +98,12 @@ def test_the_robots_own_values_set_explicitly_give_the_unset_runs_results(tmp_pa
     rows = [(run / "progress.jsonl").read_text().splitlines(), (unset / "progress.jsonl").read_text().splitlines()]
     strip = [[{k: v for k, v in json.loads(x).items() if k not in NOT_REPRODUCIBLE} for x in r] for r in rows]
     assert strip[0] == strip[1] and len(strip[0]) == PINNED["humanoid-ea"][0]
-    with np.load(run / "best.npz") as a, np.load(unset / "best.npz") as b:
-        assert sorted(a.files) == sorted(b.files)
-        for name in a.files:
-            if name != "header":
-                assert a[name].tobytes() == b[name].tobytes(), name
-        ha, hb = json.loads(str(a["header"])), json.loads(str(b["header"]))
+    a, b = controller_members(run / "best.npz"), controller_members(unset / "best.npz")
+    assert sorted(a) == sorted(b)
+    for name in a:
+        if name != "header":
+            assert a[name].tobytes() == b[name].tobytes(), name
+    ha, hb = json.loads(str(a["header"])), json.loads(str(b["header"]))
     # only best.npz's header differs: it names the keys the run set
     assert {k: v for k, v in ha.items() if k not in ckpt.WEIGHT_KEYS} == hb
     assert (ha["reward_alive"], ha["reward_stall"]) == (0.75, 0.01)
