@@ -1,6 +1,7 @@
 # mjvar.train: OpenAI-ES under morphological variations (Carvalho & Nolfi).
 # Every key is documented in README.md ("Configuration").
 defaults:
+  - mjvar_train_schema   # the schema (mjvar/config.py): every key's type and rules
   - task: hopper
   - reward: ea
   - noise: default

@@ -59,13 +59,18 @@ class Controller:
         obs = np.asarray(observation, dtype=np.float64).reshape(1, -1)
         return policy.act(policy.unflatten(self.params), self.normalizer(obs))[0]
 
-    def environment(self, **overrides):
-        """A dm_control environment of this controller's task and variations."""
+    def environment(self, noise: Optional[NoiseConfig] = None, **overrides):
+        """A dm_control environment of this controller's task and variations: `noise=`
+        another NoiseConfig, or noise keywords of `mjvar.tasks.load` (`init_noise=0.0`) that
+        replace those of the controller's; `seed=`, `flat_observation=` as `load` takes them."""
         from mjvar.tasks import load
-        kw = dict(reward=self.reward, init_noise=self.noise.init, init_dist=self.noise.init_dist,
-                  action_noise=self.noise.action, schedule=self.noise.schedule,
-                  action_max=self.noise.action_max, reward_alive=self.reward_alive,
-                  reward_stall=self.reward_stall)
+        from mjvar.variations import KEYWORDS
+        changed = {k: overrides.pop(k) for k in list(overrides) if k in KEYWORDS}
+        if noise is None:
+            noise = self.noise.with_keywords(**changed)
+        elif changed:
+            raise TypeError(f"noise= and {', '.join(sorted(changed))} given together; give one of the two")
+        kw = dict(reward=self.reward, noise=noise, reward_alive=self.reward_alive, reward_stall=self.reward_stall)
         kw.update(overrides)
         return load(self.task, **kw)
 
@@ -86,7 +91,7 @@ def _with_file_digest(data: bytes) -> bytes:
 
 def save_controller(path, controller: Controller) -> None:
     header = dict(format=CONTROLLER_FORMAT, task=controller.task, reward=controller.reward,
-                  hidden=controller.hidden, noise=dataclasses.asdict(controller.noise),
+                  hidden=controller.hidden, noise=controller.noise.to_dict(),
                   meta=controller.meta)
     # only when set: a run without them writes the header it always wrote
     header.update({k: getattr(controller, k) for k in WEIGHT_KEYS if getattr(controller, k) is not None})
@@ -165,11 +170,7 @@ def _controller_of(header, params: np.ndarray, norm: dict) -> Controller:
     check_reward_set(reward)
     if isinstance(hidden, bool) or not isinstance(hidden, int) or hidden < 1:
         raise ValueError(f"has hidden={hidden!r}; it must be an integer >= 1")
-    fields = [f.name for f in dataclasses.fields(NoiseConfig)]
-    if not isinstance(noise, dict) or set(noise) - set(fields):
-        extra = sorted(set(noise) - set(fields)) if isinstance(noise, dict) else noise
-        raise ValueError(f"has a noise block with {extra!r}; allowed keys: {', '.join(fields)}")
-    noise = NoiseConfig(**noise)
+    noise = NoiseConfig.from_dict(noise)
     if not isinstance(meta, dict):
         raise ValueError(f"has meta={meta!r}, which is not a JSON object")
     if params.dtype.kind != "f" or params.ndim != 1:
@@ -256,10 +257,22 @@ def check_belongs_to_run(controller: Controller, path, run_dir) -> Controller:
     if not isinstance(run, dict):
         raise ValueError(f"{run_json} is not a JSON object (it holds a {type(run).__name__}); it must be the "
                          "run's configuration as mjvar.train wrote it")
-    mine = dict(task=controller.task, reward=controller.reward, hidden=controller.hidden,
-                noise=dataclasses.asdict(controller.noise),
-                **{k: getattr(controller, k) for k in WEIGHT_KEYS})
-    theirs = {k: run.get(k) for k in mine}
+    from mjvar.config import upgrade
+    try:
+        run = upgrade(run)
+    except ValueError as e:
+        raise ValueError(f"{run_json}: {e}") from None
+    # the controller's settings and the run.json keys that hold them (conf/config.yaml's)
+    mine = {"task.name": controller.task, "reward.name": controller.reward, "task.hidden": controller.hidden,
+            "noise": controller.noise.to_dict(), "reward.alive": controller.reward_alive,
+            "reward.stall": controller.reward_stall}
+
+    def said(key):
+        node = run
+        for part in key.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        return node
+    theirs = {k: said(k) for k in mine}
     if mine != theirs:
         diff = {k: (mine[k], theirs[k]) for k in mine if mine[k] != theirs[k]}
         raise ValueError(f"controller file {path} does not belong to its run directory (controller, run.json): "

@@ -57,7 +57,7 @@ class VideoRecorder:
                  height: int = HEIGHT, every: int = EVERY, warn=None, weights=None):
         self.tb_dir = pathlib.Path(tb_dir)
         self.config = dict(tb_dir=str(self.tb_dir), task=task, reward=reward,
-                           noise=dataclasses.asdict(noise), width=width, height=height, every=every,
+                           noise=noise.to_dict(), width=width, height=height, every=every,
                            weights=dataclasses.asdict(weights) if weights is not None else {})
         self._warn = warn or (lambda msg: print(msg, file=sys.stderr, flush=True))
         self._proc: Optional[subprocess.Popen] = None
@@ -226,11 +226,9 @@ class _Clips:
         import mujoco
         from mjvar.tasks import load
         from mjvar.variations import NoiseConfig
-        n = NoiseConfig(**cfg["noise"])
         self.cfg = cfg
         w = cfg.get("weights", {})
-        self.env = load(cfg["task"], reward=cfg["reward"], init_noise=n.init, init_dist=n.init_dist,
-                        action_noise=n.action, schedule=n.schedule, action_max=n.action_max,
+        self.env = load(cfg["task"], reward=cfg["reward"], noise=NoiseConfig.from_dict(cfg["noise"]),
                         reward_alive=w.get("alive"), reward_stall=w.get("stall"))
         physics = self.env.physics
         render._fit_view(physics.model, cfg["width"], cfg["height"])

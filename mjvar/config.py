@@ -1,91 +1,204 @@
-"""Typed training configuration: built from Hydra's DictConfig and validated before any
-compute starts, so the numerics only ever see plain typed values."""
+"""The training configuration: one structured Hydra schema.
+
+The dataclasses below ARE conf/config.yaml: their field names are its keys (`task.hidden`,
+`es.sigma`, `noise.action`, ...), they are registered in Hydra's ConfigStore as the
+schema the YAML files are composed onto (so Hydra checks every key's type as it
+composes), and the training code reads the composed, validated object directly
+(`cfg.es.sigma`, `cfg.task.name`). What a type cannot say (ranges, names, rules between
+keys) is checked in each section's `__post_init__`, the one place of each rule: a
+configuration is valid once it exists, however it was made (composed by Hydra, read back
+from a checkpoint or run.json, built in Python).
+
+The values (the paper's settings, each task's budget) live in the YAML files; the
+schema has no defaults of its own but for `noise` (the :class:`NoiseConfig` value object,
+whose defaults are conf/noise/default.yaml's) and the two optional top-level keys."""
 from __future__ import annotations
 
 import dataclasses
 import os
 from typing import Any, Mapping, Optional
 
+from omegaconf import MISSING
+
 from mjvar.es import ESConfig
-from mjvar.rewards import RewardWeights, check_reward_set, check_weight, weighted_params
 from mjvar.variations import NoiseConfig
 
 BACKENDS = ("local", "ray")
 POSTEVAL_SEEDS = ("fixed", "fresh")
-# keys that do not change a run's results (tests/test_parallel.py: the results do not depend
-# on the worker count or the backend; tests/test_train_video.py: nor on the clips)
-RUN_SETTINGS = ("workers", "backend", "address", "ray_tasks", "checkpoint_every", "console", "tensorboard",
-                "video_every")
+# sections whose keys do not change a run's results (tests/test_parallel.py: the results do
+# not depend on the worker count or the backend; tests/test_train_video.py: nor on the clips)
+RUN_SETTINGS = ("parallel", "log")
+# keys that only lead to others (the task's paper settings are es.pop_size's and es.max_steps'
+# defaults; `scale` names a preset's budget; `resume` the run to continue): not compared
+NOT_COMPARED = ("resume", "scale", "task.pop_size", "task.max_steps", "task.small_steps")
+RUN_FORMAT = "mjvar-run-2"   # run.json and a checkpoint's "config": TrainConfig.to_dict()
+RUN_EXTRAS = ("format", "overrides")   # run.json's keys beside the configuration's
+SCHEMA_NAME = "mjvar_train_schema"
+
+
+def _min(lo: int, default=MISSING):
+    """An integer key's field: its least allowed value is part of the schema."""
+    return dataclasses.field(default=default, metadata={"min": lo})
+
+
+def allowed(kind, lo=None) -> str:
+    """What a key of this type (and least value) allows, in the words of the errors."""
+    if kind is int:
+        return "an integer" + ("" if lo is None else f" >= {lo}")
+    return {float: "a number", bool: "true or false", str: "a name (a string)"}.get(kind, str(kind))
+
+
+def _check_types(section, prefix: str) -> None:
+    """The keys of a section the schema's types alone do not hold when it is built in
+    Python (an int that is a bool, `no` for a bool), and each integer's least value."""
+    import typing
+    hints = typing.get_type_hints(type(section))
+    for f in dataclasses.fields(section):
+        kind, value, key = hints[f.name], getattr(section, f.name), f"{prefix}.{f.name}"
+        if kind is int and (isinstance(value, bool) or not isinstance(value, int)
+                            or value < f.metadata.get("min", value)):
+            raise ValueError(f"{key}={value!r} is not allowed: it must be {allowed(int, f.metadata.get('min'))}")
+        if kind is bool and not isinstance(value, bool):
+            raise ValueError(f"{key}={value!r} is not allowed: it must be {allowed(bool)}")
+        if kind is float and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise ValueError(f"{key}={value!r} is not allowed: it must be {allowed(float)}")
+        if kind is float:
+            object.__setattr__(section, f.name, float(value))
+        if kind is str and not isinstance(value, str):
+            raise ValueError(f"{key}={value!r} is not allowed: it must be {allowed(str)}")
+
+
+def _one_of(key: str, value, choices) -> None:
+    if value not in choices:
+        raise ValueError(f"{key}={value!r} is unknown; allowed: {', '.join(choices)}")
 
 
 @dataclasses.dataclass(frozen=True)
-class TrainConfig:
-    task: str
-    reward: str
-    hidden: int
-    noise: NoiseConfig
-    es: ESConfig
-    max_steps: int
-    episodes: int
-    postevals: int
-    seed: int
-    posteval_seeds: str = "fixed"
-    iv_enabled: bool = True
-    workers: int = 0
-    backend: str = "local"
-    address: Optional[str] = None
-    ray_tasks: int = 0
-    checkpoint_every: int = 10
-    console: bool = True
-    tensorboard: bool = True
-    video_every: int = 0
-    reward_alive: Optional[float] = None   # reward.alive: None = the robot's own alive bonus
-    reward_stall: Optional[float] = None   # reward.stall: None = the robot's own stall weight
+class TaskConf:
+    """`task`: the robot (conf/task/<name>.yaml) and its controller's hidden units; the
+    paper's population size and step budgets, which es.pop_size / es.max_steps default to."""
+    name: str = MISSING
+    hidden: int = _min(1)
+    pop_size: int = _min(2)
+    max_steps: int = _min(1)
+    small_steps: int = _min(1)     # scale=small's budget
+
+    def __post_init__(self):
+        from mjvar.tasks import get_spec
+        _check_types(self, "task")
+        try:
+            get_spec(self.name)
+        except ValueError as e:
+            raise ValueError(f"task={self.name!r}: {e}") from None
 
     @property
-    def reward_weights(self) -> RewardWeights:
-        return RewardWeights(alive=self.reward_alive, stall=self.reward_stall)
+    def spec(self):
+        from mjvar.tasks import get_spec
+        return get_spec(self.name)
+
+
+@dataclasses.dataclass(frozen=True)
+class RewardConf:
+    """`reward`: the reward set (conf/reward/<name>.yaml) and its weights (null: the robot's own)."""
+    name: str = MISSING
+    alive: Optional[float] = None
+    stall: Optional[float] = None
+
+    def __post_init__(self):
+        from mjvar.rewards import check_reward_set, check_weight
+        _check_types(self, "reward")
+        check_reward_set(self.name)
+        object.__setattr__(self, "alive", check_weight("reward.alive", self.alive))
+        object.__setattr__(self, "stall", check_weight("reward.stall", self.stall))
+
+    @property
+    def weights(self):
+        from mjvar.rewards import RewardWeights
+        return RewardWeights(alive=self.alive, stall=self.stall)
+
+
+@dataclasses.dataclass(frozen=True)
+class ESConf:
+    """`es`: the strategy's settings (:attr:`strategy`), the budget and the seeds."""
+    pop_size: int = _min(2)        # even: the strategy's rule (mirrored pairs)
+    sigma: float = MISSING
+    lr: float = MISSING
+    weight_decay: float = MISSING
+    max_steps: int = _min(1)
+    episodes: int = _min(1)
+    postevals: int = _min(1)
+    posteval_seeds: str = MISSING
+    seed: int = _min(0)
+
+    def __post_init__(self):
+        _check_types(self, "es")
+        self.strategy   # noqa: B018 (the strategy's own rules: even population, sigma and lr > 0, ...)
+        _one_of("es.posteval_seeds", self.posteval_seeds, POSTEVAL_SEEDS)
+        if self.pop_size > self.max_steps:
+            # every member takes at least one step per episode: the first generation alone
+            # would overrun the budget (es.pop_size=10000000 would compute for hours first)
+            raise ValueError(f"es.pop_size={self.pop_size} is larger than es.max_steps={self.max_steps}: a "
+                             "generation takes at least one step per member, so not one generation fits in the "
+                             "budget; allowed: es.pop_size <= es.max_steps")
+
+    @property
+    def strategy(self) -> ESConfig:
+        """The OpenAI-ES's own configuration (its Adam constants are its defaults)."""
+        return ESConfig(pop_size=self.pop_size, sigma=self.sigma, lr=self.lr,
+                        weight_decay=self.weight_decay).validate()
 
     @property
     def step_budget(self) -> int:
         """es.max_steps x es.episodes: k episodes per evaluation multiply the budget."""
         return self.max_steps * self.episodes
 
-    @property
-    def n_workers(self) -> int:
-        return self.workers or (os.cpu_count() or 1)
 
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+@dataclasses.dataclass(frozen=True)
+class IVConf:
+    """`iv`: whether the population is re-evaluated under fresh variations (the IV)."""
+    enabled: bool = MISSING
 
-    def differences(self, other: "TrainConfig") -> list:
-        """The keys that decide the results and differ between the two configs. The keys of
-        RUN_SETTINGS (how many cores, which backend, what is logged, how often a checkpoint
-        is written) are not among them, so a run can be resumed on another machine or re-run
-        as part of a sweep."""
-        a, b = self.to_dict(), other.to_dict()
-        return sorted(k for k in a if k not in RUN_SETTINGS and a[k] != b[k])
-
-    @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "TrainConfig":
-        d = dict(d)
-        d["noise"] = NoiseConfig(**d["noise"])
-        d["es"] = ESConfig(**d["es"])
-        d.setdefault("posteval_seeds", "fresh")   # runs written before the option drew fresh ones
-        return cls(**d)
+    def __post_init__(self):
+        _check_types(self, "iv")
 
 
-def _int(key: str, value, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
-        raise ValueError(f"{key}={value!r} is not allowed: it must be an integer >= {lo}")
-    return value
+@dataclasses.dataclass(frozen=True)
+class ParallelConf:
+    """`parallel`: where the population is evaluated (no effect on the results)."""
+    workers: int = _min(0)
+    backend: str = MISSING
+    address: Optional[str] = None
+    ray_tasks: int = _min(0, default=0)
+
+    def __post_init__(self):
+        _check_types(self, "parallel")
+        _one_of("parallel.backend", self.backend, BACKENDS)
+        if self.address is not None and not isinstance(self.address, str):
+            raise ValueError(f"parallel.address={self.address!r} is not allowed: it must be null, auto or host:port")
 
 
-def _bool(key: str, value) -> bool:
-    # Hydra passes `no`, `off` or `maybe` through as strings, and bool("no") is True
-    if not isinstance(value, bool):
-        raise ValueError(f"{key}={value!r} is not allowed: it must be true or false")
-    return value
+@dataclasses.dataclass(frozen=True)
+class LogConf:
+    """`log`: what is written while training (no effect on the results)."""
+    checkpoint_every: int = _min(1)
+    console: bool = MISSING
+    tensorboard: bool = MISSING
+    video_every: int = _min(0, default=0)
+
+    def __post_init__(self):
+        _check_types(self, "log")
+        if self.video_every and not self.tensorboard:
+            raise ValueError(f"log.video_every={self.video_every} is not allowed with log.tensorboard=false: "
+                             "the clips go into TensorBoard; set log.video_every=0 or log.tensorboard=true")
+
+
+@dataclasses.dataclass(frozen=True)
+class ScaleConf:
+    """`scale`: the budget an experiment preset runs at (conf/scale/<name>.yaml)."""
+    name: str = MISSING
+
+    def __post_init__(self):
+        _check_types(self, "scale")
 
 
 # float64 copies of the population's parameters alive at once: the population, the ES's
@@ -93,119 +206,209 @@ def _bool(key: str, value) -> bool:
 POPULATION_COPIES = 3
 
 
-def _check_population_fits(pop_size: int, hidden: int, spec) -> None:
-    n = spec.obs_size * hidden + hidden + hidden * spec.act_size + spec.act_size
-    need = POPULATION_COPIES * pop_size * n * 8
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """conf/config.yaml, composed and validated (the sections' own checks, then the rules
+    between sections)."""
+    task: TaskConf = MISSING
+    reward: RewardConf = MISSING
+    noise: NoiseConfig = dataclasses.field(default_factory=NoiseConfig)
+    es: ESConf = MISSING
+    iv: IVConf = MISSING
+    parallel: ParallelConf = MISSING
+    log: LogConf = MISSING
+    resume: Optional[str] = None
+    scale: Optional[ScaleConf] = None
+
+    def __post_init__(self):
+        from mjvar.rewards import weighted_params
+        weighted_params(self.task.name, self.task.spec.rewards, self.reward.name, self.reward.weights)
+        self._check_population_fits()
+
+    def _check_population_fits(self) -> None:
+        spec, hidden, pop_size = self.task.spec, self.task.hidden, self.es.pop_size
+        n = spec.obs_size * hidden + hidden + hidden * spec.act_size + spec.act_size
+        need = POPULATION_COPIES * pop_size * n * 8
+        try:
+            have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+        except (ValueError, OSError, AttributeError):
+            return
+        if need > have:
+            raise ValueError(f"es.pop_size={pop_size} with task.hidden={hidden} ({n} parameters each) needs about "
+                             f"{need / 2**30:.1f} GiB for the population alone, and this machine has "
+                             f"{have / 2**30:.1f} GiB: allowed is a population that fits in memory")
+
+    @property
+    def step_budget(self) -> int:
+        return self.es.step_budget
+
+    def to_dict(self) -> dict:
+        """The configuration in conf/config.yaml's layout (run.json, checkpoints); the noise
+        block is :meth:`NoiseConfig.to_dict`."""
+        return dataclasses.asdict(self)
+
+    def differences(self, other: "TrainConfig") -> list:
+        """The keys (dotted) that decide the results and differ between the two configs.
+        The sections of RUN_SETTINGS (how many cores, which backend, what is logged, how
+        often a checkpoint is written) and the keys of NOT_COMPARED are not among them, so
+        a run can be resumed on another machine or re-run as part of another preset."""
+        a, b = compared(self.to_dict()), compared(other.to_dict())
+        return sorted(k for k in a.keys() | b.keys() if a.get(k) != b.get(k))
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "TrainConfig":
+        """A configuration read from a file (run.json, a checkpoint's "config"), held to the
+        schema and the rules of a fresh one; the layout of mjvar before the schema
+        (RUN_FORMAT 1, see :func:`upgrade`) is read too. ValueError naming what is wrong."""
+        from omegaconf import OmegaConf
+        from omegaconf.errors import OmegaConfBaseException
+        d = upgrade(d)
+        try:
+            return OmegaConf.to_object(OmegaConf.merge(schema(), {k: v for k, v in d.items() if k not in RUN_EXTRAS}))
+        except OmegaConfBaseException as e:
+            raise ValueError(omegaconf_message(e)) from None
+
+
+def compared(tree: Mapping) -> dict:
+    """The dotted keys of a configuration (to_dict()) that decide a run's results, and their values."""
+    return {k: v for k, v in flatten(tree).items() if k.split(".", 1)[0] not in RUN_SETTINGS
+            and not any(k == s or k.startswith(s + ".") for s in NOT_COMPARED)}
+
+
+def flatten(tree: Mapping, prefix: str = "") -> dict:
+    """{"es": {"sigma": 0.02}} -> {"es.sigma": 0.02}: the dotted keys of the command line."""
+    out = {}
+    for k, v in tree.items():
+        if isinstance(v, Mapping):
+            out.update(flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def upgrade(d: Mapping) -> dict:
+    """A saved configuration in the current layout (TrainConfig.to_dict(), RUN_FORMAT).
+
+    mjvar before the schema (checkpoints and run.json files written until issue 18) saved
+    its configuration flat: `task`/`reward` as names, `hidden`, `max_steps`, `episodes`,
+    `postevals`, `posteval_seeds`, `seed` at the top, `iv_enabled`, the parallel and log
+    keys by their own names, `reward_alive`/`reward_stall`, and `es` with the strategy's
+    Adam constants. That layout is moved key by key into this one (the task's paper
+    settings, which it did not keep, taken from the values they led to); anything else
+    is returned as it is, for the schema to judge."""
+    if not isinstance(d, Mapping):
+        raise ValueError(f"the configuration is a {type(d).__name__}, not a mapping of conf/config.yaml's keys")
+    d = dict(d)
+    if "format" in d:
+        if d["format"] != RUN_FORMAT:
+            raise ValueError(f"the configuration has format {d['format']!r}; this mjvar reads {RUN_FORMAT!r} and "
+                             "the flat layout before it (format 1)")
+        return d
+    if not isinstance(d.get("task"), str):
+        return d
+    es = d.get("es") if isinstance(d.get("es"), Mapping) else {}
     try:
-        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        return
-    if need > have:
-        raise ValueError(f"es.pop_size={pop_size} with task.hidden={hidden} ({n} parameters each) needs about "
-                         f"{need / 2**30:.1f} GiB for the population alone, and this machine has "
-                         f"{have / 2**30:.1f} GiB: allowed is a population that fits in memory")
-
-
-def from_hydra(cfg) -> TrainConfig:
-    """Validate a composed Hydra config (conf/config.yaml) into a TrainConfig."""
-    from omegaconf import OmegaConf
-    return from_container(OmegaConf.to_container(cfg, resolve=True))
-
-
-def layout(tcfg: TrainConfig) -> dict:
-    """`tcfg` in the layout of the composed config (conf/config.yaml's sections): what
-    :func:`from_container` reads, so a configuration read back from a checkpoint is held
-    to the very rules of a fresh one (`from_container(layout(c)) == c`)."""
-    return {"task": {"name": tcfg.task, "hidden": tcfg.hidden}, "reward": {"name": tcfg.reward, "alive": tcfg.reward_alive,
-                                                                    "stall": tcfg.reward_stall},
-            "noise": dataclasses.asdict(tcfg.noise),
-            "es": {**dataclasses.asdict(tcfg.es), "max_steps": tcfg.max_steps, "episodes": tcfg.episodes,
-                   "postevals": tcfg.postevals, "posteval_seeds": tcfg.posteval_seeds, "seed": tcfg.seed},
-            "iv": {"enabled": tcfg.iv_enabled},
-            "parallel": {"workers": tcfg.workers, "backend": tcfg.backend, "address": tcfg.address,
-                         "ray_tasks": tcfg.ray_tasks},
-            "log": {"checkpoint_every": tcfg.checkpoint_every, "console": tcfg.console,
-                    "tensorboard": tcfg.tensorboard, "video_every": tcfg.video_every}}
-
-
-def _name(key: str, value) -> str:
-    if not isinstance(value, str):
-        raise ValueError(f"{key}={value!r} is not allowed: it must be a name (a string)")
-    return value
-
-
-def _section(c: Mapping, key: str) -> dict:
-    value = c.get(key) if isinstance(c, Mapping) else None
-    if not isinstance(value, Mapping):
-        raise ValueError(f"{key}={value!r} is not allowed: {key} is a group of keys ({key}.<name>=value)")
-    return dict(value)
-
-
-def from_container(c: Mapping) -> TrainConfig:
-    """Validate a configuration in the composed config's layout (plain dicts) into a
-    TrainConfig: ValueError naming the first bad key, its value and what is allowed."""
-    try:
-        return _from_container(c)
+        return {
+            "task": {"name": d["task"], "hidden": d["hidden"], "pop_size": es.get("pop_size"),
+                     "max_steps": d["max_steps"], "small_steps": d["max_steps"]},
+            "reward": {"name": d["reward"], "alive": d.get("reward_alive"), "stall": d.get("reward_stall")},
+            "noise": d["noise"],
+            "es": {**{k: es.get(k) for k in ("pop_size", "sigma", "lr", "weight_decay")},
+                   "max_steps": d["max_steps"], "episodes": d["episodes"], "postevals": d["postevals"],
+                   # runs written before the option drew fresh ones
+                   "posteval_seeds": d.get("posteval_seeds", "fresh"), "seed": d["seed"]},
+            "iv": {"enabled": d.get("iv_enabled", True)},
+            "parallel": {k: d[k] for k in ("workers", "backend", "address", "ray_tasks") if k in d},
+            "log": {k: d[k] for k in ("checkpoint_every", "console", "tensorboard", "video_every") if k in d},
+            **{k: d[k] for k in RUN_EXTRAS if k in d},
+        }
     except KeyError as e:
         raise ValueError(f"the configuration has no {e.args[0]!r}; every key of conf/config.yaml is needed") from None
 
 
-def _from_container(c: Mapping) -> TrainConfig:
-    from mjvar.tasks import get_spec
-    task = _name("task.name", _section(c, "task")["name"])
+def omegaconf_message(e) -> str:
+    """One line of an OmegaConf error: its message and the key it concerns."""
+    msg = " ".join(str(getattr(e, "msg", None) or e).split())
+    key = getattr(e, "full_key", None)
+    return f"{key}: {msg}" if key and key not in msg else msg
+
+
+_SCHEMA = None
+
+
+def schema():
+    """The schema as an OmegaConf node: TrainConfig's types, no values but noise's (writable:
+    the frozen dataclasses are read-only only once they are objects)."""
+    from omegaconf import OmegaConf
+    global _SCHEMA
+    if _SCHEMA is None:
+        node = OmegaConf.structured(TrainConfig)
+        _writable(node)
+        _SCHEMA = node
+    return _SCHEMA.copy()
+
+
+def _writable(node) -> None:
+    from omegaconf import DictConfig, OmegaConf
+    OmegaConf.set_readonly(node, None)
+    for k in node.keys():
+        child = node._get_node(k)
+        if isinstance(child, DictConfig):
+            _writable(child)
+
+
+def register() -> None:
+    """The schema in Hydra's ConfigStore, as conf/config.yaml's first default."""
+    from hydra.core.config_store import ConfigStore
+    ConfigStore.instance().store(name=SCHEMA_NAME, node=schema())
+
+
+@dataclasses.dataclass(frozen=True)
+class Key:
+    """A key of the schema: its type (the dataclass of a section) and, for an integer, its
+    least value."""
+    kind: Any
+    min: Optional[int] = None
+
+    @property
+    def is_section(self) -> bool:
+        return dataclasses.is_dataclass(self.kind)
+
+    @property
+    def allowed(self) -> str:
+        return allowed(self.kind, self.min)
+
+
+def keys() -> dict:
+    """Every key of the schema (dotted, sections included) -> its :class:`Key`."""
+    import typing
+    out = {}
+
+    def walk(cls, prefix):
+        hints = typing.get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            t = hints[f.name]
+            inner = [a for a in typing.get_args(t) if a is not type(None)]
+            t = inner[0] if typing.get_origin(t) is typing.Union and len(inner) == 1 else t
+            out[prefix + f.name] = Key(t, f.metadata.get("min"))
+            if dataclasses.is_dataclass(t):
+                walk(t, prefix + f.name + ".")
+    walk(TrainConfig, "")
+    return out
+
+
+def from_hydra(cfg) -> TrainConfig:
+    """The TrainConfig of a config Hydra composed from conf/config.yaml (its `hydra` node,
+    if any, left aside); ValueError naming the first bad key, its value and what is allowed."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
     try:
-        get_spec(task)
-    except ValueError as e:
-        raise ValueError(f"task={task!r}: {e}") from None
-    rw = _section(c, "reward")
-    reward = _name("reward.name", rw["name"])
-    check_reward_set(reward)
-    weights = RewardWeights(alive=check_weight("reward.alive", rw.get("alive")),
-                            stall=check_weight("reward.stall", rw.get("stall")))
-    weighted_params(task, get_spec(task).rewards, reward, weights)   # refused where it has no term
-    noise = _section(c, "noise")
-    unknown = sorted(set(noise) - {f.name for f in dataclasses.fields(NoiseConfig)})
-    if unknown:
-        raise ValueError(f"unknown key noise.{unknown[0]}; allowed: "
-                         + ", ".join(f"noise.{f.name}" for f in dataclasses.fields(NoiseConfig)))
-    noise = NoiseConfig(**noise)
-    e = _section(c, "es")
-    for key in ("sigma", "lr", "weight_decay"):
-        if isinstance(e[key], bool) or not isinstance(e[key], (int, float)):
-            raise ValueError(f"es.{key}={e[key]!r} is not allowed: it must be a number")
-    es = ESConfig(pop_size=_int("es.pop_size", e["pop_size"], 2), sigma=float(e["sigma"]),
-                  lr=float(e["lr"]), weight_decay=float(e["weight_decay"]))
-    es.validate()
-    hidden = _int("task.hidden", _section(c, "task")["hidden"], 1)
-    _check_population_fits(es.pop_size, hidden, get_spec(task))
-    if not isinstance(e["posteval_seeds"], str) or e["posteval_seeds"] not in POSTEVAL_SEEDS:
-        raise ValueError(f"es.posteval_seeds={e['posteval_seeds']!r} is unknown; allowed: {', '.join(POSTEVAL_SEEDS)}")
-    max_steps = _int("es.max_steps", e["max_steps"], 1)
-    if es.pop_size > max_steps:
-        # every member takes at least one step per episode: the first generation alone
-        # would overrun the budget (es.pop_size=10000000 would compute for hours first)
-        raise ValueError(f"es.pop_size={es.pop_size} is larger than es.max_steps={max_steps}: a generation takes "
-                         "at least one step per member, so not one generation fits in the budget; allowed: "
-                         "es.pop_size <= es.max_steps")
-    p, lg = _section(c, "parallel"), _section(c, "log")
-    video_every = _int("log.video_every", lg.get("video_every", 0), 0)
-    tensorboard = _bool("log.tensorboard", lg["tensorboard"])
-    if video_every and not tensorboard:
-        raise ValueError(f"log.video_every={video_every} is not allowed with log.tensorboard=false: "
-                         "the clips go into TensorBoard; set log.video_every=0 or log.tensorboard=true")
-    if not isinstance(p["backend"], str) or p["backend"] not in BACKENDS:
-        raise ValueError(f"parallel.backend={p['backend']!r} is unknown; allowed: {', '.join(BACKENDS)}")
-    if p["address"] is not None and not isinstance(p["address"], str):
-        raise ValueError(f"parallel.address={p['address']!r} is not allowed: it must be null, auto or host:port")
-    return TrainConfig(
-        task=task, reward=reward, hidden=hidden, noise=noise, es=es,
-        max_steps=max_steps, episodes=_int("es.episodes", e["episodes"], 1),
-        postevals=_int("es.postevals", e["postevals"], 1), seed=_int("es.seed", e["seed"], 0),
-        posteval_seeds=e["posteval_seeds"],
-        iv_enabled=_bool("iv.enabled", _section(c, "iv")["enabled"]),
-        workers=_int("parallel.workers", p["workers"], 0),
-        backend=p["backend"], address=p["address"], ray_tasks=_int("parallel.ray_tasks", p.get("ray_tasks", 0), 0),
-        checkpoint_every=_int("log.checkpoint_every", lg["checkpoint_every"], 1),
-        console=_bool("log.console", lg["console"]), tensorboard=tensorboard, video_every=video_every,
-        reward_alive=weights.alive, reward_stall=weights.stall,
-    )
+        node = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]) if "hydra" in cfg else cfg
+        if OmegaConf.get_type(node) is not TrainConfig:
+            node = OmegaConf.merge(schema(), node)
+        return OmegaConf.to_object(node)
+    except OmegaConfBaseException as e:
+        raise ValueError(omegaconf_message(e)) from None
+
+
+register()

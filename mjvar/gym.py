@@ -25,16 +25,13 @@ import numpy as np
 from gymnasium import spaces
 
 from mjvar.rewards import check_reward_set
-from mjvar.variations import EPISODE_STEPS, SEED_HIGH, NoiseConfig
+from mjvar.variations import EPISODE_STEPS, KEYWORDS, SEED_HIGH, NoiseConfig
 
 # Gymnasium id -> mjvar robot
 IDS = {"mjvar/Hopper-v0": "hopper", "mjvar/Walker2d-v0": "walker2d",
        "mjvar/HalfCheetah-v0": "halfcheetah", "mjvar/Ant-v0": "ant",
        "mjvar/Humanoid-v0": "humanoid"}
 SEED_MAX = 2**32 - 1          # the task's generator (numpy RandomState) takes seeds up to this
-# the noise keywords and the NoiseConfig fields they set (its errors name the field)
-_NOISE_KWARGS = {"init_noise": "init", "init_dist": "init_dist", "action_noise": "action",
-                 "schedule": "schedule", "action_max": "action_max"}
 
 
 def _seed(name: str, value, hi: int) -> int:
@@ -77,22 +74,16 @@ class LocomotionEnv(gymnasium.Env):
                  width: int = 640, height: int = 480, reward_alive: Optional[float] = None,
                  reward_stall: Optional[float] = None, **unknown):
         if unknown:
-            allowed = ("reward", *_NOISE_KWARGS, "reward_alive", "reward_stall", "render_mode", "width", "height")
+            allowed = ("reward", *KEYWORDS, "reward_alive", "reward_stall", "render_mode", "width", "height")
             raise TypeError(f"unknown keyword {', '.join(map(repr, unknown))} for {robot!r}; "
                             f"allowed: {', '.join(allowed)}")
         check_reward_set(reward)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode={render_mode!r} is not allowed; allowed: None, "
                              f"{', '.join(map(repr, self.metadata['render_modes']))}")
-        given = dict(init_noise=init_noise, init_dist=init_dist, action_noise=action_noise,
-                     schedule=schedule, action_max=action_max)
-        try:
-            NoiseConfig(**{_NOISE_KWARGS[k]: v for k, v in given.items()})
-        except ValueError as e:   # the same rules as training's, named by these keywords
-            msg = str(e)
-            for kwarg, field in _NOISE_KWARGS.items():
-                msg = msg.replace(f"noise.{field}=", f"{kwarg}=")
-            raise ValueError(msg) from None
+        # the same rules as training's, its errors named by these keywords
+        noise = NoiseConfig.from_keywords(init_noise=init_noise, init_dist=init_dist, action_noise=action_noise,
+                                          schedule=schedule, action_max=action_max)
         self.render_mode, self.width, self.height = render_mode, width, height
         if render_mode is not None:
             from mjvar import rendering as render
@@ -108,7 +99,7 @@ class LocomotionEnv(gymnasium.Env):
         from mjvar.tasks.robots import CONTROL_DT, OBS_CLIP
         self.metadata = {**LocomotionEnv.metadata, "render_fps": 1.0 / CONTROL_DT}
         self.robot_spec = get_spec(robot)
-        self._env = load(robot, reward=reward, reward_alive=reward_alive, reward_stall=reward_stall, **given)
+        self._env = load(robot, reward=reward, noise=noise, reward_alive=reward_alive, reward_stall=reward_stall)
         n_obs, n_act = self.robot_spec.obs_size, self.robot_spec.act_size
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (n_obs,), np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)

@@ -207,9 +207,10 @@ class _EvalActor:
 
 
 def make_backend(cfg) -> "LocalBackend | RayBackend":
-    """The backend a TrainConfig asks for."""
-    if cfg.backend == "ray":
-        return RayBackend(cfg.task, cfg.reward, cfg.noise, cfg.hidden, address=cfg.address,
-                          actors=cfg.ray_tasks, workers_per_actor=1, weights=cfg.reward_weights)
-    return LocalBackend(cfg.task, cfg.reward, cfg.noise, cfg.hidden, workers=cfg.workers,
-                        weights=cfg.reward_weights)
+    """The backend a TrainConfig asks for (its `parallel` section)."""
+    p = cfg.parallel
+    if p.backend == "ray":
+        return RayBackend(cfg.task.name, cfg.reward.name, cfg.noise, cfg.task.hidden, address=p.address,
+                          actors=p.ray_tasks, workers_per_actor=1, weights=cfg.reward.weights)
+    return LocalBackend(cfg.task.name, cfg.reward.name, cfg.noise, cfg.task.hidden, workers=p.workers,
+                        weights=cfg.reward.weights)

@@ -5,8 +5,10 @@ runs, and a multirun's launcher starts job 0 before job 1's config is composed. 
 everything that can refuse a start is checked here first, for every job, and Hydra is
 only started when all of them passed:
 
-1. every override can be read (Hydra's own parser), names a key of mjvar's config or
-   one of its config groups (with or without `+`/`++`), and deletes nothing;
+1. every override can be read (Hydra's own parser), names a key of mjvar's schema
+   (mjvar/config.py) or one of its config groups (with or without `+`/`++`), deletes
+   nothing, gives a value of the key's type (each value of a sweep), and chooses an
+   option of a group that has a file (`scale=` only with an experiment preset);
 2. the config composes (Hydra's Compose API) and, under `-m`, the sweep expands into
    its jobs exactly as Hydra's basic sweeper expands it (its `hydra.sweeper.params`,
    from the experiment presets, and the command line's sweeps);
@@ -26,8 +28,9 @@ import json
 import pathlib
 from typing import List, Optional, Sequence
 
+from mjvar import config as C
+from mjvar.config import TrainConfig, from_hydra
 from mjvar.fileio import RunDirLock
-from mjvar.config import RUN_SETTINGS, TrainConfig, from_container, layout
 from mjvar.resources import resource
 
 CONFIG_NAME = "config"
@@ -51,34 +54,9 @@ def _one_line(e: BaseException) -> str:
 
 
 # -- 1. the overrides --------------------------------------------------------------------------
-def _leaf_keys(node, prefix="") -> set:
-    out = set()
-    for k, v in node.items():
-        path = f"{prefix}{k}"
-        out.add(path)
-        if isinstance(v, dict):
-            out |= _leaf_keys(v, path + ".")
-    return out
-
-
-def known_keys(conf_dir: pathlib.Path) -> set:
-    """Every key mjvar's config has (dotted; sections included): conf/config.yaml's, and
-    those of every option of its config groups, under their group's name."""
-    from omegaconf import OmegaConf
-
-    def keys_of(path, package):
-        c = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
-        c = {k: v for k, v in (c or {}).items() if k not in ("defaults", "hydra")}
-        if package:
-            c = {package: c}
-        return _leaf_keys(c)
-
-    keys = keys_of(conf_dir / "config.yaml", None)
-    for group in groups(conf_dir):
-        for option in (conf_dir / group).glob("*.yaml"):
-            global_package = option.read_text().lstrip().startswith("# @package _global_")
-            keys |= keys_of(option, None if global_package else group)
-    return keys
+def known_keys(conf_dir: Optional[pathlib.Path] = None) -> set:
+    """Every key mjvar's config has (dotted; sections included): the schema's."""
+    return set(C.keys())
 
 
 def groups(conf_dir: pathlib.Path) -> List[str]:
@@ -96,14 +74,67 @@ def _unknown(key: str, keys: set, conf_dir: pathlib.Path) -> ValueError:
                       "(python -m mjvar.train --help)")
 
 
+def _values(o) -> Optional[list]:
+    """The values an override gives (each of a sweep's list or range), or None where they
+    are not known before Hydra expands them (glob, interval) or come from elsewhere (an
+    interpolation)."""
+    from hydra.core.override_parser.types import ChoiceSweep, RangeSweep
+    v = o.value()
+    if isinstance(v, ChoiceSweep):
+        values = list(v.list)
+    elif isinstance(v, RangeSweep):
+        values = list(o.sweep_iterator())
+    elif o.is_sweep_override():
+        return None
+    else:
+        values = [v]
+    return [x for x in values if not (isinstance(x, str) and "${" in x)]
+
+
+def _check_value(arg: str, key: str, value, k: "C.Key") -> None:
+    """A value of the schema's type for `key` (the type and an integer's least value: the
+    rest is for the schema's sections to judge), as Hydra's grammar read it: `no` is a
+    string, not false; 2.5 not an integer."""
+    if value is None:
+        return
+    kind = k.kind
+    ok = (isinstance(value, bool) if kind is bool else
+          not isinstance(value, bool) and isinstance(value, int) if kind is int else
+          not isinstance(value, bool) and isinstance(value, (int, float)) if kind is float else True)
+    if not ok:
+        raise ValueError(f"{key}={value!r} is not allowed: it must be {k.allowed}")
+
+
+def check_values(overrides: Sequence[str]) -> None:
+    """ValueError for a value of a job's overrides that is not of its key's type."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    keys = C.keys()
+    for o in OverridesParser.create().parse_overrides(list(overrides)):
+        k = keys.get(o.key_or_group.lstrip("+"))
+        if k is not None and not k.is_section and not o.is_hydra_override():
+            for value in _values(o) or []:
+                _check_value(o.input_line, o.key_or_group, value, k)
+
+
+def _check_group_choice(o, conf_dir: pathlib.Path) -> None:
+    """An option of mjvar's own config groups (task=, reward=, noise=, +experiment=, also
+    as comma-separated sweeps) that has no file: Hydra's own error would exit with status 1."""
+    group = o.key_or_group
+    choices = sorted(f.stem for f in (conf_dir / group).glob("*.yaml"))
+    for value in _values(o) or []:
+        if str(value) not in choices:
+            raise ValueError(f"{group}={value!r}: there is no {group}/{value}.yaml; allowed: {', '.join(choices)}")
+
+
 def check_override_keys(args: Sequence[str], conf_dir: pathlib.Path) -> list:
     """The parsed overrides; ValueError for one that cannot be read, names no key of
     mjvar's config (`+`/`++` included: mjvar reads only its own keys), adds a key that
-    exists, deletes one, or sets a section as a whole."""
+    exists, deletes one, sets a section as a whole, gives a value that is not of the
+    key's type, or chooses a group option that does not exist."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
     parser = OverridesParser.create()
-    keys, group_names = known_keys(conf_dir), set(groups(conf_dir))
+    keys, group_names = C.keys(), set(groups(conf_dir))
     parsed = []
     for arg in args:
         try:
@@ -116,17 +147,24 @@ def check_override_keys(args: Sequence[str], conf_dir: pathlib.Path) -> list:
             continue
         key = o.key_or_group
         if key in group_names and "." not in key:   # task=ant, +experiment=posture
+            if not o.is_delete():
+                _check_group_choice(o, conf_dir)
             continue
         if o.is_delete():
             raise ValueError(f"{arg!r}: keys cannot be removed; give {key}=<value>")
         if key not in keys:
-            raise _unknown(key, keys, conf_dir)
+            raise _unknown(key, set(keys), conf_dir)
         if o.is_add():
             raise ValueError(f"{arg!r}: {key} already exists (+ adds a key, and mjvar reads only its own); "
                              f"give {arg.lstrip('+')}")
-        if any(k.startswith(key + ".") for k in keys):
+        if keys[key].is_section:
             near = sorted(k for k in keys if k.startswith(key + ".") and k.count(".") == key.count(".") + 1)
             raise ValueError(f"{arg!r}: {key} is a group of keys, not a value; give one of {', '.join(near)}")
+    given = {o.key_or_group.lstrip("+~") for o in parsed}
+    if "scale" in given and "experiment" not in given:
+        # `scale=` chooses the budget of an experiment preset (Hydra's own error would be a traceback)
+        raise ValueError("scale= sets the seeds and budget of an experiment preset; add one: "
+                         "+experiment=posture | episodes | action_noise")
     return parsed
 
 
@@ -237,9 +275,7 @@ def _run_dir(cfg, multirun: bool, num: int) -> pathlib.Path:
 def _saved_config(path: pathlib.Path, state) -> TrainConfig:
     from mjvar.checkpoint import CheckpointError
     try:
-        saved = TrainConfig.from_dict(state["config"])
-        saved.es.validate()
-        return from_container(layout(saved))
+        return TrainConfig.from_dict(state["config"])
     except (KeyError, TypeError, ValueError, AttributeError) as e:
         raise CheckpointError(f"{path} holds a configuration mjvar cannot use ({_one_line(e)}); start a fresh "
                               "run in another directory, or resume from an intact copy") from None
@@ -261,6 +297,20 @@ def check_existing_run(cfg: TrainConfig, run_dir: pathlib.Path) -> None:
         raise ckpt.CheckpointError(f"{path} was written with another configuration ({', '.join(changed)} differ); "
                                    "resume it with its own (python -m mjvar.train resume=DIR), or give this run "
                                    "another directory")
+
+
+def _lookup(tree, key: str):
+    """(the dotted key, its value) of `key` in the nested `tree`, or of the part of it that
+    holds a value where `key` needs a section; (None, None) where the file has no such key."""
+    node, path = tree, []
+    for part in key.split("."):
+        if not isinstance(node, dict):
+            return ".".join(path), node
+        if part not in node:
+            return None, None
+        node = node[part]
+        path.append(part)
+    return key, node
 
 
 def check_resume(run_dir: pathlib.Path) -> TrainConfig:
@@ -286,12 +336,17 @@ def check_resume(run_dir: pathlib.Path) -> TrainConfig:
         if not isinstance(saved, dict):
             raise ckpt.CheckpointError(f"{run_json} is not a JSON object (it holds a {type(saved).__name__}); "
                                        "it must be the run's configuration as mjvar.train wrote it")
-        mine = cfg.to_dict()
-        for key in mine:
-            if key not in RUN_SETTINGS and key in saved and saved[key] != mine[key]:
-                raise ckpt.CheckpointError(
-                    f"{run_json} says {key}={saved[key]!r} and {path} says {key}={mine[key]!r}: the two files are "
-                    "not of one run; restore the run's run.json, or start a fresh run in another directory")
+        try:
+            saved = C.upgrade(saved)
+        except ValueError as e:
+            raise ckpt.CheckpointError(f"{run_json}: {e}") from None
+        for key, value in C.compared(cfg.to_dict()).items():
+            found, said = _lookup(saved, key)
+            if found is None or (found == key and said == value):
+                continue
+            raise ckpt.CheckpointError(
+                f"{run_json} says {found}={said!r} and {path} says {key}={value!r}: the two files are "
+                "not of one run; restore the run's run.json, or start a fresh run in another directory")
     return cfg
 
 
@@ -327,10 +382,14 @@ def train_jobs(args: Sequence[str], multirun: bool, validate: bool = True) -> Li
             job_args = [[o.input_line for o in parsed if not o.is_hydra_override()]]
         composer = _JobComposer(hydra_args, set(groups(conf_dir)))
         for num, overrides in enumerate(job_args):
+            where = f" (job {num} of the sweep: {' '.join(overrides)})" if multirun else ""
+            try:
+                check_values(overrides)
+            except ValueError as e:
+                raise ValueError(f"{e}{where}") from None
             cfg = composer.compose(list(overrides)) if multirun else _compose(hydra_args + list(overrides))
             if not validate:
                 continue
-            where = f" (job {num} of the sweep: {' '.join(overrides)})" if multirun else ""
             try:
                 app = _app_container(cfg)
                 run_dir = _run_dir(cfg, multirun, num)
@@ -338,7 +397,7 @@ def train_jobs(args: Sequence[str], multirun: bool, validate: bool = True) -> Li
                     resumed = pathlib.Path(str(app["resume"]))
                     jobs.append(Job(list(overrides), check_resume(resumed), resumed, run_dir, resume=True))
                     continue
-                jobs.append(Job(list(overrides), from_container(app), run_dir, run_dir))
+                jobs.append(Job(list(overrides), from_hydra(app), run_dir, run_dir))
             except ValueError as e:
                 raise type(e)(f"{e}{where}") from None
     if not validate:

@@ -89,7 +89,7 @@ def jobs(preset: str, *overrides: str, conf_dir: Optional[pathlib.Path] = None) 
     tenth of a second each)."""
     from hydra import compose, initialize_config_dir
     from hydra.core.hydra_config import HydraConfig
-    from omegaconf import OmegaConf, open_dict
+    from omegaconf import open_dict
 
     from mjvar.config import from_hydra
     conf = pathlib.Path(conf_dir or resource("conf"))
@@ -102,20 +102,19 @@ def jobs(preset: str, *overrides: str, conf_dir: Optional[pathlib.Path] = None) 
                 cfg.hydra.job.num = num
             HydraConfig.instance().set_config(cfg)   # resolves ${hydra:runtime.choices.noise}
             subdir, dir_ = str(cfg.hydra.sweep.subdir), str(cfg.hydra.sweep.dir)
-            task_cfg = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
-            out.append(Job(tuple(job), dir_, subdir, from_hydra(task_cfg)))
+            out.append(Job(tuple(job), dir_, subdir, from_hydra(cfg)))
     return out
 
 
 def describe(job: Job) -> str:
     c = job.config
-    reward = c.reward + "".join(f" {k}={v:g}" for k, v in (("alive", c.reward_alive), ("stall", c.reward_stall))
-                                if v is not None)
+    reward = c.reward.name + "".join(f" {k}={v:g}" for k, v in (("alive", c.reward.alive), ("stall", c.reward.stall))
+                                     if v is not None)
     n = c.noise
     noise = f"posture {n.init:g} {n.init_dist}, action {n.action:g} {n.schedule}" + (
         f" to {n.action_max:g}" if n.action_max is not None else "")
-    return (f"{job.run_dir}: {c.task} {reward} hidden {c.hidden} | {noise} | episodes {c.episodes} | "
-            f"{c.step_budget:,} steps | IV {'on' if c.iv_enabled else 'off'}")
+    return (f"{job.run_dir}: {c.task.name} {reward} hidden {c.task.hidden} | {noise} | episodes {c.es.episodes} | "
+            f"{c.step_budget:,} steps | IV {'on' if c.iv.enabled else 'off'}")
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -12,6 +12,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from mjvar.config import upgrade
 from mjvar.evaluate import EvalSettings, EvaluationError, check_run, evaluate_run, find_runs
 
 TASK_ORDER = ("hopper", "halfcheetah", "ant", "walker2d", "humanoid")   # the paper's figures
@@ -46,15 +47,15 @@ class Run:
 
     @property
     def task(self) -> str:
-        return self.config["task"]
+        return self.config["task"]["name"]
 
     @property
     def reward(self) -> str:
-        return self.config["reward"]
+        return self.config["reward"]["name"]
 
     @property
     def seed(self) -> int:
-        return int(self.config.get("seed", 0))
+        return int(self.config["es"].get("seed", 0))
 
     @property
     def iv_mean(self) -> Optional[float]:
@@ -79,23 +80,14 @@ def _is_condition_key(key: str) -> bool:
 
 
 def _config_value(config: dict, key: str):
-    """The value the run's TrainConfig holds for a Hydra key (noise.action -> noise/action,
-    es.max_steps -> max_steps, task.hidden -> hidden, iv.enabled -> iv_enabled)."""
-    parts = key.split(".")
+    """(found, the value) of a Hydra key in the run's configuration (run.json, in
+    conf/config.yaml's layout: the key is its path)."""
     node = config
-    for p in parts:
-        if isinstance(node, dict) and p in node:
-            node = node[p]
-        else:
-            break
-    else:
-        return True, node
-    if len(parts) == 2:
-        group, leaf = parts
-        for k in (leaf, f"{group}_{leaf}"):
-            if k in config and not isinstance(config[k], dict):
-                return True, config[k]
-    return False, None
+    for p in key.split("."):
+        if not isinstance(node, dict) or p not in node:
+            return False, None
+        node = node[p]
+    return True, node
 
 
 def _fmt_value(v) -> str:
@@ -189,8 +181,9 @@ def load_runs(sweeps: Sequence, evaluate: bool, settings: EvalSettings, warnings
             continue
         seen.add(path.resolve())
         try:
-            config = json.loads((path / "run.json").read_text())
-            if not isinstance(config, dict) or "task" not in config or "reward" not in config:
+            config = upgrade(json.loads((path / "run.json").read_text()))
+            if not all(isinstance(config.get(k), dict) and "name" in config[k] for k in ("task", "reward")) \
+                    or not isinstance(config.get("es"), dict):
                 raise ValueError("it lacks task/reward")
         except (OSError, ValueError) as e:
             warn(f"{path}/run.json is unreadable ({e}): run left out", warnings)

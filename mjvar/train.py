@@ -25,20 +25,23 @@ if __name__ == "__main__":
 import numpy as np
 
 from mjvar import checkpoint as ckpt
-from mjvar.config import TrainConfig
+from mjvar.config import RUN_FORMAT, TrainConfig, flatten
 from mjvar.cli import run_guarded
 from mjvar.cluster import CheckpointOnSignal
 from mjvar.es import OpenAIES
-from mjvar.fileio import RunDirLock, atomic_write
+from mjvar.fileio import RunDirBusy, RunDirLock, atomic_write
 from mjvar.iv import impact_of_variations, snr
 from mjvar.parallel import BackendLost, make_backend
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.resources import resource
 from mjvar.runlog import RunLog
-from mjvar.tasks import get_spec
 from mjvar.variations import EPISODE_STEPS, SEED_HIGH, action_sigma
 from mjvar.clips import VideoRecorder, VideoUnavailable
 
+# the config keys in TensorBoard's hparams
+HPARAMS = ("task.name", "reward.name", "noise.init", "noise.init_dist", "noise.action", "noise.schedule",
+           "noise.action_max", "es.pop_size", "es.sigma", "es.lr", "es.episodes", "es.max_steps", "es.seed",
+           "task.hidden")
 # the trainer's scalar state, saved in and restored from checkpoints
 _COUNTERS = ("generation", "steps", "iv_steps", "diverged", "best_posteval", "wall_s")
 
@@ -57,9 +60,9 @@ def posteval_seeds(cfg, generation: int, rng: np.random.Generator) -> np.ndarray
     which seeds its post-evaluation with seed + 100000 + generation): drawn from a generator
     of that seed alone, so they do not depend on anything else in the run; `fresh`: new
     draws from the run's episode-seed stream."""
-    if cfg.posteval_seeds == "fixed":
-        rng = np.random.default_rng(cfg.seed + 100000 + generation)
-    return rng.integers(0, SEED_HIGH, size=cfg.postevals)
+    if cfg.es.posteval_seeds == "fixed":
+        rng = np.random.default_rng(cfg.es.seed + 100000 + generation)
+    return rng.integers(0, SEED_HIGH, size=cfg.es.postevals)
 
 
 IV_STREAM = 0x4956   # "IV": the key of IV's own episode-seed generator
@@ -70,8 +73,8 @@ def iv_seeds(cfg, generation: int) -> np.ndarray:
     Drawn from a generator of (seed, generation) alone, not from the run's episode-seed
     stream, so measuring IV leaves evolution as it is: a run with iv.enabled=false evolves
     exactly as the same run with IV on (tests/test_train.py)."""
-    rng = np.random.default_rng([cfg.seed, IV_STREAM, generation])
-    return _pair_seeds(rng, cfg.es.pop_size, cfg.episodes)
+    rng = np.random.default_rng([cfg.es.seed, IV_STREAM, generation])
+    return _pair_seeds(rng, cfg.es.pop_size, cfg.es.episodes)
 
 
 def iv_and_posteval_batch(population: np.ndarray, best: int, iv_rows: np.ndarray,
@@ -103,12 +106,12 @@ class Trainer:
         self._lock = RunDirLock(self.dir)      # one writer per run directory
         self.backend = None
         try:
-            spec = get_spec(cfg.task)
-            self.policy = MLPPolicy(spec.obs_size, spec.act_size, cfg.hidden)
-            init = self.policy.init_params(np.random.default_rng(cfg.seed))
-            self.es = OpenAIES(self.policy.num_params, cfg.es, seed=cfg.seed, init_params=init)
+            spec = cfg.task.spec
+            self.policy = MLPPolicy(spec.obs_size, spec.act_size, cfg.task.hidden)
+            init = self.policy.init_params(np.random.default_rng(cfg.es.seed))
+            self.es = OpenAIES(self.policy.num_params, cfg.es.strategy, seed=cfg.es.seed, init_params=init)
             self.normalizer = Normalizer(spec.obs_size)
-            self.rng = np.random.default_rng([cfg.seed, 1])   # episode seeds
+            self.rng = np.random.default_rng([cfg.es.seed, 1])   # episode seeds
             self.generation = 0
             self.steps = 0
             self.iv_steps = 0
@@ -125,21 +128,21 @@ class Trainer:
                 return
             if resumed:
                 print(f"resuming {self.dir} at generation {self.generation}, {self.steps} steps", flush=True)
-            if cfg.video_every:
+            if cfg.log.video_every:
                 # its start overlaps ours; a machine that cannot render stops the run below,
                 # before any compute and before run.json
-                self.video = VideoRecorder(self.dir / "tb", cfg.task, cfg.reward, cfg.noise,
-                                           weights=cfg.reward_weights).launch()
+                self.video = VideoRecorder(self.dir / "tb", cfg.task.name, cfg.reward.name, cfg.noise,
+                                           weights=cfg.reward.weights).launch()
             if backend is None:
                 backend = make_backend(cfg)
             self.backend = backend
             if self.video is not None:
-                if cfg.tensorboard:   # the run log's slow import, while the worker starts
+                if cfg.log.tensorboard:   # the run log's slow import, while the worker starts
                     import torch.utils.tensorboard  # noqa: F401
                 self.video.wait_ready()
             if run_json is not None:
                 _run_json(cfg, self.dir, run_json)
-            self.log = RunLog(self.dir, self._hparams(), tensorboard=cfg.tensorboard,
+            self.log = RunLog(self.dir, self._hparams(), tensorboard=cfg.log.tensorboard,
                               resume_generation=self.generation if resumed else None)
         except BaseException:
             if getattr(self, "video", None) is not None:
@@ -156,7 +159,7 @@ class Trainer:
                 self.log.close()
             if self.video is not None:
                 self.video.close()
-                if self.cfg.console and self.video.clips:
+                if self.cfg.log.console and self.video.clips:
                     print(f"{self.video.clips} clips in TensorBoard ({self.video.TAG}), "
                           f"{self.video.render_seconds:.1f} s of rendering beside the training")
             if self.backend is not None:
@@ -166,13 +169,10 @@ class Trainer:
 
     # -- state ----------------------------------------------------------------------------
     def _hparams(self):
-        c = self.cfg
-        return {"task": c.task, "reward": c.reward, "noise.init": c.noise.init,
-                "noise.init_dist": c.noise.init_dist, "noise.action": c.noise.action,
-                "noise.schedule": c.noise.schedule, "noise.action_max": str(c.noise.action_max),
-                "es.pop_size": c.es.pop_size, "es.sigma": c.es.sigma, "es.lr": c.es.lr,
-                "es.episodes": c.episodes, "es.max_steps": c.max_steps, "es.seed": c.seed,
-                "task.hidden": c.hidden}
+        # TensorBoard's hparams: these keys of the config, by their command-line names (the
+        # two `.name` keys as `task` and `reward`); None as text
+        keys = flatten(self.cfg.to_dict())
+        return {k.removesuffix(".name"): (str(keys[k]) if keys[k] is None else keys[k]) for k in HPARAMS}
 
     def state_dict(self):
         return {"config": self.cfg.to_dict(), "es": self.es.state_dict(),
@@ -204,7 +204,7 @@ class Trainer:
         cfg, t0 = self.cfg, time.perf_counter()
         progress = self.steps / cfg.step_budget
         population = self.es.ask()
-        P, k = cfg.es.pop_size, cfg.episodes
+        P, k = cfg.es.pop_size, cfg.es.episodes
         seeds = _pair_seeds(self.rng, P, k)
         res = self.backend.evaluate(population, self.normalizer, seeds, progress)
         fitness = res.fitness
@@ -221,7 +221,7 @@ class Trainer:
         # the post-evaluation's few episodes then ride along instead of running alone.
         best = int(np.argmax(fitness))
         post_seeds = posteval_seeds(cfg, self.generation, self.rng)
-        iv_rows = iv_seeds(cfg, self.generation) if cfg.iv_enabled else np.zeros((0, k), np.int64)
+        iv_rows = iv_seeds(cfg, self.generation) if cfg.iv.enabled else np.zeros((0, k), np.int64)
         params, seeds2, record = iv_and_posteval_batch(population, best, iv_rows, post_seeds, k)
         both = self.backend.evaluate(params, self.normalizer, seeds2, progress, record_obs=record)
         self.diverged += int(both.diverged.sum())
@@ -229,18 +229,18 @@ class Trainer:
         self.steps += post_steps
         posteval = float(both.returns[record][seeds2[record] >= 0].mean())
         iv = float("nan")
-        if cfg.iv_enabled:
+        if cfg.iv.enabled:
             self.iv_steps += both.steps - post_steps
             iv = impact_of_variations(fitness, both.returns[~record].mean(axis=1))
 
         if posteval > self.best_posteval:
             self.best_posteval = posteval
             ckpt.save_controller(self.dir / "best.npz", ckpt.Controller(
-                task=cfg.task, reward=cfg.reward, hidden=cfg.hidden, params=population[best].copy(),
+                task=cfg.task.name, reward=cfg.reward.name, hidden=cfg.task.hidden, params=population[best].copy(),
                 normalizer=self.normalizer.copy(), noise=cfg.noise,
                 meta={"posteval": posteval, "generation": self.generation, "steps": self.steps,
-                      "fitness": float(fitness[best]), "seed": cfg.seed},
-                reward_alive=cfg.reward_alive, reward_stall=cfg.reward_stall))
+                      "fitness": float(fitness[best]), "seed": cfg.es.seed},
+                reward_alive=cfg.reward.alive, reward_stall=cfg.reward.stall))
         self.normalizer.update(both.observations)
 
         self.generation += 1
@@ -252,7 +252,7 @@ class Trainer:
                "fitness_best": float(fitness.max()), "fitness_mean": float(fitness.mean()),
                "fitness_median": float(np.median(fitness)), "fitness_worst": float(fitness.min()),
                "posteval": posteval, "best_posteval": self.best_posteval,
-               "iv": iv, "snr": snr(iv) if cfg.iv_enabled else float("nan"),
+               "iv": iv, "snr": snr(iv) if cfg.iv.enabled else float("nan"),
                "action_sigma": float(sig.mean()), "init_noise": cfg.noise.init,
                "mean_length": float(res.lengths.mean()), "diverged": self.diverged,
                "steps_per_s": (res.steps + both.steps) / dt,
@@ -264,7 +264,7 @@ class Trainer:
         """Train until the step budget is spent (or `stop_after` more generations)."""
         cfg, done_here, row = self.cfg, 0, {}
         if self.finished:
-            if cfg.console:
+            if cfg.log.console:
                 print(f"{self.dir}: already finished ({self.generation} generations, {self.steps} steps); skipped",
                       flush=True)
             return self._result()
@@ -276,15 +276,15 @@ class Trainer:
                 while self.steps < cfg.step_budget and (stop_after is None or done_here < stop_after):
                     row = self.generation_step()
                     done_here += 1
-                    if self.generation % cfg.checkpoint_every == 0 or signals.pending:
+                    if self.generation % cfg.log.checkpoint_every == 0 or signals.pending:
                         self.save_checkpoint()
-                    if cfg.video_every and self.generation % cfg.video_every == 0:
+                    if cfg.log.video_every and self.generation % cfg.log.video_every == 0:
                         self._clip()
-                    if cfg.console:
+                    if cfg.log.console:
                         print(self._progress_line(row, start_steps, t_start), flush=True)
                     signals.deliver()
             self.save_checkpoint()
-            if cfg.video_every and done_here and self.generation % cfg.video_every:
+            if cfg.log.video_every and done_here and self.generation % cfg.log.video_every:
                 self._clip()   # the end of the run
         finally:
             self.log.close()
@@ -333,67 +333,22 @@ def train(cfg: TrainConfig, run_dir, stop_after: Optional[int] = None, run_json=
 
 def _run_json(cfg: TrainConfig, run_dir: pathlib.Path, overrides):
     import json
-    d = cfg.to_dict()
-    d["overrides"] = list(overrides)
+    d = {"format": RUN_FORMAT, **cfg.to_dict(), "overrides": list(overrides)}
     text = json.dumps(d, indent=2).encode()
     atomic_write(run_dir / "run.json", lambda f: f.write(text))
 
 
-def check_group_choices(args, conf_dir: pathlib.Path) -> None:
-    """Options of mjvar's own config groups (task=, reward=, noise=, +experiment=, also as
-    comma-separated sweeps) that have no file: ValueError naming the value and the choices,
-    before Hydra composes anything (Hydra's own error would exit with status 1)."""
-    import re
-    for arg in args:
-        m = re.fullmatch(r"[+~]*([A-Za-z_]\w*)=(.*)", arg)
-        if not m or not (conf_dir / m.group(1)).is_dir():
-            continue
-        group, values = m.groups()
-        if re.search(r"[()\[\]{}*?$]", values):   # Hydra sweep functions, globs, interpolations
-            continue
-        choices = sorted(f.stem for f in (conf_dir / group).glob("*.yaml"))
-        for value in filter(None, values.split(",")):
-            if value not in choices:
-                raise ValueError(f"{group}={value!r}: there is no {group}/{value}.yaml; allowed: {', '.join(choices)}")
-
-
-def check_scale(args) -> None:
-    """`scale=` chooses the budget of an experiment preset: without one it has nothing to
-    scale (Hydra's own error would be a traceback)."""
-    import re
-    if any(re.match(r"[+~]*scale=", a) for a in args) and not any(re.match(r"\+?experiment=", a) for a in args):
-        raise ValueError("scale= sets the seeds and budget of an experiment preset; add one: "
-                         "+experiment=posture | episodes | action_noise")
-
-
-def check_output_dirs(args) -> None:
-    """A `hydra.run.dir` / `hydra.sweep.dir` that cannot be created: ValueError before
-    Hydra tries (its own error is a traceback)."""
-    for arg in args:
-        key, _, value = arg.partition("=")
-        if key not in ("hydra.run.dir", "hydra.sweep.dir") or not value or "$" in value:
-            continue
-        path = pathlib.Path(value).absolute()
-        existing = next(p for p in (path, *path.parents) if p.exists())
-        if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
-            raise ValueError(f"{key}={value}: {existing} is not a directory you can write; give a writable path")
-
-
-def preflight(argv, conf_dir: pathlib.Path) -> None:
+def preflight(argv) -> None:
     """The whole command line checked before Hydra starts (mjvar/preflight.py: every
     override, every job's config, every job's directory): a problem is one line on stderr
     and exit status 2, with nothing written."""
     from hydra._internal.utils import get_args_parser
-    from mjvar.fileio import RunDirBusy
     from mjvar.preflight import train_jobs
     ns = get_args_parser().parse_args(argv)
     if ns.help or ns.hydra_help or ns.info or ns.shell_completion or ns.config_name or ns.config_path \
             or ns.config_dir:
         return   # Hydra's own screens, or another config than mjvar's
     try:
-        check_group_choices(ns.overrides, conf_dir)
-        check_scale(ns.overrides)
-        check_output_dirs(ns.overrides)
         train_jobs(ns.overrides, ns.multirun, validate=not ns.cfg)
     except (ckpt.CheckpointError, RunDirBusy) as e:
         print(f"mjvar.train: {e}", file=sys.stderr)
@@ -407,19 +362,17 @@ def main():
     import hydra
     from hydra.core.hydra_config import HydraConfig
     from mjvar.config import from_hydra
+    from mjvar.preflight import check_resume
 
     conf_dir = str(resource("conf"))
-    preflight(sys.argv[1:], pathlib.Path(conf_dir))
+    preflight(sys.argv[1:])
 
     @hydra.main(config_path=conf_dir, config_name="config", version_base="1.3")
     def _main(cfg):
         try:
             if cfg.resume:
                 run_dir = pathlib.Path(cfg.resume)
-                state = ckpt.load_checkpoint(run_dir / "checkpoint.pt")
-                if state is None:
-                    raise ValueError(f"resume={cfg.resume}: no checkpoint.pt in that directory")
-                tcfg = TrainConfig.from_dict(state["config"])
+                tcfg = check_resume(run_dir)   # the run's own configuration, its files agreeing
                 ignored = [o for o in HydraConfig.get().overrides.task
                            if not o.startswith(("resume=", "hydra.", "hydra/"))]
                 if ignored:
@@ -429,7 +382,7 @@ def main():
                 tcfg = from_hydra(cfg)
                 run_dir = pathlib.Path(HydraConfig.get().runtime.output_dir)
                 run_json = list(HydraConfig.get().overrides.task)
-        except ckpt.CheckpointError as e:
+        except (ckpt.CheckpointError, RunDirBusy) as e:
             print(f"mjvar.train: {e}", file=sys.stderr)
             sys.exit(2)
         except ValueError as e:
@@ -447,7 +400,7 @@ def main():
                 print(f"mjvar.train: {e} (python -m mjvar.train resume={run_dir})", file=sys.stderr)
                 return 1
             except VideoUnavailable as e:
-                print(f"mjvar.train: configuration error: log.video_every={tcfg.video_every} needs off-screen "
+                print(f"mjvar.train: configuration error: log.video_every={tcfg.log.video_every} needs off-screen "
                       f"rendering, and {e}; install Mesa's EGL or OSMesa (scripts/setup.sh), set "
                       "MUJOCO_GL=egl or osmesa, or set log.video_every=0", file=sys.stderr)
                 return 2

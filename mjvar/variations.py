@@ -23,7 +23,10 @@ SEED_HIGH = 2**31 - 1
 
 @dataclasses.dataclass(frozen=True)
 class NoiseConfig:
-    """The variations of one condition (the `noise` config group).
+    """The variations of one condition: the value object that carries noise everywhere
+    (training's `noise` config group and its Hydra schema, the evaluator, the dm_control
+    task, the Gymnasium adapter, controller files, checkpoints and run.json). Validated
+    once, when it is made; written and read as :meth:`to_dict` / :meth:`from_dict`.
 
     init: initial-posture noise on every actuated joint, radians (paper: 0.1, 0.03).
     init_dist: `uniform` draws U(-init, init) (the authors' code); `gaussian` draws
@@ -45,33 +48,79 @@ class NoiseConfig:
     def __post_init__(self):
         validate_noise(self)
 
+    def to_dict(self) -> dict:
+        """The noise block of run.json, checkpoints and controller files."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, block) -> "NoiseConfig":
+        """The noise of a file's noise block (:meth:`to_dict`); ValueError for a block that
+        is not a mapping or has a key the object does not have."""
+        names = [f.name for f in dataclasses.fields(cls)]
+        if not isinstance(block, dict) or set(block) - set(names):
+            extra = sorted(set(block) - set(names)) if isinstance(block, dict) else block
+            raise ValueError(f"has a noise block with {extra!r}; allowed keys: {', '.join(names)}")
+        return cls(**block)
+
+    @classmethod
+    def from_keywords(cls, **keywords) -> "NoiseConfig":
+        """The noise of `mjvar.tasks.load`'s (and the Gymnasium environments') keyword
+        arguments (KEYWORDS), validated once, its errors naming those keywords."""
+        unknown = sorted(set(keywords) - set(KEYWORDS))
+        if unknown:
+            raise TypeError(f"unknown noise keyword {unknown[0]!r}; allowed: {', '.join(KEYWORDS)}")
+        noise = object.__new__(cls)
+        for f in dataclasses.fields(cls):
+            object.__setattr__(noise, f.name, f.default)
+        for keyword, value in keywords.items():
+            object.__setattr__(noise, KEYWORDS[keyword], value)
+        validate_noise(noise, name={f: k for k, f in KEYWORDS.items()}.get)
+        return noise
+
+    def keywords(self) -> dict:
+        """This noise as `mjvar.tasks.load`'s keyword arguments."""
+        return {k: getattr(self, f) for k, f in KEYWORDS.items()}
+
+    def with_keywords(self, **keywords) -> "NoiseConfig":
+        """This noise with some fields replaced, given as `load`'s keywords (errors name them)."""
+        return self if not keywords else NoiseConfig.from_keywords(**{**self.keywords(), **keywords})
+
+
+# the keyword arguments of mjvar.tasks.load and the Gymnasium environments -> the fields
+KEYWORDS = {"init_noise": "init", "init_dist": "init_dist", "action_noise": "action",
+            "schedule": "schedule", "action_max": "action_max"}
 
 # a posture offset of more than half a turn is no longer a variation of the posture (and
 # throws the joints far outside their ranges: runaway physics); the paper uses 0.03 and 0.1
 INIT_MAX = float(np.pi)
 
 
-def validate_noise(cfg: NoiseConfig) -> None:
+def _config_key(field: str) -> str:
+    return f"noise.{field}"
+
+
+def validate_noise(cfg: NoiseConfig, name=_config_key) -> None:
+    """ValueError naming the first bad field as `name(field)` (training's noise.<field>)."""
     for key in ("init", "action"):
         value = getattr(cfg, key)
         if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value) or value < 0:
-            raise ValueError(f"noise.{key}={value!r} is not allowed: it must be a finite number >= 0")
+            raise ValueError(f"{name(key)}={value!r} is not allowed: it must be a finite number >= 0")
     if cfg.init > INIT_MAX:
-        raise ValueError(f"noise.init={cfg.init!r} is not allowed: it must be in [0, {INIT_MAX:.4f}] rad "
+        raise ValueError(f"{name('init')}={cfg.init!r} is not allowed: it must be in [0, {INIT_MAX:.4f}] rad "
                          "(a posture offset of at most half a turn; paper: 0.03 and 0.1)")
     if cfg.init_dist not in INIT_DISTS:
-        raise ValueError(f"noise.init_dist={cfg.init_dist!r} is unknown; allowed: {', '.join(INIT_DISTS)}")
+        raise ValueError(f"{name('init_dist')}={cfg.init_dist!r} is unknown; allowed: {', '.join(INIT_DISTS)}")
     if cfg.schedule not in SCHEDULES:
-        raise ValueError(f"noise.schedule={cfg.schedule!r} is unknown; allowed: {', '.join(SCHEDULES)}")
+        raise ValueError(f"{name('schedule')}={cfg.schedule!r} is unknown; allowed: {', '.join(SCHEDULES)}")
     if cfg.schedule != "fixed":
         if cfg.action_max is None:
             raise ValueError(
-                f"noise.schedule={cfg.schedule!r} needs noise.action_max (the final action-noise level), "
+                f"{name('schedule')}={cfg.schedule!r} needs {name('action_max')} (the final action-noise level), "
                 "which is missing; give a number >= 0 (paper: 0.36 or 0.55)")
     if cfg.action_max is not None:
         v = cfg.action_max
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or not np.isfinite(v) or v < 0:
-            raise ValueError(f"noise.action_max={v!r} is not allowed: it must be a finite number >= 0")
+            raise ValueError(f"{name('action_max')}={v!r} is not allowed: it must be a finite number >= 0")
 
 
 @dataclasses.dataclass
