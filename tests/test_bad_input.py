@@ -130,10 +130,10 @@ def test_item02_the_preflight_sees_the_configs_the_jobs_get():
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
         for job in jobs[::7]:
             assert from_hydra(compose("config", overrides=list(job.overrides))) == job.config
-    assert {(j.config.task, j.config.reward, j.config.noise.init, j.config.seed, j.config.es.sigma)
+    assert {(j.config.task.name, j.config.reward.name, j.config.noise.init, j.config.es.seed, j.config.es.sigma)
             for j in jobs} == {(t, r, i, s, g) for t in ("hopper", "ant") for r in ("ea", "rl")
                                for i in (0.1, 0.03) for s in range(5) for g in (0.03, 0.05)}
-    assert all(j.config.max_steps == 5_000_000 for j in jobs)     # scale=small
+    assert all(j.config.es.max_steps == 5_000_000 for j in jobs)     # scale=small
 
 
 # ---- 3 and 13. unknown keys, with or without +; Hydra's multi-line errors -------------------------
@@ -366,11 +366,21 @@ def test_two_jobs_of_a_sweep_writing_one_directory_are_refused_before_any_starts
 
 def test_a_configuration_read_back_is_held_to_the_rules_of_a_fresh_one():
     from hydra import compose, initialize_config_dir
-    from mjvar.config import from_container, from_hydra, layout
+    from mjvar.config import TrainConfig, from_hydra
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
         cfg = from_hydra(compose("config", overrides=["task=ant", "noise=inc_ep055", "es.seed=4"]))
-    assert from_container(layout(cfg)) == cfg
-    bad = layout(cfg)
+    assert TrainConfig.from_dict(cfg.to_dict()) == cfg
+    bad = cfg.to_dict()
     bad["es"]["sigma"] = -1.0
     with pytest.raises(ValueError, match="es.sigma"):
-        from_container(bad)
+        TrainConfig.from_dict(bad)
+    bad = cfg.to_dict()
+    bad["es"]["bogus"] = 1            # held to the schema: no key it does not have
+    with pytest.raises(ValueError, match="bogus"):
+        TrainConfig.from_dict(bad)
+    bad = cfg.to_dict()
+    bad["log"]["console"] = "maybe"   # nor a value of another type
+    with pytest.raises(ValueError, match="log.console"):
+        TrainConfig.from_dict(bad)
+    with pytest.raises(ValueError, match="format 'mjvar-run-9'.*mjvar-run-2"):
+        TrainConfig.from_dict({**cfg.to_dict(), "format": "mjvar-run-9"})

@@ -1,9 +1,12 @@
 """Configuration errors are caught before any compute, and say what is wrong.
 
-Each bad value is tried at both entry points: `mjvar.config.from_hydra` on a composed
-config (in-process) and the `python -m mjvar.train` CLI (a subprocess, which must exit
-with status 2 and 'configuration error' and leave no run output behind). The message
-must name the key, the bad value and what is allowed.
+Each bad value is tried at both entry points: in-process, `mjvar.config.from_hydra` on a
+composed config (a value of the right type that the schema's sections refuse) or the
+preflight's check of the command line's values against the schema's types (a value Hydra's
+composition would convert or refuse: `no` for a bool, 2.5 for an integer), and the
+`python -m mjvar.train` CLI (a subprocess, which must exit with status 2 and
+'configuration error' and leave no run output behind). The message must name the key,
+the bad value and what is allowed.
 """
 import os
 import pathlib
@@ -37,18 +40,26 @@ CASES = {
     "noise.init_dist=foo": ["noise.init_dist", "'foo'", "uniform", "gaussian"],
     "es.max_steps=0": ["es.max_steps", "0", ">= 1"],
     "es.posteval_seeds=foo": ["es.posteval_seeds", "'foo'", "fixed", "fresh"],
-    # Hydra passes these through as strings, and bool("no") is True
-    "iv.enabled=no": ["iv.enabled", "'no'", "true or false"],
-    "log.tensorboard=off": ["log.tensorboard", "'off'", "true or false"],
-    "log.console=maybe": ["log.console", "'maybe'", "true or false"],
     "es.pop_size=10000000": ["es.pop_size=10000000", "GiB", "fits in memory"],
     "es.pop_size=10000000 task.hidden=4 es.max_steps=1000000": ["es.pop_size=10000000", "es.max_steps", "not one generation"],
     "noise.init=100": ["noise.init", "100", "[0, 3.1416]"],
     "log.video_every=-1": ["log.video_every", "-1", "integer >= 0"],
+}
+# values not of the key's type, as Hydra's grammar reads them: refused by the preflight
+# before composing (Hydra passes `no` through as a string, which the schema's bool would
+# convert, and bool("no") is True; it would refuse `maybe` and 2.5 in a multi-line error)
+TYPE_CASES = {
+    "iv.enabled=no": ["iv.enabled", "'no'", "true or false"],
+    "log.tensorboard=off": ["log.tensorboard", "'off'", "true or false"],
+    "log.console=maybe": ["log.console", "'maybe'", "true or false"],
     "log.video_every=2.5": ["log.video_every", "2.5", "integer >= 0"],
+    "es.sigma=abc": ["es.sigma", "'abc'", "a number"],
+    "task.hidden=true": ["task.hidden", "True", "integer >= 1"],
 }
 # through the CLI too (a subprocess each, so not the extra cases above)
-CLI_CASES = [o for o in CASES if o not in ("noise.init_dist=foo", "es.max_steps=0")]
+CLI_CASES = [o for o in CASES if o not in ("noise.init_dist=foo", "es.max_steps=0")] + \
+    [o for o in TYPE_CASES if o not in ("es.sigma=abc", "task.hidden=true")]
+ALL_CASES = {**CASES, **TYPE_CASES}
 # config-group options that do not exist: rejected before Hydra composes, listing the options
 GROUP_CASES = {
     "task=foo": ["task/foo", "ant", "halfcheetah", "hopper", "humanoid", "walker2d"],
@@ -73,13 +84,53 @@ def assert_names(message, fragments):
 def test_the_default_config_and_a_tiny_one_are_valid():
     cfg = from_hydra(compose_cfg())
     assert isinstance(cfg, TrainConfig)
-    assert (cfg.task, cfg.reward, cfg.es.pop_size, cfg.hidden, cfg.max_steps) == ("hopper", "ea", 40, 50, 50_000_000)
+    assert (cfg.task.name, cfg.reward.name, cfg.es.pop_size, cfg.task.hidden, cfg.es.max_steps) == \
+        ("hopper", "ea", 40, 50, 50_000_000)
     assert cfg.noise.schedule == "fixed" and cfg.noise.action_max is None
-    assert cfg.posteval_seeds == "fixed"   # the authors' trainer
+    assert cfg.es.posteval_seeds == "fixed"   # the authors' trainer
     tiny = from_hydra(compose_cfg("task=ant", "reward=rl", "es.pop_size=4", "noise.schedule=inc_episode",
                                   "noise.action_max=0.55", "parallel.backend=ray"))
-    assert (tiny.task, tiny.reward, tiny.es.pop_size, tiny.noise.action_max, tiny.backend) == \
+    assert (tiny.task.name, tiny.reward.name, tiny.es.pop_size, tiny.noise.action_max, tiny.parallel.backend) == \
         ("ant", "rl", 4, 0.55, "ray")
+
+
+def test_the_schema_is_conf_config_yaml_every_key_of_every_file_a_field():
+    """The schema's dotted keys are exactly the keys the YAML files set (conf/config.yaml and
+    every option of its groups, under the group's package), and Hydra composes onto it: the
+    composed config is typed, so a value of another type is converted or refused as it is
+    composed."""
+    from omegaconf import OmegaConf
+    from mjvar import config as C
+    keys = C.keys()
+    seen = set()
+
+    def walk(node, prefix):
+        for k, v in node.items():
+            if k in ("defaults", "hydra"):
+                continue
+            seen.add(prefix + k)
+            assert prefix + k in keys, f"{prefix + k} is in the YAML but not in the schema"
+            if isinstance(v, dict):
+                walk(v, prefix + k + ".")
+    walk(OmegaConf.to_container(OmegaConf.load(CONF / "config.yaml")), "")
+    for group in ("task", "reward", "noise", "scale", "experiment"):
+        seen.add(group)
+        for f in (CONF / group).glob("*.yaml"):
+            package = "" if f.read_text().startswith("# @package _global_") else group + "."
+            walk(OmegaConf.to_container(OmegaConf.load(f)) or {}, package)
+    assert seen - {"experiment"} == set(keys), sorted(set(keys) ^ seen)
+    cfg = compose_cfg("noise.init=0")
+    assert OmegaConf.get_type(cfg) is TrainConfig and cfg.noise.init == 0.0 and isinstance(cfg.noise.init, float)
+
+
+@pytest.mark.parametrize("override", list(TYPE_CASES))
+def test_the_command_line_values_are_held_to_the_schema_types_naming_key_value_and_what_is_allowed(override):
+    from mjvar.preflight import check_values
+    with pytest.raises(ValueError) as err:
+        check_values(override.split())
+    assert_names(str(err.value), TYPE_CASES[override])
+    check_values(["iv.enabled=false", "log.video_every=3", "es.sigma=1", "es.sigma=0.02,0.03", "es.seed=range(3)",
+                  "noise.action_max=null", "hydra.run.dir=x"])
 
 
 @pytest.mark.parametrize("override", list(CASES))
@@ -140,7 +191,7 @@ def test_cli_exits_2_with_a_configuration_error_before_any_compute(cli_results, 
     rc, stderr, cpu_s, run_dir = results[override]
     assert rc == 2, stderr[-2000:]
     assert "configuration error" in stderr
-    assert_names(stderr, CASES[override])
+    assert_names(stderr, ALL_CASES[override])
     assert "Traceback" not in stderr
     # starting up is ~4.8 CPU s of imports (torch, mujoco, dm_control, Hydra) plus the
     # preflight's composition of every job; a refused start must stay within that, far
@@ -171,25 +222,28 @@ def test_train_prints_no_glfw_warning_without_a_display(tmp_path):
 
 
 def test_group_choices_are_checked_in_sweeps_too_and_sweep_functions_are_left_to_hydra():
-    from mjvar.train import check_group_choices
-    check_group_choices(["task=hopper,ant", "reward=rl", "+experiment=posture", "es.seed=range(3)",
+    from mjvar.preflight import check_override_keys
+    check_override_keys(["task=hopper,ant", "reward=rl", "+experiment=posture", "es.seed=range(3)",
                          "task=glob(*)", "hydra/launcher=joblib", "noise=a03"], CONF)
     with pytest.raises(ValueError, match=r"noise='a3': there is no noise/a3.yaml; allowed: a001, a03"):
-        check_group_choices(["noise=a001,a3"], CONF)
+        check_override_keys(["noise=a001,a3"], CONF)
+    with pytest.raises(ValueError, match=r"scale= sets the seeds and budget of an experiment preset"):
+        check_override_keys(["scale=small"], CONF)
 
 
 def test_an_unwritable_output_directory_is_a_configuration_error(tmp_path):
-    from mjvar.train import check_output_dirs
+    from mjvar.preflight import train_jobs
     locked = tmp_path / "ro"
     locked.mkdir()
     (tmp_path / "file").write_text("x")
-    check_output_dirs([f"hydra.run.dir={tmp_path}/new/deeper", "hydra.sweep.dir=${now:%H}"])
-    with pytest.raises(ValueError, match=r"hydra.run.dir=.*file/run: .*file is not a directory you can write"):
-        check_output_dirs([f"hydra.run.dir={tmp_path}/file/run"])
+    train_jobs(["es.pop_size=4", f"hydra.run.dir={tmp_path}/new/deeper"], multirun=False)
+    assert not (tmp_path / "new").exists()
+    with pytest.raises(ValueError, match=r"hydra.run.dir: cannot write .*file/run: .*file is not a directory"):
+        train_jobs([f"hydra.run.dir={tmp_path}/file/run"], multirun=False)
     if os.geteuid() != 0:   # root writes everywhere
         locked.chmod(0o500)
-        with pytest.raises(ValueError, match="not a directory you can write"):
-            check_output_dirs([f"hydra.sweep.dir={locked}/sweep"])
+        with pytest.raises(ValueError, match="cannot write"):
+            train_jobs([f"hydra.sweep.dir={locked}/sweep", "es.seed=0,1"], multirun=True)
 
 
 def test_differences_name_the_keys_that_decide_results_and_skip_the_run_settings():
@@ -198,4 +252,9 @@ def test_differences_name_the_keys_that_decide_results_and_skip_the_run_settings
                                       "log.console=false", "log.video_every=5"))
     assert base.differences(settings) == []
     other = from_hydra(compose_cfg("es.seed=3", "noise.action=0.3", "log.video_every=5"))
-    assert base.differences(other) == ["noise", "seed"]
+    assert base.differences(other) == ["es.seed", "noise.action"]
+    # another preset of the same runs (scale) or the task's paper settings the keys came from
+    # are not results
+    same = from_hydra(compose_cfg("+experiment=posture", "scale=small", "es.max_steps=50000000", "task.pop_size=4",
+                                  "es.pop_size=40"))
+    assert base.differences(same) == []
