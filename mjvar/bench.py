@@ -41,6 +41,8 @@ from typing import List, Optional
 
 import numpy as np
 
+from mjvar.config import paper_task
+
 from mjvar.cli import UsageError, check_writable_file, hydra_app, key
 
 ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
@@ -88,9 +90,9 @@ def _population(task: str, seed: int, controller=None):
             raise ValueError(f"controller={controller} is a {c.task} controller, not {task}")
         policy, center, norm = c.policy, c.params, c.normalizer
     else:
-        policy = MLPPolicy(spec.obs_size, spec.act_size, spec.hidden)
+        policy = MLPPolicy(spec.obs_size, spec.act_size, paper_task(task).hidden)
         center, norm = policy.init_params(np.random.default_rng(seed)), Normalizer(spec.obs_size)
-    es = OpenAIES(policy.num_params, ESConfig(pop_size=spec.pop_size), seed=seed, init_params=center)
+    es = OpenAIES(policy.num_params, ESConfig(pop_size=paper_task(task).pop_size), seed=seed, init_params=center)
     return spec, policy, es.ask(), norm
 
 
@@ -261,7 +263,7 @@ def cost_curves(task: str, workers: int = 0, seed: int = 0, reward: str = "ea") 
         ev.evaluate(params, norm, _pair_seeds(rng, pop, 1))
         steps, t = _time_evaluator(ev, norm, [(params, _pair_seeds(rng, pop, 1)) for _ in range(3)])
         out["population"].append({"pop_size": pop, "s_per_generation": t / 3, "steps_per_s": steps / t})
-    pop = spec.pop_size
+    pop = paper_task(task).pop_size
     params = init + 0.02 * rng.standard_normal((pop, policy.num_params))
     for k in (1, 2, 3, 5, 10):
         steps, t = _time_evaluator(ev, norm, [(params, _pair_seeds(rng, pop, k)) for _ in range(3)])
@@ -278,9 +280,9 @@ def ray_wide(task: str, address: str, repeats: int = 5, seed: int = 0, reward: s
     spec, _, params, norm = _population(task, seed)
     noise = NoiseConfig(init=0.1, action=0.01)
     rng = np.random.default_rng([seed, 13])
-    wide = RayBackend(task, reward, noise, spec.hidden, address=address)
+    wide = RayBackend(task, reward, noise, paper_task(task).hidden, address=address)
     n = len(wide.actors)
-    local = LocalBackend(task, reward, noise, spec.hidden, workers=n)
+    local = LocalBackend(task, reward, noise, paper_task(task).hidden, workers=n)
     times = {"ray": [], "local": []}
     steps = {"ray": 0, "local": 0}
     try:

@@ -307,23 +307,42 @@ def upgrade(d: Mapping) -> dict:
     if not isinstance(d.get("task"), str):
         return d
     es = d.get("es") if isinstance(d.get("es"), Mapping) else {}
-    try:
-        return {
-            "task": {"name": d["task"], "hidden": d["hidden"], "pop_size": es.get("pop_size"),
-                     "max_steps": d["max_steps"], "small_steps": d["max_steps"]},
-            "reward": {"name": d["reward"], "alive": d.get("reward_alive"), "stall": d.get("reward_stall")},
-            "noise": d["noise"],
-            "es": {**{k: es.get(k) for k in ("pop_size", "sigma", "lr", "weight_decay")},
-                   "max_steps": d["max_steps"], "episodes": d["episodes"], "postevals": d["postevals"],
-                   # runs written before the option drew fresh ones
-                   "posteval_seeds": d.get("posteval_seeds", "fresh"), "seed": d["seed"]},
-            "iv": {"enabled": d.get("iv_enabled", True)},
-            "parallel": {k: d[k] for k in ("workers", "backend", "address", "ray_tasks") if k in d},
-            "log": {k: d[k] for k in ("checkpoint_every", "console", "tensorboard", "video_every") if k in d},
-            **{k: d[k] for k in RUN_EXTRAS if k in d},
-        }
-    except KeyError as e:
-        raise ValueError(f"the configuration has no {e.args[0]!r}; every key of conf/config.yaml is needed") from None
+    return {
+        "task": {**{k: v for k, v in _paper_settings(d["task"]).items() if k in ("pop_size", "max_steps", "small_steps")},
+                 "name": d["task"], "hidden": d.get("hidden")},
+        "reward": {"name": d.get("reward"), "alive": d.get("reward_alive"), "stall": d.get("reward_stall")},
+        "noise": d.get("noise"),
+        "es": {**{k: es.get(k) for k in ("pop_size", "sigma", "lr", "weight_decay")},
+               "max_steps": d.get("max_steps"), "episodes": d.get("episodes"), "postevals": d.get("postevals"),
+               # runs written before the option drew fresh ones
+               "posteval_seeds": d.get("posteval_seeds", "fresh"), "seed": d.get("seed")},
+        "iv": {"enabled": d.get("iv_enabled", True)},
+        "parallel": {k: d[k] for k in ("workers", "backend", "address", "ray_tasks") if k in d},
+        "log": {k: d[k] for k in ("checkpoint_every", "console", "tensorboard", "video_every") if k in d},
+        **{k: d[k] for k in RUN_EXTRAS if k in d},
+    }
+
+
+def paper_task(name: str) -> TaskConf:
+    """The `task` section of conf/task/<name>.yaml: the paper's hidden units, population size
+    and step budgets of the robot (their one place)."""
+    settings = _paper_settings(name)
+    if not settings:
+        from mjvar.tasks import get_spec
+        get_spec(name)   # the robot's own error: unknown, and which are allowed
+        raise ValueError(f"task={name!r} has no conf/task/{name}.yaml")
+    return TaskConf(**settings)
+
+
+def _paper_settings(task: str) -> dict:
+    """conf/task/<task>.yaml's keys; {} for a name without a file (the schema refuses it)."""
+    from omegaconf import OmegaConf
+    from mjvar.resources import resource
+    path = resource("conf") / "task" / f"{task}.yaml"
+    if not path.is_file():
+        return {}
+    node = OmegaConf.to_container(OmegaConf.load(path))
+    return node
 
 
 def omegaconf_message(e) -> str:

@@ -116,9 +116,15 @@ class Cases:
 
 
 def _run_json(run, text=None, **changes):
+    """run.json with `changes` (dotted keys: {"es.seed": 9}), or replaced by `text`."""
     if text is None:
         d = json.loads((run / "run.json").read_text())
-        d.update(changes)
+        for key, value in changes.items():
+            *path, last = key.split(".")
+            node = d
+            for part in path:
+                node = node[part]
+            node[last] = value
         text = json.dumps(d)
     (run / "run.json").write_text(text)
 
@@ -172,8 +178,8 @@ def cli_cases(ref: pathlib.Path, work: pathlib.Path) -> Cases:
     run = c.copy(lambda r: (r / "checkpoint.pt").write_bytes(b"\x80\x04K\x01."))
     c.add("train into a run with a pickle as checkpoint", T, [f"hydra.run.dir={run}", *ARGS_OF_REF], watch=run)
     # -- resume -----------------------------------------------------------------------------------
-    for name, change in [("task nope in run.json", lambda r: _run_json(r, task="nope")),
-                         ("seed 9 in run.json", lambda r: _run_json(r, seed=9)),
+    for name, change in [("task nope in run.json", lambda r: _run_json(r, **{"task.name": "nope"})),
+                         ("seed 9 in run.json", lambda r: _run_json(r, **{"es.seed": 9})),
                          ("run.json not JSON", lambda r: _run_json(r, "{nope")),
                          ("run.json a list", lambda r: _run_json(r, "[1]")),
                          ("run.json in latin-1", lambda r: (r / "run.json").write_bytes(b"\xff\xfe{")),
@@ -197,7 +203,7 @@ def cli_cases(ref: pathlib.Path, work: pathlib.Path) -> Cases:
         c.add(f"evaluate a run whose best.npz is {name}", E, [f"run={run}", "workers=1"], watch=run)
     for name, change in [("run.json not JSON", lambda r: _run_json(r, "{broken")),
                          ("run.json a list", lambda r: _run_json(r, "[]")),
-                         ("run.json of another task", lambda r: _run_json(r, task="ant")),
+                         ("run.json of another task", lambda r: _run_json(r, **{"task.name": "ant"})),
                          ("no best.npz", lambda r: (r / "best.npz").unlink())]:
         run = c.copy(change)
         c.add(f"evaluate a run with {name}", E, [f"run={run}", "workers=1"], watch=run)
@@ -272,7 +278,7 @@ def run_cli_case(item, cwd: pathlib.Path):
 def api_cases(ref: pathlib.Path, work: pathlib.Path):
     """name -> a function that must raise ValueError/TypeError in one line (or return True)."""
     from mjvar.checkpoint import load_checkpoint, load_controller
-    from mjvar.config import from_container, layout
+    from mjvar.config import TrainConfig
     from mjvar.variations import NoiseConfig
     from mjvar import tasks
     forged = forgeries(ref, work / "forged-api")
@@ -284,7 +290,7 @@ def api_cases(ref: pathlib.Path, work: pathlib.Path):
                        ("flipped", data[:50] + bytes([data[50] ^ 1]) + data[51:])]:
         (ck / f"{name}.pt").write_bytes(blob)
         cases[f"load_checkpoint({name})"] = lambda p=ck / f"{name}.pt": load_checkpoint(p)
-    good = layout(__import__("mjvar.train", fromlist=["x"]).TrainConfig.from_dict(load_checkpoint(ref / "checkpoint.pt")["config"]))
+    good = TrainConfig.from_dict(load_checkpoint(ref / "checkpoint.pt")["config"]).to_dict()
     for path, value in [("es.sigma", -1), ("es.sigma", "x"), ("es.pop_size", 3), ("task.name", ["hopper"]),
                         ("task.name", "☃"), ("reward.name", None), ("noise.init", float("nan")),
                         ("noise.schedule", 3), ("parallel.backend", {"a": 1}), ("log.console", "yes"),
@@ -293,11 +299,13 @@ def api_cases(ref: pathlib.Path, work: pathlib.Path):
             d = copy.deepcopy(good)
             sec, key = path.split(".")
             d[sec][key] = value
-            return from_container(d)
-        cases[f"from_container {path}={value!r}"] = bad
-    cases["from_container noise.evil=1"] = lambda: from_container({**good, "noise": {**good["noise"], "evil": 1}})
-    cases["from_container es a list"] = lambda: from_container({**good, "es": [1]})
-    cases["from_container no es"] = lambda: from_container({k: v for k, v in good.items() if k != "es"})
+            return TrainConfig.from_dict(d)
+        cases[f"TrainConfig.from_dict {path}={value!r}"] = bad
+    cases["TrainConfig.from_dict noise.evil=1"] = lambda: TrainConfig.from_dict(
+        {**good, "noise": {**good["noise"], "evil": 1}})
+    cases["TrainConfig.from_dict es a list"] = lambda: TrainConfig.from_dict({**good, "es": [1]})
+    cases["TrainConfig.from_dict no es"] = lambda: TrainConfig.from_dict({k: v for k, v in good.items() if k != "es"})
+    cases["TrainConfig.from_dict format 9"] = lambda: TrainConfig.from_dict({**good, "format": "mjvar-run-9"})
     for kw in [dict(init=-1), dict(init="x"), dict(action=float("inf")), dict(schedule="inc_episode"),
                dict(init_dist="cauchy"), dict(action_max=-1, schedule="inc_generation")]:
         cases[f"NoiseConfig({kw})"] = lambda kw=kw: NoiseConfig(**kw)

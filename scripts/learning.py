@@ -41,8 +41,8 @@ def runs(sweep: pathlib.Path):
 
 
 def read_run(d: pathlib.Path):
-    cfg = json.loads((d / "run.json").read_text())
-    c = cfg.get("config", cfg)
+    from mjvar.config import upgrade
+    c = upgrade(json.loads((d / "run.json").read_text()))   # conf/config.yaml's layout, old runs too
     rows = [json.loads(x) for x in (d / "progress.jsonl").read_text().splitlines() if x.strip()]
     return c, rows
 
@@ -60,7 +60,7 @@ def collect(sweep: pathlib.Path):
     curves, summary = [], []
     for d in runs(sweep):
         c, rows = read_run(d)
-        task, reward, seed = c["task"], c["reward"], c["seed"]
+        task, reward, seed = c["task"]["name"], c["reward"]["name"], c["es"]["seed"]
         last = -THIN_STEPS
         for r in rows:
             if r["steps"] - last >= THIN_STEPS or r is rows[-1]:

@@ -36,6 +36,7 @@ import sys
 
 import numpy as np
 
+from mjvar.config import upgrade
 from mjvar.report import write_csv
 
 THIN_STEPS = 100_000
@@ -67,7 +68,7 @@ def _noise_choice(overrides):
 
 
 def _finished(cfg: dict, rows) -> bool:
-    return bool(rows) and rows[-1]["steps"] >= cfg["max_steps"] * cfg["episodes"]
+    return bool(rows) and rows[-1]["steps"] >= cfg["es"]["max_steps"] * cfg["es"]["episodes"]
 
 
 def without_variations(run: pathlib.Path) -> dict:
@@ -85,7 +86,7 @@ def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
     (out / "evaluations").mkdir(exist_ok=True)
     table, curves = [], []
     for d in sweep_runs(sweep):
-        cfg = json.loads((d / "run.json").read_text())
+        cfg = upgrade(json.loads((d / "run.json").read_text()))   # conf/config.yaml's layout, old runs too
         rows = _rows(d)
         done = _finished(cfg, rows)
         ev_path = d / "evaluation.json"
@@ -98,11 +99,13 @@ def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
         iv = np.array([r["iv"] for r in rows], dtype=float)
         snr = np.array([r["snr"] for r in rows], dtype=float)
         n = cfg["noise"]
-        weights = {k: "" if cfg.get(k) is None else cfg[k] for k in ("reward_alive", "reward_stall")}
-        row = dict(run=d.name, task=cfg["task"], reward=cfg["reward"], **weights, noise=_noise_choice(cfg["overrides"]),
+        weights = {f"reward_{k}": "" if cfg["reward"][k] is None else cfg["reward"][k] for k in ("alive", "stall")}
+        row = dict(run=d.name, task=cfg["task"]["name"], reward=cfg["reward"]["name"], **weights,
+                   noise=_noise_choice(cfg["overrides"]),
                    init_noise=n["init"], init_dist=n.get("init_dist", "uniform"), action_noise=n["action"], schedule=n["schedule"],
-                   action_max="" if n["action_max"] is None else n["action_max"], episodes=cfg["episodes"],
-                   seed=cfg["seed"], hidden=cfg.get("hidden", ""), max_steps=cfg["max_steps"], finished=int(done),
+                   action_max="" if n["action_max"] is None else n["action_max"], episodes=cfg["es"]["episodes"],
+                   seed=cfg["es"]["seed"], hidden=cfg["task"]["hidden"] if cfg["task"]["hidden"] is not None else "",
+                   max_steps=cfg["es"]["max_steps"], finished=int(done),
                    generations=rows[-1]["generation"] if rows else 0, steps=rows[-1]["steps"] if rows else 0,
                    wall_s=round(rows[-1]["wall_s"], 1) if rows else 0,
                    best_posteval=round(rows[-1]["best_posteval"], 2) if rows else "",

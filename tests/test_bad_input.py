@@ -72,7 +72,7 @@ def run_copy(trained, tmp_path):
 def test_item01_a_refused_start_leaves_an_existing_run_byte_identical(run_copy):
     before = snapshot(run_copy)
     rc, lines, _ = run_cli("mjvar.train", "es.sigma=0.5", f"hydra.run.dir={run_copy}", *TINY)
-    assert_one_line(rc, lines, "checkpoint.pt was written with another configuration", "es differ", "resume=")
+    assert_one_line(rc, lines, "checkpoint.pt was written with another configuration", "es.sigma differ", "resume=")
     assert snapshot(run_copy) == before     # .hydra/config.yaml, hydra.yaml, overrides.yaml, the log
 
 

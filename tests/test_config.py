@@ -258,3 +258,42 @@ def test_differences_name_the_keys_that_decide_results_and_skip_the_run_settings
     same = from_hydra(compose_cfg("+experiment=posture", "scale=small", "es.max_steps=50000000", "task.pop_size=4",
                                   "es.pop_size=40"))
     assert base.differences(same) == []
+
+
+# a run of mjvar before the schema (commit f375f64, its flat configuration layout): three of
+# its generations, written by that commit's mjvar.train.train(cfg, dir, stop_after=3)
+OLD_RUN = REPO / "tests" / "data" / "run_f375f64"
+OLD_OVERRIDES = ["task=ant", "es.pop_size=4", "task.hidden=4", "es.max_steps=1200", "log.console=false",
+                 "parallel.workers=1", "log.tensorboard=false", "reward.alive=0.5", "noise.action=0.05", "es.seed=2"]
+
+
+def test_a_run_written_before_the_schema_is_read_through_it_and_resumes_to_a_fresh_runs_bytes(tmp_path):
+    import json
+    import shutil
+    from mjvar import checkpoint as ckpt
+    state = ckpt.load_checkpoint(OLD_RUN / "checkpoint.pt")
+    assert isinstance(state["config"]["task"], str) and "iv_enabled" in state["config"]   # the flat layout
+    fresh = from_hydra(compose_cfg(*OLD_OVERRIDES))
+    assert TrainConfig.from_dict(state["config"]) == fresh
+    assert TrainConfig.from_dict(json.loads((OLD_RUN / "run.json").read_text())) == fresh
+    controller = ckpt.check_belongs_to_run(ckpt.load_controller(OLD_RUN / "best.npz"), OLD_RUN / "best.npz", OLD_RUN)
+    assert (controller.noise, controller.reward_alive) == (fresh.noise, 0.5)
+    # read through the schema: a bad value in the old layout is refused, naming its key
+    bad = {**state["config"], "es": {**state["config"]["es"], "sigma": -1.0}}
+    with pytest.raises(ValueError, match="es.sigma"):
+        TrainConfig.from_dict(bad)
+    bad = {**state["config"], "iv_enabled": "maybe"}
+    with pytest.raises(ValueError, match="iv.enabled"):
+        TrainConfig.from_dict(bad)
+    # resumed by this mjvar, it ends where a fresh run of this mjvar ends, row for row
+    old, new = tmp_path / "old", tmp_path / "new"
+    shutil.copytree(OLD_RUN, old)
+    env = dict(os.environ, MUJOCO_GL="disable")
+    for args in ([f"resume={old}"], [*OLD_OVERRIDES, f"hydra.run.dir={new}"]):
+        proc = subprocess.run([sys.executable, "-m", "mjvar.train", *args], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+    rows = [[{k: v for k, v in json.loads(line).items() if k not in ("wall_s", "steps_per_s")}
+             for line in (d / "progress.jsonl").read_text().splitlines()] for d in (old, new)]
+    assert rows[0] == rows[1] and len(rows[0]) > 3
+    assert TrainConfig.from_dict(ckpt.load_checkpoint(old / "checkpoint.pt")["config"]) == fresh

@@ -12,6 +12,7 @@ import sys
 import numpy as np
 import pytest
 
+from mjvar.config import paper_task
 from mjvar.bench import KEYS, _population
 from mjvar.parallel import LocalBackend
 from mjvar.variations import NoiseConfig
@@ -36,8 +37,8 @@ def _same(a, b):
 @pytest.mark.parametrize("task", ["hopper", "ant"])
 def test_local_backend_results_do_not_depend_on_the_worker_count(task):
     spec, params, norm, seeds = _setup(task)
-    one = LocalBackend(task, "rl", NOISE, spec.hidden, workers=1).evaluate(params, norm, seeds)
-    two = LocalBackend(task, "rl", NOISE, spec.hidden, workers=2).evaluate(params, norm, seeds)
+    one = LocalBackend(task, "rl", NOISE, paper_task(task).hidden, workers=1).evaluate(params, norm, seeds)
+    two = LocalBackend(task, "rl", NOISE, paper_task(task).hidden, workers=2).evaluate(params, norm, seeds)
     _same(one, two)
 
 
@@ -73,13 +74,13 @@ def ray_local():
 def test_ray_backend_gives_the_local_backends_results(ray_local):
     from mjvar.parallel import RayBackend
     spec, params, norm, seeds = _setup("hopper")
-    local = LocalBackend("hopper", "ea", NOISE, spec.hidden, workers=2).evaluate(params, norm, seeds, record_obs=False)
-    backend = RayBackend("hopper", "ea", NOISE, spec.hidden, actors=2)
+    local = LocalBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, workers=2).evaluate(params, norm, seeds, record_obs=False)
+    backend = RayBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, actors=2)
     try:
         remote = backend.evaluate(params, norm, seeds)
         _same(local, remote)
         one = backend.evaluate(params[:1], norm, seeds[:1, :1], record_obs=True)
-        ref = LocalBackend("hopper", "ea", NOISE, spec.hidden).evaluate(params[:1], norm, seeds[:1, :1], record_obs=True)
+        ref = LocalBackend("hopper", "ea", NOISE, paper_task("hopper").hidden).evaluate(params[:1], norm, seeds[:1, :1], record_obs=True)
         np.testing.assert_array_equal(one.observations, ref.observations)
     finally:
         backend.close()
@@ -88,8 +89,8 @@ def test_ray_backend_gives_the_local_backends_results(ray_local):
 def test_a_lost_ray_actor_is_replaced_and_its_chunk_rerun_with_the_same_results(ray_local):
     from mjvar.parallel import RayBackend
     spec, params, norm, seeds = _setup("hopper")
-    local = LocalBackend("hopper", "ea", NOISE, spec.hidden, workers=2).evaluate(params, norm, seeds)
-    backend = RayBackend("hopper", "ea", NOISE, spec.hidden, actors=2)
+    local = LocalBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, workers=2).evaluate(params, norm, seeds)
+    backend = RayBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, actors=2)
     try:
         ray_local.kill(backend.actors[1])          # a node dies between generations
         _same(local, backend.evaluate(params, norm, seeds))
@@ -103,7 +104,7 @@ def test_a_lost_ray_actor_is_replaced_and_its_chunk_rerun_with_the_same_results(
 def test_ray_gives_up_with_a_clear_error_after_a_few_lost_actors(ray_local):
     from mjvar.parallel import RayBackend
     spec, params, norm, seeds = _setup("hopper")
-    backend = RayBackend("hopper", "ea", NOISE, spec.hidden, actors=1)
+    backend = RayBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, actors=1)
     make = backend._new_actor
 
     def doomed():                                   # every replacement dies at once too
@@ -132,7 +133,7 @@ def test_ray_with_every_actor_lost_and_no_cpu_for_a_replacement_stops_after_its_
     import time
     from mjvar.parallel import BackendLost, RayBackend
     spec, params, norm, seeds = _setup("hopper")
-    backend = RayBackend("hopper", "ea", NOISE, spec.hidden, actors=1)
+    backend = RayBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, actors=1)
     backend.REPLACE_TIMEOUT_S = 3.0
     hog = ray_local.remote(num_cpus=1)(lambda s: time.sleep(s))     # a task holding a CPU while it sleeps
     hogs = [hog.remote(120)]
@@ -178,7 +179,7 @@ def test_hydra_launcher_runs_a_two_job_sweep(tmp_path, launcher):
     assert out.returncode == 0, out.stderr[-2000:]
     runs = sorted(p.parent for p in sweep.glob("*/run.json"))
     assert len(runs) == 2
-    seeds = sorted(json.loads((r / "run.json").read_text())["seed"] for r in runs)
+    seeds = sorted(json.loads((r / "run.json").read_text())["es"]["seed"] for r in runs)
     assert seeds == [0, 1]
     for r in runs:
         assert (r / "best.npz").is_file() and (r / "progress.jsonl").read_text().strip()

@@ -18,7 +18,7 @@ import pytest
 
 from mjvar import presets
 from mjvar import sweep as S
-from mjvar.config import RUN_SETTINGS
+from mjvar.config import compared
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 E = "outputs/experiments"
@@ -115,7 +115,7 @@ def test_a_presets_jobs_train_what_is_written_down_in_the_sweep_directory(preset
     found = jobs_of(preset, f"es.seed={s}")
     assert {j.sweep_dir for j in found} == {sweep_dir}
     assert {j.subdir: facts(j) for j in found} == {k.format(s=s): v for k, v in rows.items()}
-    assert {j.config.seed for j in found} == {s}
+    assert {j.config.es.seed for j in found} == {s}
 
 
 # The stages of sweeps started before the presets existed, with the shell arguments they were
@@ -139,7 +139,7 @@ STARTED = {
 
 
 def _runs(found):
-    return {j.run_dir: {k: v for k, v in j.config.to_dict().items() if k not in RUN_SETTINGS} for j in found}
+    return {j.run_dir: compared(j.config.to_dict()) for j in found}
 
 
 @pytest.mark.parametrize("preset", STARTED)

@@ -347,7 +347,7 @@ def test_a_foreign_controller_in_a_run_directory_is_refused(tmp_path):
     save_controller(tmp_path / "run" / "best.npz", ant)
     with pytest.raises(EvaluationError, match=r"does not belong to its run directory.*'task': \('ant', 'hopper'\)"):
         check_run(tmp_path / "run")
-    assert json.loads((tmp_path / "run" / "run.json").read_text())["task"] == "hopper"
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["task"]["name"] == "hopper"
 
 
 # ---- kill -9 at any moment: the resumed run ends bit-identical ---------------------------

@@ -7,6 +7,7 @@ evaluation's evaluation.csv and one dm_control episode of the best controller. S
 reach training, the controller file, the evaluation and the dm_control environment alike,
 are refused where they mean nothing, and a resume with another value is refused.
 """
+import dataclasses
 import hashlib
 import json
 import pathlib
@@ -75,7 +76,7 @@ def evaluated(run):
 def test_unset_keys_give_the_same_bytes_as_before_the_keys_existed(tmp_path_factory, case):
     task, reward = case.split("-")
     cfg, run = trained(tmp_path_factory, case, f"task={task}", f"reward={reward}")
-    assert (cfg.reward_alive, cfg.reward_stall) == (None, None)
+    assert (cfg.reward.alive, cfg.reward.stall) == (None, None)
     gens, digest, eval_digest, episode = PINNED[case]
     assert run_digest(run) == (gens, digest)
     assert evaluated(run) == (eval_digest, episode)
@@ -107,14 +108,14 @@ def authors_run(tmp_path_factory):
 
 def test_the_authors_weights_change_the_humanoids_run_and_are_recorded_everywhere(authors_run):
     cfg, run = authors_run
-    assert (cfg.reward, cfg.reward_alive, cfg.reward_stall) == ("ea", 1.0, 0.0)
+    assert (cfg.reward.name, cfg.reward.alive, cfg.reward.stall) == ("ea", 1.0, 0.0)
     assert run_digest(run)[1] != PINNED["humanoid-ea"][1]
     rows = [json.loads(x) for x in (run / "progress.jsonl").read_text().splitlines()]
     plain = make_cfg("task=humanoid")
-    assert plain.differences(cfg) == ["reward_alive", "reward_stall"]
+    assert plain.differences(cfg) == ["reward.alive", "reward.stall"]
     saved = json.loads((run / "run.json").read_text())
-    assert (saved["reward"], saved["reward_alive"], saved["reward_stall"]) == ("ea", 1.0, 0.0)
-    assert TrainConfig.from_dict({k: v for k, v in saved.items() if k != "overrides"}) == cfg
+    assert saved["reward"] == {"name": "ea", "alive": 1.0, "stall": 0.0}
+    assert TrainConfig.from_dict(saved) == cfg
     c = ckpt.load_controller(run / "best.npz")
     assert (c.reward_alive, c.reward_stall) == (1.0, 0.0)
     # the best post-evaluation is the run's, under its own reward
@@ -149,7 +150,7 @@ def test_a_controller_with_other_weights_than_its_run_json_is_refused(authors_ru
     c = ckpt.load_controller(run / "best.npz")
     ckpt.save_controller(tmp_path / "best.npz", dataclasses.replace(c, reward_alive=None))
     (tmp_path / "run.json").write_text((run / "run.json").read_text())
-    with pytest.raises(ValueError, match="does not belong to its run directory.*reward_alive"):
+    with pytest.raises(ValueError, match="does not belong to its run directory.*reward.alive"):
         ckpt.check_belongs_to_run(ckpt.load_controller(tmp_path / "best.npz"), tmp_path / "best.npz", tmp_path)
 
 
@@ -157,15 +158,21 @@ def test_a_resume_with_another_value_is_refused(tmp_path):
     cfg = make_cfg("task=humanoid", "reward=ea_authors")
     train(cfg, tmp_path, stop_after=1)
     for other in (make_cfg("task=humanoid"), make_cfg("task=humanoid", "reward=ea_authors", "reward.alive=0.9")):
-        with pytest.raises(ckpt.CheckpointError, match=r"\(reward_alive(, reward_stall)? differ\)"):
+        with pytest.raises(ckpt.CheckpointError, match=r"\(reward.alive(, reward.stall)? differ\)"):
             Trainer(other, tmp_path)
     Trainer(make_cfg("task=humanoid", "reward.alive=1.0", "reward.stall=0"), tmp_path).close()   # the same values
 
 
 def test_a_checkpoint_written_before_the_keys_existed_resumes_with_them_unset():
-    old = make_cfg().to_dict()
-    del old["reward_alive"], old["reward_stall"]
-    assert TrainConfig.from_dict(old) == make_cfg()
+    # the flat layout of mjvar before the schema, as a checkpoint of before the keys held it
+    cfg = make_cfg()
+    old = {"task": cfg.task.name, "reward": cfg.reward.name, "hidden": cfg.task.hidden, "noise": cfg.noise.to_dict(),
+           "es": {**{k: getattr(cfg.es, k) for k in ("pop_size", "sigma", "lr", "weight_decay")},
+                  "beta1": 0.9, "beta2": 0.999, "eps": 1e-8},
+           "max_steps": cfg.es.max_steps, "episodes": cfg.es.episodes, "postevals": cfg.es.postevals,
+           "seed": cfg.es.seed, "posteval_seeds": cfg.es.posteval_seeds, "iv_enabled": cfg.iv.enabled,
+           **dataclasses.asdict(cfg.parallel), **dataclasses.asdict(cfg.log)}
+    assert TrainConfig.from_dict(old) == cfg
 
 
 BAD = {

@@ -63,7 +63,8 @@ class RecordingBackend:
     """The local backend, remembering what each evaluate() was asked."""
 
     def __init__(self, cfg):
-        self.inner = LocalBackend(cfg.task, cfg.reward, cfg.noise, cfg.hidden, workers=cfg.workers)
+        self.inner = LocalBackend(cfg.task.name, cfg.reward.name, cfg.noise, cfg.task.hidden,
+                                  workers=cfg.parallel.workers)
         self.calls = []
 
     def evaluate(self, params, normalizer, seeds, progress=0.0, noise=None, record_obs=False):
@@ -78,7 +79,7 @@ def test_trainer_evaluates_mirrored_pairs_theta_plus_minus_sigma_eps_on_shared_s
     cfg = make_cfg("es.episodes=2", "es.max_steps=1000000")
     backend = RecordingBackend(cfg)
     trainer = Trainer(cfg, tmp_path / "run", backend=backend)
-    sigma, pop, k = cfg.es.sigma, cfg.es.pop_size, cfg.episodes
+    sigma, pop, k = cfg.es.sigma, cfg.es.pop_size, cfg.es.episodes
     seen = set()
     try:
         for _ in range(2):
@@ -90,7 +91,7 @@ def test_trainer_evaluates_mirrored_pairs_theta_plus_minus_sigma_eps_on_shared_s
             assert len(backend.calls) == 2
             (p1, s1, rec1), (p2, s2, rec2) = backend.calls
             assert p1.shape == (pop, theta.size) and s1.shape == (pop, k) and rec1 is False
-            post_rows = -(-cfg.postevals // k)
+            post_rows = -(-cfg.es.postevals // k)
             assert p2.shape == (pop + post_rows, theta.size) and s2.shape == (pop + post_rows, k)
             np.testing.assert_array_equal(p2[:pop], p1)               # IV: the same population
             np.testing.assert_array_equal(np.asarray(rec2), np.arange(pop + post_rows) >= pop)
@@ -107,7 +108,7 @@ def test_trainer_evaluates_mirrored_pairs_theta_plus_minus_sigma_eps_on_shared_s
             assert len(np.unique(seeds[0::2])) == seeds[0::2].size    # IV's variations are fresh
             # post-evaluation: the generation's best, exactly postevals fresh episodes
             post = s2[pop:]
-            assert (post >= 0).sum() == cfg.postevals and len(np.unique(post[post >= 0])) == cfg.postevals
+            assert (post >= 0).sum() == cfg.es.postevals and len(np.unique(post[post >= 0])) == cfg.es.postevals
             assert not np.intersect1d(post[post >= 0], seeds).size
             assert all(np.array_equal(row, p2[pop]) for row in p2[pop:])
             assert any(np.array_equal(p2[pop], row) for row in p1)
@@ -136,7 +137,7 @@ def test_posteval_seeds_fixed_come_from_seed_plus_100000_plus_generation_fresh_f
                 post = post[post >= 0]
                 posts.append(post)
                 if mode == "fixed":
-                    expect = np.random.default_rng(run_seed + 100000 + g).integers(0, 2**31 - 1, size=cfg.postevals)
+                    expect = np.random.default_rng(run_seed + 100000 + g).integers(0, 2**31 - 1, size=cfg.es.postevals)
                     np.testing.assert_array_equal(post, expect)
             assert not np.array_equal(posts[0], posts[1])   # new ones every generation, either way
             seen.setdefault(run_seed, []).append(posts)
@@ -303,7 +304,7 @@ def run_then_kill(cfg, run_dir, generations):
     killed = Trainer(cfg, run_dir)
     for _ in range(generations):
         killed.generation_step()
-        if killed.generation % cfg.checkpoint_every == 0:
+        if killed.generation % cfg.log.checkpoint_every == 0:
             killed.save_checkpoint()
     killed.log.close()
     killed.backend.close()
@@ -364,8 +365,8 @@ def test_cli_multirun_sweeps_conditions_into_one_run_directory_each(tmp_path):
     assert [p.name for p in runs] == ["0_hopper_ea", "1_ant_ea"]
     for run, task in zip(runs, ["hopper", "ant"]):
         meta = json.loads((run / "run.json").read_text())
-        assert meta["task"] == task and meta["noise"]["action"] == 0.3
-        assert meta["es"]["pop_size"] == 4 and meta["hidden"] == 4 and meta["max_steps"] == 2000
+        assert meta["task"]["name"] == task and meta["noise"]["action"] == 0.3
+        assert meta["es"]["pop_size"] == 4 and meta["task"]["hidden"] == 4 and meta["es"]["max_steps"] == 2000
         # (Hydra's sweeper writes booleans back as False)
         assert {o.lower() for o in meta["overrides"]} >= {
             f"task={task}", "noise.action=0.3", "es.max_steps=2000", "es.pop_size=4", "task.hidden=4",

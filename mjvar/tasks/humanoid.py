@@ -12,5 +12,4 @@ SPEC = RobotSpec(
                          rl_ends_early=True, ea_kind="humanoid",
                          ea_alive=0.75, ea_stall=0.01),
     obs_z0=0.8,
-    hidden=250, pop_size=500, max_steps=100_000_000,
 )

@@ -53,9 +53,8 @@ class RobotSpec:
     bad_contacts: Tuple[str, ...]    # parts that must not touch the floor (HalfCheetah)
     rewards: RewardParams
     obs_z0: float | None = None      # fixed z0 of the height observation (None: z at reset)
-    hidden: int = 50                 # paper's controller hidden units
-    pop_size: int = 40               # paper's population size
-    max_steps: int = 50_000_000      # paper's budget of environment steps
+    # the paper's hidden units, population size and step budget: conf/task/<name>.yaml
+    # (mjvar.config.paper_task)
 
     @property
     def xml_path(self) -> pathlib.Path:
