@@ -243,9 +243,9 @@ class TrainConfig:
         return self.es.step_budget
 
     def to_dict(self) -> dict:
-        """The configuration in conf/config.yaml's layout (run.json, checkpoints); the noise
-        block is :meth:`NoiseConfig.to_dict`."""
-        return dataclasses.asdict(self)
+        """The configuration in conf/config.yaml's layout, marked with its format (run.json,
+        checkpoints); the noise block is :meth:`NoiseConfig.to_dict`."""
+        return {"format": RUN_FORMAT, **dataclasses.asdict(self)}
 
     def differences(self, other: "TrainConfig") -> list:
         """The keys (dotted) that decide the results and differ between the two configs.
@@ -260,18 +260,44 @@ class TrainConfig:
         """A configuration read from a file (run.json, a checkpoint's "config"), held to the
         schema and the rules of a fresh one; the layout of mjvar before the schema
         (RUN_FORMAT 1, see :func:`upgrade`) is read too. ValueError naming what is wrong."""
-        from omegaconf import OmegaConf
-        from omegaconf.errors import OmegaConfBaseException
         d = upgrade(d)
+        return _build(cls, {k: v for k, v in d.items() if k not in RUN_EXTRAS}, "")
+
+
+def _build(cls, d, prefix: str):
+    """The dataclass `cls` of the mapping `d`, its sections built alike: every key the
+    schema's, every required one there; each value as the file holds it, for the
+    sections' own checks to judge (no conversion: `"yes"` is not true)."""
+    import typing
+    if not isinstance(d, Mapping):
+        raise ValueError(f"{prefix.rstrip('.') or 'the configuration'}={d!r} is not allowed: it is a group of keys")
+    if cls is NoiseConfig:
         try:
-            return OmegaConf.to_object(OmegaConf.merge(schema(), {k: v for k, v in d.items() if k not in RUN_EXTRAS}))
-        except OmegaConfBaseException as e:
-            raise ValueError(omegaconf_message(e)) from None
+            return NoiseConfig.from_dict(dict(d))
+        except ValueError as e:
+            raise ValueError(f"the configuration {e}" if str(e).startswith("has ") else str(e)) from None
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(d) - set(names))
+    if unknown:
+        raise ValueError(f"unknown key {prefix}{unknown[0]}; allowed: {', '.join(prefix + n for n in names)}")
+    hints, kwargs = typing.get_type_hints(cls), {}
+    for f in dataclasses.fields(cls):
+        if f.name not in d:
+            if f.default is dataclasses.MISSING or f.default == MISSING:   # no default, or the schema's "???"
+                raise ValueError(f"the configuration has no {prefix}{f.name}; every key of conf/config.yaml is needed")
+            continue
+        value, kind = d[f.name], hints[f.name]
+        inner = [a for a in typing.get_args(kind) if a is not type(None)]
+        kind = inner[0] if typing.get_origin(kind) is typing.Union and len(inner) == 1 else kind
+        if dataclasses.is_dataclass(kind) and value is not None:
+            value = _build(kind, value, f"{prefix}{f.name}.")
+        kwargs[f.name] = value
+    return cls(**kwargs)
 
 
 def compared(tree: Mapping) -> dict:
     """The dotted keys of a configuration (to_dict()) that decide a run's results, and their values."""
-    return {k: v for k, v in flatten(tree).items() if k.split(".", 1)[0] not in RUN_SETTINGS
+    return {k: v for k, v in flatten(tree).items() if k.split(".", 1)[0] not in RUN_SETTINGS + RUN_EXTRAS
             and not any(k == s or k.startswith(s + ".") for s in NOT_COMPARED)}
 
 

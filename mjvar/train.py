@@ -25,7 +25,7 @@ if __name__ == "__main__":
 import numpy as np
 
 from mjvar import checkpoint as ckpt
-from mjvar.config import RUN_FORMAT, TrainConfig, flatten
+from mjvar.config import TrainConfig, flatten
 from mjvar.cli import run_guarded
 from mjvar.cluster import CheckpointOnSignal
 from mjvar.es import OpenAIES
@@ -333,7 +333,7 @@ def train(cfg: TrainConfig, run_dir, stop_after: Optional[int] = None, run_json=
 
 def _run_json(cfg: TrainConfig, run_dir: pathlib.Path, overrides):
     import json
-    d = {"format": RUN_FORMAT, **cfg.to_dict(), "overrides": list(overrides)}
+    d = {**cfg.to_dict(), "overrides": list(overrides)}
     text = json.dumps(d, indent=2).encode()
     atomic_write(run_dir / "run.json", lambda f: f.write(text))
 
