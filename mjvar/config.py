@@ -287,9 +287,10 @@ def _build(cls, d, prefix: str):
                 raise ValueError(f"the configuration has no {prefix}{f.name}; every key of conf/config.yaml is needed")
             continue
         value, kind = d[f.name], hints[f.name]
+        optional = typing.get_origin(kind) is typing.Union
         inner = [a for a in typing.get_args(kind) if a is not type(None)]
-        kind = inner[0] if typing.get_origin(kind) is typing.Union and len(inner) == 1 else kind
-        if dataclasses.is_dataclass(kind) and value is not None:
+        kind = inner[0] if optional and len(inner) == 1 else kind
+        if dataclasses.is_dataclass(kind) and (value is not None or not optional):
             value = _build(kind, value, f"{prefix}{f.name}.")
         kwargs[f.name] = value
     return cls(**kwargs)

@@ -270,6 +270,7 @@ OLD_OVERRIDES = ["task=ant", "es.pop_size=4", "task.hidden=4", "es.max_steps=120
 def test_a_run_written_before_the_schema_is_read_through_it_and_resumes_to_a_fresh_runs_bytes(tmp_path):
     import json
     import shutil
+    import numpy as np
     from mjvar import checkpoint as ckpt
     state = ckpt.load_checkpoint(OLD_RUN / "checkpoint.pt")
     assert isinstance(state["config"]["task"], str) and "iv_enabled" in state["config"]   # the flat layout
@@ -296,4 +297,10 @@ def test_a_run_written_before_the_schema_is_read_through_it_and_resumes_to_a_fre
     rows = [[{k: v for k, v in json.loads(line).items() if k not in ("wall_s", "steps_per_s")}
              for line in (d / "progress.jsonl").read_text().splitlines()] for d in (old, new)]
     assert rows[0] == rows[1] and len(rows[0]) > 3
-    assert TrainConfig.from_dict(ckpt.load_checkpoint(old / "checkpoint.pt")["config"]) == fresh
+    saved = ckpt.load_checkpoint(old / "checkpoint.pt")["config"]
+    assert saved["format"] == "mjvar-run-2" and TrainConfig.from_dict(saved) == fresh
+    # the noise block is one serialisation: run.json (old and new), checkpoint, controller file
+    blocks = [saved["noise"], json.loads((old / "run.json").read_text())["noise"],
+              json.loads((new / "run.json").read_text())["noise"], ckpt.load_controller(old / "best.npz").noise.to_dict(),
+              json.loads(str(np.load(new / "best.npz")["header"]))["noise"]]
+    assert all(b == fresh.noise.to_dict() for b in blocks), blocks

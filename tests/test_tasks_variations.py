@@ -201,3 +201,48 @@ def test_reward_costs_use_the_noisy_unclipped_action():
     e = env.physics.data.ctrl.copy()  # unclipped at this size
     assert np.abs(e).max() < 1.0
     assert env.task.reward_terms["stall"] == pytest.approx(-0.1 * np.mean(e ** 2), rel=1e-9)
+
+
+# ---- the noise value object ---------------------------------------------------------------------
+
+def test_the_noise_value_object_is_validated_when_made_naming_the_key_of_the_way_it_was_given():
+    import dataclasses
+    from mjvar.variations import NoiseConfig
+    n = NoiseConfig(init=0.03, init_dist="gaussian", action=0.01, schedule="inc_episode", action_max=0.55)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        n.action = 0.3
+    assert NoiseConfig.from_dict(n.to_dict()) == n and set(n.to_dict()) == {f.name for f in dataclasses.fields(n)}
+    with pytest.raises(ValueError, match=r"noise block with \['evil'\]; allowed keys: init, init_dist"):
+        NoiseConfig.from_dict({**n.to_dict(), "evil": 1})
+    with pytest.raises(ValueError, match=r"noise.action=-1 is not allowed"):
+        NoiseConfig(action=-1)
+    # the keywords of load() and the Gymnasium environments: their own names in the errors
+    assert NoiseConfig.from_keywords(init_noise=0.03, init_dist="gaussian", action_noise=0.01,
+                                     schedule="inc_episode", action_max=0.55) == n
+    assert NoiseConfig.from_keywords() == NoiseConfig()
+    with pytest.raises(ValueError, match=r"^action_noise=-1 is not allowed"):
+        NoiseConfig.from_keywords(action_noise=-1)
+    with pytest.raises(ValueError, match=r"^schedule='inc_generation' needs action_max"):
+        NoiseConfig.from_keywords(schedule="inc_generation")
+    with pytest.raises(TypeError, match="unknown noise keyword 'action'"):
+        NoiseConfig.from_keywords(action=0.1)
+    assert n.with_keywords(init_noise=0.0) == dataclasses.replace(n, init=0.0)
+    with pytest.raises(ValueError, match=r"^init_noise=nan"):
+        n.with_keywords(init_noise=float("nan"))
+
+
+def test_load_takes_the_noise_object_or_its_keywords_and_both_give_the_same_episodes():
+    from mjvar.variations import NoiseConfig
+    noise = NoiseConfig(init=0.05, init_dist="gaussian", action=0.2)
+    a = T.load("hopper", noise=noise, seed=4)
+    b = T.load("hopper", init_noise=0.05, init_dist="gaussian", action_noise=0.2, seed=4)
+    assert a.task.noise == b.task.noise == noise
+    for env in (a, b):
+        env.reset()
+    for _ in range(5):
+        x, y = a.step(np.full(3, 0.1)), b.step(np.full(3, 0.1))
+        np.testing.assert_array_equal(x.observation["observations"], y.observation["observations"])
+    with pytest.raises(TypeError, match="given together"):
+        T.load("hopper", noise=noise, action_noise=0.1)
+    with pytest.raises(TypeError, match="must be a NoiseConfig"):
+        T.load("hopper", noise={"action": 0.1})
