@@ -170,9 +170,9 @@ class Trainer:
     # -- state ----------------------------------------------------------------------------
     def _hparams(self):
         # TensorBoard's hparams: these keys of the config, by their command-line names (the
-        # two `.name` keys as `task` and `reward`); None as text
+        # two `.name` keys as `task` and `reward`); noise.action_max (null or a number) as text
         keys = flatten(self.cfg.to_dict())
-        return {k.removesuffix(".name"): (str(keys[k]) if keys[k] is None else keys[k]) for k in HPARAMS}
+        return {k.removesuffix(".name"): (str(keys[k]) if k == "noise.action_max" else keys[k]) for k in HPARAMS}
 
     def state_dict(self):
         return {"config": self.cfg.to_dict(), "es": self.es.state_dict(),
