@@ -272,12 +272,17 @@ def test_a_run_written_before_the_schema_is_read_through_it_and_resumes_to_a_fre
     import shutil
     import numpy as np
     from mjvar import checkpoint as ckpt
-    state = ckpt.load_checkpoint(OLD_RUN / "checkpoint.pt")
+    # the fixture is in mjvar 0.1's container too: converted first (the documented step)
+    old, new = tmp_path / "old", tmp_path / "new"
+    shutil.copytree(OLD_RUN, old)
+    for name in ("checkpoint.pt", "best.npz"):
+        ckpt.convert(old / name)
+    state = ckpt.load_checkpoint(old / "checkpoint.pt")
     assert isinstance(state["config"]["task"], str) and "iv_enabled" in state["config"]   # the flat layout
     fresh = from_hydra(compose_cfg(*OLD_OVERRIDES))
     assert TrainConfig.from_dict(state["config"]) == fresh
     assert TrainConfig.from_dict(json.loads((OLD_RUN / "run.json").read_text())) == fresh
-    controller = ckpt.check_belongs_to_run(ckpt.load_controller(OLD_RUN / "best.npz"), OLD_RUN / "best.npz", OLD_RUN)
+    controller = ckpt.check_belongs_to_run(ckpt.load_controller(old / "best.npz"), old / "best.npz", old)
     assert (controller.noise, controller.reward_alive) == (fresh.noise, 0.5)
     # read through the schema: a bad value in the old layout is refused, naming its key
     bad = {**state["config"], "es": {**state["config"]["es"], "sigma": -1.0}}
@@ -287,8 +292,6 @@ def test_a_run_written_before_the_schema_is_read_through_it_and_resumes_to_a_fre
     with pytest.raises(ValueError, match="iv.enabled"):
         TrainConfig.from_dict(bad)
     # resumed by this mjvar, it ends where a fresh run of this mjvar ends, row for row
-    old, new = tmp_path / "old", tmp_path / "new"
-    shutil.copytree(OLD_RUN, old)
     env = dict(os.environ, MUJOCO_GL="disable")
     for args in ([f"resume={old}"], [*OLD_OVERRIDES, f"hydra.run.dir={new}"]):
         proc = subprocess.run([sys.executable, "-m", "mjvar.train", *args], cwd=tmp_path, env=env,
@@ -302,5 +305,5 @@ def test_a_run_written_before_the_schema_is_read_through_it_and_resumes_to_a_fre
     # the noise block is one serialisation: run.json (old and new), checkpoint, controller file
     blocks = [saved["noise"], json.loads((old / "run.json").read_text())["noise"],
               json.loads((new / "run.json").read_text())["noise"], ckpt.load_controller(old / "best.npz").noise.to_dict(),
-              json.loads(str(np.load(new / "best.npz")["header"]))["noise"]]
+              ckpt.load_controller(new / "best.npz").noise.to_dict()]
     assert all(b == fresh.noise.to_dict() for b in blocks), blocks
