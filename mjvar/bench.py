@@ -19,7 +19,7 @@ peak resident memory through the evaluator measurement: the memory training need
 `peak_rss_bench_mb` adds the replay's recording buffers). Ratios:
 `ratio_to_ceiling` = a/b, `speedup_vs_dm_control` = (a per core)/c.
 
-A Hydra app (see mjvar.cli): `--help` lists the keys (:class:`BenchConfig`), `--cfg job`
+mjvar.cli's command line: `--help` lists the keys (:class:`BenchConfig`), `--cfg job`
 prints the config.
 
     python -m mjvar.bench                       # all five robots
@@ -41,7 +41,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from mjvar.cli import UsageError, check_writable_file, hydra_app, key
+from mjvar.cli import UsageError, about_of, check_writable_file, hydra_app, key
 
 ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
 KEYS = ("steps_per_s", "ceiling_steps_per_s", "dm_control_steps_per_s", "ratio_to_ceiling",
@@ -53,25 +53,20 @@ class BenchConfig:
     """The command line (`python -m mjvar.bench --help`)."""
     task: List[str] = key(list(ROBOTS), "robots, each in its own process: task=hopper, task=hopper,ant")
     out: Optional[str] = key(None, "write the results as JSON here")
-    workers: int = key(0, "evaluator threads (0 = all cores)")
-    min_steps: int = key(40000, "environment steps the evaluator measurement runs at least")
-    dm_steps: int = key(4000, "environment steps of the dm_control loop")
+    workers: int = key(0, "evaluator threads (0 = all cores)", ge=0)
+    min_steps: int = key(40000, "environment steps the evaluator measurement runs at least", ge=0)
+    dm_steps: int = key(4000, "environment steps of the dm_control loop", ge=0)
     curves: bool = key(False, "instead: cost vs population size and episodes per evaluation")
-    seed: int = key(0, "population and episode seeds")
+    seed: int = key(0, "population and episode seeds", ge=0)
     reward: str = key("ea", "reward set: ea | rl")
     iv: bool = key(True, "each generation also re-evaluates the population for IV, as training does")
     controller: Optional[str] = key(None, "a controller file: measure the population the ES draws around it")
     ray: Optional[str] = key(None, "instead: the cost of going wide: one generation on the Ray cluster at this "
                                    "address (one actor per CPU) against the local backend on as many workers")
-    repeats: int = key(5, "ray=: generations timed on each backend, alternating (medians reported)")
+    repeats: int = key(5, "ray=: generations timed on each backend, alternating (medians reported)", ge=1)
 
 
-ABOUT = """python -m mjvar.bench: throughput of the evaluator against its physics ceiling and
-against dm_control, per robot, measured side by side.
-
-    python -m mjvar.bench                       # all five robots
-    python -m mjvar.bench task=hopper,ant out=bench.json
-    python -m mjvar.bench task=hopper curves=true   # cost vs population size and episodes"""
+ABOUT = about_of("mjvar.bench", __doc__)
 
 
 def _population(task: str, seed: int, controller=None):
@@ -177,16 +172,16 @@ def _replay_ceiling(model, res, rec: StepRecorder, nthread: int, substeps: int) 
 
 
 def _dm_control_rate(task, reward, policy, params, norm, steps: int, seed: int) -> float:
+    from mjvar.rollout import rollout
     from mjvar.tasks import load
     env = load(task, reward=reward, init_noise=0.1, action_noise=0.01, seed=seed)
     weights = policy.unflatten(params[:1])
+
+    def act(obs):
+        return policy.act(weights, norm(obs[None]))[0]
     n, t0 = 0, time.perf_counter()
-    while n < steps:
-        ts = env.reset()
-        while not ts.last() and n < steps:
-            a = policy.act(weights, norm(ts.observation["observations"][None]))[0]
-            ts = env.step(a)
-            n += 1
+    while n < steps:   # whole episodes, the last cut at `steps` in all
+        n += rollout(env, act, max_steps=steps - n).length
     return n / (time.perf_counter() - t0)
 
 
@@ -315,11 +310,6 @@ def check_config(cfg: BenchConfig) -> None:
         check_reward_set(cfg.reward)
     except ValueError as e:
         raise UsageError(str(e)) from None
-    for name in ("workers", "min_steps", "dm_steps", "seed"):
-        if getattr(cfg, name) < 0:
-            raise UsageError(f"{name}={getattr(cfg, name)} is not allowed: it must be an integer >= 0")
-    if cfg.repeats < 1:
-        raise UsageError(f"repeats={cfg.repeats} is not allowed: it must be an integer >= 1")
     if cfg.controller is not None:
         from mjvar.checkpoint import load_controller
         try:   # read here, before any robot's process starts: a bad file is one line

@@ -2,40 +2,50 @@
 the failures a user meets outside the code's control.
 
 **The command line.** Every tool (`train`, `evaluate`, `report`, `render`, `bench`,
-`fidelity`) is a Hydra app: `key=value` overrides of a typed config, `--help` listing the
-keys, `--cfg job` printing the composed config, `-m` running one job per value of a
-sweep. The smaller tools (:func:`hydra_app`) take a structured config (a dataclass
-registered in Hydra's ConfigStore) and write nothing of Hydra's own: no output
-directory, no `.hydra/`, no log file (`hydra.run.dir=.`, `hydra.output_subdir=null`,
-`hydra/job_logging=none`, `hydra/hydra_logging=none`; a multirun's `multirun.yaml`
-goes to a temporary directory removed at the end). Their overrides are checked before
-Hydra composes anything, with Hydra's own parser and OmegaConf's type checks on the
-dataclass, so an unknown key or a bad value is one line naming it and what is allowed,
-with exit status 2, before any compute (Hydra's own errors are tracebacks, status 1).
-List-valued keys keep their forms: `run=[a,b]`, `run=a,b` (outside `-m`, where Hydra
-alone would call it ambiguous) and `run=a run=b` all mean the list; under `-m`,
-`run=a,b` is a sweep, one job per run.
+`fidelity`) takes `key=value` overrides in Hydra's grammar, `--help` listing the keys,
+`--cfg job` printing the composed config, `-m` running one job per value of a sweep.
+`train` is an `@hydra.main` app (its run directories are Hydra's). The smaller tools
+(:func:`hydra_app`) take a structured config (a dataclass registered in Hydra's
+ConfigStore) composed by Hydra's public Compose API (`hydra.initialize`,
+`hydra.compose`), once per job, so they write nothing of Hydra's: no output directory,
+no `.hydra/`, no log file; their jobs run one after the other in the process.
+
+**Each key stated once.** A field of a tool's schema is made by :func:`key`: its
+default, the line `--help` shows, and the rule its value obeys beyond its type (`ge`,
+`le`, `even`, `choices`). :func:`check_values` holds an instance to those rules, and
+`--help` prints them, so the help text and the check cannot disagree; a library value
+object built from the same fields (`EvalSettings`, `RenderSettings`) runs the same check
+in its `__post_init__`. Overrides are checked before any job starts, with Hydra's own
+parser and OmegaConf's type checks on the dataclass, so an unknown key or a bad value is
+one line naming it and what is allowed, with exit status 2, before any compute (Hydra's
+own errors are tracebacks, status 1). List-valued keys keep their forms: `run=[a,b]`,
+`run=a,b` (outside `-m`, where Hydra alone would call it ambiguous) and `run=a run=b`
+all mean the list; under `-m`, `run=a,b` is a sweep, one job per run.
 
 **Failures outside the code's control** (a kernel that cannot be built or loaded, a
 damaged file, a busy run directory, a full or read-only disk): :func:`run_guarded`
 ends them in one line on stderr and an exit status, never a traceback."""
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import itertools
+import math
+import numbers
 import os
 import pathlib
-import shutil
+import re
 import sys
 import tempfile
+import textwrap
 import typing
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
+HYDRA_VERSION_BASE = "1.3"
 FLAGS_HELP = """== Flags ==
   --help, -h        this help
   --cfg job         print the composed config (with your overrides) instead of running
-  -m, --multirun    one job per value of each swept key (key=a,b), e.g. one per run
-  --hydra-help      Hydra's own flags"""
+  -m, --multirun    one job per value of each swept key (key=a,b), e.g. one per run"""
 
 
 class UsageError(ValueError):
@@ -47,13 +57,18 @@ def help_of(field: dataclasses.Field) -> str:
     return field.metadata.get("help", "")
 
 
-def key(default=dataclasses.MISSING, help: str = "", **kw):
-    """A dataclass field of a tool's config, with the line `--help` shows for it."""
+def key(default=dataclasses.MISSING, help: str = "", *, ge=None, le=None, even: bool = False,
+        choices: Optional[Sequence[str]] = None, why: str = "", **kw):
+    """A dataclass field of a tool's config: its default, the line `--help` shows for it,
+    and the rule its value obeys beyond its type (see :func:`rule_of`): `ge`/`le`
+    bounds (numbers: finite too), `even`, `choices` (the allowed strings); `why` is
+    said after the rule when a value breaks it."""
     if isinstance(default, list):
         kw["default_factory"] = lambda d=tuple(default): list(d)
     elif default is not dataclasses.MISSING:
         kw["default"] = default
-    return dataclasses.field(metadata={"help": help}, **kw)
+    rule = dict(ge=ge, le=le, even=even, choices=tuple(choices) if choices else None, why=why)
+    return dataclasses.field(metadata={"help": help, "rule": rule}, **kw)
 
 
 # -- the schema's keys -------------------------------------------------------------------------
@@ -94,12 +109,102 @@ def _default_text(field: dataclasses.Field) -> str:
     return str(v)
 
 
+def _base(tp):
+    """The non-None type of an Optional."""
+    args = typing.get_args(tp)
+    if typing.get_origin(tp) is typing.Union and type(None) in args:
+        return [a for a in args if a is not type(None)][0]
+    return tp
+
+
+def rule_of(schema, name: str) -> str:
+    """What a value of `schema`'s key `name` must be, in words: its type and rule."""
+    f, tp = _fields(schema)[name], _hints(schema)[name]
+    r = f.metadata.get("rule", {})
+    if r.get("choices"):
+        text = "one of " + ", ".join(r["choices"])
+    else:
+        text = _kind(_base(tp))
+        lo, hi = r.get("ge"), r.get("le")
+        if _base(tp) is float and (lo is not None or hi is not None):
+            text = "a finite number"
+        if lo is not None and hi is not None:
+            text += f" in [{lo}, {hi}]"
+        elif lo is not None:
+            text += f" >= {lo}"
+        elif hi is not None:
+            text += f" <= {hi}"
+        if r.get("even"):
+            text += ", even"
+    if _base(tp) is not tp:
+        text += " or null"
+    return text
+
+
+def _breaks(rule: dict, v) -> bool:
+    if v is None:
+        return False
+    if rule.get("choices") and v not in rule["choices"]:
+        return True
+    if not _is_number(v):
+        return False
+    lo, hi = rule.get("ge"), rule.get("le")
+    if (lo is not None or hi is not None) and not math.isfinite(v):
+        return True
+    return (lo is not None and v < lo) or (hi is not None and v > hi) or bool(rule.get("even") and v % 2)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np_bool()))
+
+
+def np_bool():
+    """numpy's bool type when numpy is loaded (it is no number here), else bool."""
+    np = sys.modules.get("numpy")
+    return np.bool_ if np is not None else bool
+
+
+def _type_ok(tp, v) -> bool:
+    """`v` (not None) is a value of the plain type `tp` (lists and strings: as OmegaConf made them)."""
+    if tp is bool:
+        return isinstance(v, (bool, np_bool()))
+    if tp is int:
+        return isinstance(v, numbers.Integral) and _is_number(v)
+    if tp is float:
+        return _is_number(v)
+    return True
+
+
+def check_value(schema, name: str, v, error=None, shown=dataclasses.MISSING) -> None:
+    """UsageError (or `error`, a subclass) unless `v` obeys the type and rule of
+    `schema`'s key `name`: `<name>=<v> is not allowed: it must be <rule>[ (why)]`
+    (`shown`: the value as the user gave it, if not `v`)."""
+    f, tp = _fields(schema)[name], _hints(schema)[name]
+    ok_none = v is None and _base(tp) is not tp
+    if not ok_none and (not _type_ok(_base(tp), v) or _breaks(f.metadata.get("rule", {}), v)):
+        why = f.metadata.get("rule", {}).get("why")
+        shown = v if shown is dataclasses.MISSING else shown
+        raise (error or UsageError)(f"{name}={shown!r} is not allowed: it must be {rule_of(schema, name)}"
+                                    + (f" ({why})" if why else ""))
+
+
+def check_values(obj, error=None) -> None:
+    """:func:`check_value` for every key of the dataclass instance `obj`."""
+    for name in _fields(type(obj)):
+        check_value(type(obj), name, getattr(obj, name), error)
+
+
+def part_of(obj, schema):
+    """The `schema` instance made of `obj`'s keys of the same names (a tool's config
+    -> the library settings it extends)."""
+    return schema(**{f.name: getattr(obj, f.name) for f in dataclasses.fields(schema)})
+
+
 def keys_help(schema) -> str:
-    hints = _hints(schema)
     lines = ["== Keys (key=value) =="]
     for name, f in _fields(schema).items():
         lines.append(f"  {name:<13} {help_of(f)}")
-        lines.append(f"  {'':<13} ({_kind(hints[name])}; default {_default_text(f)})")
+        lines.append(f"  {'':<13} ({rule_of(schema, name)}; default {_default_text(f)})")
     return "\n".join(lines)
 
 
@@ -119,9 +224,9 @@ def _list_text(values) -> str:
 
 @dataclasses.dataclass
 class CommandLine:
-    """The checked command line: the overrides Hydra gets, and every job's typed config."""
-    overrides: List[str]        # as Hydra is to get them
-    jobs: List[Any]             # one dataclass instance per job
+    """The checked command line: each job's overrides (no sweeps left) and its config."""
+    job_overrides: List[List[str]]   # as Hydra's Compose API gets them, one list per job
+    jobs: List[Any]                  # one dataclass instance per job, composed by Hydra
     multirun: bool
 
 
@@ -137,7 +242,7 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
     fields, hints = _fields(schema), _hints(schema)
     allowed = ", ".join(fields)
     parser = OverridesParser.create()
-    passed, lists, choices = [], {}, {}   # hydra.* as given; list keys merged; key -> job values
+    lists, choices = {}, {}   # list keys merged; key -> the values of its jobs
     for arg in overrides:
         if "=" not in arg:
             raise UsageError(f"argument {arg!r} is not key=value; allowed keys: {allowed}")
@@ -147,8 +252,8 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
             raise UsageError(f"argument {arg!r} cannot be read: {' '.join(str(e).split())[:300]}") from None
         name = o.key_or_group
         if o.is_hydra_override():
-            passed.append(arg)
-            continue
+            raise UsageError(f"{arg!r}: Hydra's own settings do not apply here (these tools write nothing "
+                             f"of Hydra's and run their jobs in this process); allowed keys: {allowed}")
         if name not in fields:
             raise UsageError(f"unknown key {name!r}; allowed keys: {allowed}")
         if o.is_delete():
@@ -180,26 +285,52 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
                 probe[name] = v
             except OmegaConfBaseException:
                 shown = o.value() if len(values) == 1 and not is_list else v
-                raise UsageError(f"{name}={shown!r} is not allowed: it must be {_kind(hints[name])}") from None
+                raise UsageError(f"{name}={shown!r} is not allowed: it must be {rule_of(schema, name)}") from None
+            if not is_list:
+                check_value(schema, name, probe[name], shown=o.value() if len(values) == 1 else v)
         choices[name] = values
 
-    translated = list(passed)
-    for name, values in choices.items():
-        if _is_list(hints[name]):
-            text = ",".join(_list_text(v) for v in values)
-        else:
-            text = ",".join("null" if v is None else _quote(v) if isinstance(v, str) else
-                            str(v).lower() if isinstance(v, bool) else repr(v) for v in values)
-        translated.append(f"{name}={text}")
-
-    jobs = []
     names = list(choices)
-    for combo in itertools.product(*(choices[n] for n in names)):
-        cfg = OmegaConf.structured(schema)
-        for n, v in zip(names, combo):
-            cfg[n] = v
-        jobs.append(OmegaConf.to_object(cfg))
-    return CommandLine(overrides=translated, jobs=jobs, multirun=multirun)
+    per_job = [[f"{n}={_override_text(hints[n], v)}" for n, v in zip(names, combo)]
+               for combo in itertools.product(*(choices[n] for n in names))]
+    return CommandLine(job_overrides=per_job, jobs=[compose_job(schema, o) for o in per_job],
+                       multirun=multirun)
+
+
+def _override_text(tp, v) -> str:
+    """One value as Hydra's override grammar reads it back exactly."""
+    if _is_list(tp):
+        return _list_text(v)
+    if v is None:
+        return "null"
+    if isinstance(v, str):
+        return _quote(v)
+    if isinstance(v, bool):
+        return str(v).lower()
+    return repr(v)
+
+
+def compose_job(schema, overrides: Sequence[str]):
+    """The instance of `schema` Hydra composes from `overrides` (one job's, no sweeps):
+    Hydra's Compose API over the schema registered in its ConfigStore, then OmegaConf's
+    `to_object` (so the dataclass's own `__post_init__` check runs on it)."""
+    from hydra import compose, initialize
+    from hydra.core.config_store import ConfigStore
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    name = f"mjvar_{schema.__module__}.{schema.__qualname__}".replace(".", "_")
+    ConfigStore.instance().store(name=name, node=schema)
+    outer = GlobalHydra.instance()      # a caller's own Hydra (a test's, a notebook's) stays as it was
+    saved = outer.hydra if outer.is_initialized() else None
+    outer.clear()
+    try:
+        with initialize(config_path=None, version_base=HYDRA_VERSION_BASE, job_name=name):
+            cfg = compose(config_name=name, overrides=list(overrides))
+    finally:
+        if saved is not None:
+            GlobalHydra.instance().initialize(saved)
+    return OmegaConf.to_object(cfg)
 
 
 # -- output paths ----------------------------------------------------------------------------------
@@ -230,73 +361,77 @@ def check_writable_file(path, key: str) -> None:
 
 
 # -- the app -----------------------------------------------------------------------------------
+class _Flags(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(f"{message}; allowed flags: --help, --cfg job, -m")
+
+
+def parse_flags(argv: Sequence[str]) -> argparse.Namespace:
+    """The flags of the convention (FLAGS_HELP) and the overrides, in order."""
+    p = _Flags(add_help=False, allow_abbrev=False)
+    p.add_argument("-h", "--help", action="store_true")
+    p.add_argument("-c", "--cfg", choices=["job"])
+    p.add_argument("-m", "--multirun", action="store_true")
+    p.add_argument("overrides", nargs="*")
+    return p.parse_args(list(argv))
+
+
+def about_of(prog: str, doc: str) -> str:
+    """The head of a tool's `--help`, from its module docstring (the one place its usage
+    is written): `python -m <prog>: ` and the docstring's first paragraph, then every line
+    of the docstring that shows a command (`    python -m ...`)."""
+    first = " ".join(doc.strip().split("\n\n")[0].split())
+    first = re.sub(r"^`?python -m [\w.]+`?:\s*", "", first)
+    examples = [ln for ln in doc.splitlines() if ln.startswith("    python -m ")]
+    return "\n\n".join(filter(None, [textwrap.fill(f"python -m {prog}: {first}", 88), "\n".join(examples)]))
+
+
+def usage_text(prog: str, schema, about: str = "") -> str:
+    """`--help` of the tool: `about`, then every key with its type, rule and default."""
+    return "\n\n".join(filter(None, [about.strip(), keys_help(schema), FLAGS_HELP]))
+
+
 def hydra_app(prog: str, schema, job: Callable[[Any], int], argv: Optional[Sequence[str]] = None, *,
               about: str = "", check: Optional[Callable[[Any], Any]] = None,
               prefix: str = "error: ", write_hint: str = "free space and run it again") -> int:
-    """Run `job(config)` as a Hydra app named `prog` over the structured config `schema`;
-    returns the exit status (the largest of a multirun's jobs).
+    """Run `job(config)` for every job of the command line `argv` (default: sys.argv[1:])
+    over the structured config `schema`, one after the other; returns the exit status
+    (the largest of a multirun's jobs).
 
     `check(config)`, if given, runs on every job's config before any job starts (and
     not for --cfg/--help): a UsageError there, as in `job`, is one line `<prog>: error: ...`
     and status 2. `job` runs inside :func:`run_guarded` (with `prefix` and `write_hint`)."""
-    import hydra
-    from hydra._internal.utils import get_args_parser
-    from hydra.core.config_store import ConfigStore
     from omegaconf import OmegaConf
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    ns = get_args_parser().parse_args(argv)
-    name = prog.rsplit(".", 1)[-1]
-    informative = ns.help or ns.hydra_help or ns.info or ns.shell_completion
     try:
-        line = None if informative else check_overrides(ns.overrides, schema, ns.multirun)
-        if line is not None and check is not None and not ns.cfg:
+        ns = parse_flags(argv)
+        if ns.help:
+            print(usage_text(prog, schema, about))
+            print("\n== Config (defaults, with your overrides) ==")
+            line = check_overrides(ns.overrides, schema, ns.multirun)
+            print(OmegaConf.to_yaml(OmegaConf.structured(line.jobs[0])), end="")
+            return 0
+        line = check_overrides(ns.overrides, schema, ns.multirun)
+        if ns.cfg:
+            for cfg in line.jobs:
+                print(OmegaConf.to_yaml(OmegaConf.structured(cfg)), end="")
+            return 0
+        if check is not None:
             for cfg in line.jobs:
                 check(cfg)
     except UsageError as e:
         print(f"{prog}: error: {e}", file=sys.stderr)
         return 2
-    overrides = set(ns.overrides)
-    args = [a for a in argv if a not in overrides] + (line.overrides if line else list(ns.overrides))
-    sweep_dir = None
-    if ns.multirun and not any(a.startswith("hydra.sweep.dir=") for a in args):
-        sweep_dir = tempfile.mkdtemp(prefix=f"mjvar-{name}-multirun-")
-        args.append(f"hydra.sweep.dir={_quote(sweep_dir)}")
-
-    help_text = "\n\n".join(filter(None, [about.strip(), keys_help(schema), FLAGS_HELP,
-                                          "== Config (defaults, with your overrides) ==\n$CONFIG"]))
-    cs = ConfigStore.instance()
-    cs.store(name=f"_{name}_schema", node=schema)
-    cs.store(name=name, node={
-        "defaults": [f"_{name}_schema", {"override hydra/job_logging": "none"},
-                     {"override hydra/hydra_logging": "none"}, "_self_"],
-        "hydra": {"run": {"dir": "."}, "output_subdir": None, "job": {"chdir": False},
-                  "help": {"app_name": prog, "header": "", "footer": "",
-                           "template": help_text.replace("${", "\\${")}}})
     statuses = []
-
-    @hydra.main(config_path=None, config_name=name, version_base="1.3")
-    def _main(cfg):
-        obj = OmegaConf.to_object(cfg)
-
-        def one():
+    for cfg in line.jobs:
+        def one(cfg=cfg):
             try:
-                return job(obj)
+                return job(cfg)
             except UsageError as e:
                 print(f"{prog}: error: {e}", file=sys.stderr)
                 return 2
         statuses.append(run_guarded(prog, one, prefix=prefix, write_hint=write_hint))
-
-    saved = sys.argv
-    sys.argv = [prog, *args]
-    try:
-        _main()
-    except SystemExit as e:      # Hydra ends --help and its own errors with sys.exit
-        return e.code if isinstance(e.code, int) else 0 if e.code is None else 1
-    finally:
-        sys.argv = saved
-        if sweep_dir is not None:
-            shutil.rmtree(sweep_dir, ignore_errors=True)
     return max(statuses, default=0)
 
 

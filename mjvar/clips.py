@@ -4,10 +4,12 @@ The trainer's process never loads OpenGL (its backend would be fixed at the firs
 dm_control import, long before the configuration is read, and `python -m mjvar.train`
 turns it off). A clip is rendered instead by one worker process per run, started before
 any compute. The worker renders a first frame of the robot to prove it can: with EGL, and
-if that fails with OSMesa (software), as `mjvar.rendering.select_gl_backend` chooses, but by
-starting a second worker rather than probing first, since a worker is disposable; a
-MUJOCO_GL naming another backend is used alone (`disable` is the trainer saying that it
-does not render itself, not a choice for the worker). Then it turns each request into an
+if that fails with OSMesa (software): the candidates of `mjvar.rendering.gl_candidates`, as
+`select_gl_backend` tries them, but by starting a second worker rather than probing first,
+since a worker is disposable; a MUJOCO_GL naming another backend is used alone (`disable`
+is the trainer saying that it does not render itself, not a choice for the worker). The
+worker's camera is `mjvar.rendering.TrackCamera`, its episode `mjvar.rollout.rollout`,
+its TensorBoard record `mjvar.video.add_gif`. Then it turns each request into an
 animated GIF under the tag `videos/best` in the run's `tb/` (its own event file,
 `*.videos`). Requests carry a copy of `best.npz`, so the
 training may write a new best while a clip renders; the worker runs at lower priority
@@ -80,8 +82,9 @@ class VideoRecorder:
     def launch(self) -> "VideoRecorder":
         """Start the worker with the first backend; the caller may work until `wait_ready`
         (the worker's imports and first frame take a second or two)."""
+        from mjvar.rendering import gl_candidates
         requested = os.environ.get("MUJOCO_GL", "").strip().lower()
-        self._backends = ["egl", "osmesa"] if requested in ("", "egl", "disable") else [requested]
+        self._backends = gl_candidates("" if requested == "disable" else requested)
         self._tmp = pathlib.Path(tempfile.mkdtemp(prefix="mjvar-video-"))
         self._launch(self._backends[0])
         return self
@@ -105,9 +108,8 @@ class VideoRecorder:
         raise VideoUnavailable("no OpenGL backend renders here (" + "; ".join(failures) + ")")
 
     def _launch(self, backend: str) -> None:
-        env = dict(os.environ, MUJOCO_GL=backend)
-        if backend in ("egl", "osmesa"):
-            env["PYOPENGL_PLATFORM"] = backend     # dm_control refuses a mismatch
+        from mjvar.rendering import gl_env
+        env = gl_env(backend)
         env.setdefault("LP_NUM_THREADS", "1")   # llvmpipe: one thread, the cores are the training's
         root = str(pathlib.Path(__file__).resolve().parents[1])   # this mjvar, not another install
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
@@ -221,9 +223,7 @@ class _Clips:
     """One environment and camera for the whole run; each clip is one episode."""
 
     def __init__(self, cfg: dict):
-        from mjvar import rendering as render
-        from dm_control import mujoco as dm_mujoco   # MUJOCO_GL: the backend the parent chose
-        import mujoco
+        from mjvar.rendering import RenderBackendError, TrackCamera
         from mjvar.tasks import load
         from mjvar.variations import NoiseConfig
         n = NoiseConfig(**cfg["noise"])
@@ -232,54 +232,35 @@ class _Clips:
         self.env = load(cfg["task"], reward=cfg["reward"], init_noise=n.init, init_dist=n.init_dist,
                         action_noise=n.action, schedule=n.schedule, action_max=n.action_max,
                         reward_alive=w.get("alive"), reward_stall=w.get("stall"))
-        physics = self.env.physics
-        render._fit_view(physics.model, cfg["width"], cfg["height"])
         self.env.task.next_episode_seed = EPISODE_SEED
         self.env.reset()
-        try:
-            self.camera = dm_mujoco.Camera(physics, height=cfg["height"], width=cfg["width"],
-                                           camera_id=render.CAMERA)
-            flags = self.camera.scene.flags
-            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-            first = self.camera.render()
-        except Exception as e:
-            raise render.RenderBackendError(f"cannot render ({type(e).__name__}: {e})") from e
-        if not first.any():
-            raise render.RenderBackendError("it rendered a blank frame")
+        self.camera = TrackCamera(self.env.physics, cfg["width"], cfg["height"], shadows=False,
+                                  reflections=False)
+        if not self.camera.render().any():
+            raise RenderBackendError("it rendered a blank frame")
         # tensorboard's own event writer (what torch's SummaryWriter wraps): no torch import here
         from tensorboard.summary.writer.event_file_writer import EventFileWriter
         self.writer = EventFileWriter(cfg["tb_dir"], filename_suffix=TB_SUFFIX)
 
     def clip(self, job: dict) -> tuple:
-        from tensorboard.compat.proto.event_pb2 import Event
-        from tensorboard.compat.proto.summary_pb2 import Summary
-        from mjvar.video import GifEncoder
         from mjvar.checkpoint import load_controller
+        from mjvar.rollout import rollout
         from mjvar.tasks.robots import CONTROL_DT
+        from mjvar.video import GifEncoder, add_gif
         t0 = time.perf_counter()
         controller = load_controller(job["controller"])
         cfg, env = self.cfg, self.env
         env.task.progress = job["progress"]
-        env.task.next_episode_seed = EPISODE_SEED
-        ts = env.reset()
         gif = GifEncoder(fast=True)
-        gif.append(self.camera.render())
-        length = 0
-        from dm_control.rl.control import PhysicsError
-        while not ts.last():
-            try:
-                ts = env.step(controller.act(ts.observation["observations"]))
-            except PhysicsError:   # a diverged episode ends there, as in the evaluator
-                break
-            length += 1
-            if length % cfg["every"] == 0:
+
+        def shoot(step, ts):
+            if step % cfg["every"] == 0:
                 gif.append(self.camera.render())
+        # a diverged episode ends there, as in the evaluator
+        length = rollout(env, controller, shoot, seed=EPISODE_SEED, stop_on_divergence=True).length
         frames = length // cfg["every"] + 1
-        image = Summary.Image(height=cfg["height"], width=cfg["width"], colorspace=3,
-                              encoded_image_string=gif.to_bytes(1.0 / (CONTROL_DT * cfg["every"])))
-        self.writer.add_event(Event(wall_time=time.time(), step=job["step"],
-                                    summary=Summary(value=[Summary.Value(tag=TAG, image=image)])))
+        add_gif(self.writer, TAG, gif.to_bytes(1.0 / (CONTROL_DT * cfg["every"])), cfg["width"],
+                cfg["height"], job["step"])
         self.writer.flush()
         pathlib.Path(job["controller"]).unlink(missing_ok=True)
         return frames, length, time.perf_counter() - t0

@@ -12,7 +12,7 @@ evolved under; the posture-noise distribution (uniform or Gaussian) is the run's
 seeds come from `seed` only, not from the run, so every controller of a sweep meets the
 same variations (common random numbers) and an evaluation is reproducible bit for bit.
 
-Usage (a Hydra app, see mjvar.cli; `--help` lists the keys, `--cfg job` prints the
+Usage (mjvar.cli's convention; `--help` lists the keys, `--cfg job` prints the
 config, `-m` runs one job per value of a swept key)::
 
     python -m mjvar.evaluate run=<run dir>                 # or run=[dir1,dir2], run=dir1,dir2
@@ -20,11 +20,8 @@ config, `-m` runs one job per value of a swept key)::
     python -m mjvar.evaluate run=DIR init_noise=0.03 action_noise=0.3 episodes=20 seed=1
     python -m mjvar.evaluate -m run=DIR1,DIR2              # one job per run
 
-Keys (:class:`EvaluateConfig`): `run`, `sweep` (one or more directories; at least one of
-the two), `episodes` (post-evaluation episodes, 10), `init_noise` (post-evaluation posture
-noise, rad; default the run's `noise.init`), `action_noise` (post-evaluation action-noise
-sigma, 0.01), `seed` (episode seeds, 0), `workers` (physics threads, 0 = all cores),
-`tensorboard` (true).
+Keys: :class:`EvaluateConfig` (`run`, `sweep`: at least one of the two, then
+:class:`EvalSettings`); `--help` lists them with their rules and defaults.
 
 Writes, per run:
 
@@ -55,7 +52,6 @@ import csv
 import dataclasses
 import io
 import json
-import math
 import pathlib
 import sys
 import time
@@ -64,7 +60,7 @@ from typing import Iterable, List, Optional, Sequence, Tuple
 import numpy as np
 
 from mjvar import checkpoint as ckpt
-from mjvar.cli import UsageError, hydra_app, key
+from mjvar.cli import UsageError, about_of, check_values, hydra_app, key, part_of
 from mjvar.fileio import atomic_write
 from mjvar.variations import SEED_HIGH, NoiseConfig
 
@@ -81,26 +77,21 @@ class EvaluationError(UsageError):
     """Bad input a user can fix: the message names the path and what is wrong."""
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass
 class EvalSettings:
-    episodes: int = POSTEVAL_EPISODES
-    init_noise: Optional[float] = None      # None: the run's noise.init
-    action_noise: float = POSTEVAL_ACTION_NOISE
-    seed: int = 0
-    workers: int = 0
-    tensorboard: bool = True
+    """How the two tests run (the keys of the command line but `run` and `sweep`; also
+    the library's argument to :func:`evaluate_run`): each key's rule stated once, here,
+    and checked on construction."""
+    episodes: int = key(POSTEVAL_EPISODES, "post-evaluation episodes", ge=1)
+    init_noise: Optional[float] = key(None, "post-evaluation posture noise, rad (null: the run's noise.init)",
+                                      ge=0)
+    action_noise: float = key(POSTEVAL_ACTION_NOISE, "post-evaluation action-noise sigma", ge=0)
+    seed: int = key(0, "episode seeds (the same for every run: common random numbers)", ge=0)
+    workers: int = key(0, "physics threads (0 = all cores)", ge=0)
+    tensorboard: bool = key(True, "write eval/* scalars into <run>/tb")
 
     def __post_init__(self):
-        if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) or self.episodes < 1:
-            raise EvaluationError(f"episodes={self.episodes!r} is not allowed: it must be an integer >= 1")
-        for name in ("init_noise", "action_noise"):
-            v = getattr(self, name)
-            if v is not None and (not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0):
-                raise EvaluationError(f"{name}={v!r} is not allowed: it must be a finite number >= 0")
-        for name in ("seed", "workers"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise EvaluationError(f"{name}={v!r} is not allowed: it must be an integer >= 0")
+        check_values(self, EvaluationError)
 
 
 # -- finding runs -----------------------------------------------------------------------------
@@ -190,18 +181,18 @@ def gait(controller: ckpt.Controller, seed: int = 0, **overrides) -> dict:
     seed `seed`: its return, length, how far PyBullet's floor position moved forward (m)
     and the mean speed (m/s). A controller that lasts 1000 steps while moving under 2 m
     stands still (the R-RL plateau)."""
+    from mjvar.rollout import rollout
     from mjvar.tasks.robots import CONTROL_DT
     env = controller.environment(**overrides)
-    env.task.next_episode_seed = seed
-    ts = env.reset()
-    x0 = float(env.physics.quantities().body_xy[0, 0])
-    ret, steps = 0.0, 0
-    while not ts.last():
-        ts = env.step(controller.act(ts.observation["observations"]))
-        ret += float(ts.reward)
-        steps += 1
-    dx = float(env.physics.quantities().body_xy[0, 0]) - x0
-    return {"return": ret, "length": steps, "distance_m": dx, "speed_m_s": dx / (steps * CONTROL_DT)}
+    x = []
+
+    def floor_x(step, ts):
+        if step == 0:
+            x.append(float(env.physics.quantities().body_xy[0, 0]))
+    ep = rollout(env, controller, floor_x, seed=seed)
+    dx = float(env.physics.quantities().body_xy[0, 0]) - x[0]
+    return {"return": ep.reward, "length": ep.length, "distance_m": dx,
+            "speed_m_s": dx / (ep.length * CONTROL_DT)}
 
 
 # -- one run ------------------------------------------------------------------------------------
@@ -325,26 +316,21 @@ def resolve_runs(runs: Iterable = (), sweeps: Iterable = ()) -> List[pathlib.Pat
 
 
 @dataclasses.dataclass
-class EvaluateConfig:
-    """The command line (`python -m mjvar.evaluate --help`)."""
+class RunSelection:
+    """Which runs: the keys `run` and `sweep` (at least one of the two)."""
     run: List[str] = key([], "run directories holding best.npz: run=DIR, run=[a,b], run=a,b (-m: one job each)")
     sweep: List[str] = key([], "multirun directories: every run (a directory with run.json) below them")
-    episodes: int = key(POSTEVAL_EPISODES, "post-evaluation episodes")
-    init_noise: Optional[float] = key(None, "post-evaluation posture noise, rad (null: the run's noise.init)")
-    action_noise: float = key(POSTEVAL_ACTION_NOISE, "post-evaluation action-noise sigma")
-    seed: int = key(0, "episode seeds (the same for every run: common random numbers)")
-    workers: int = key(0, "physics threads (0 = all cores)")
-    tensorboard: bool = key(True, "write eval/* scalars into <run>/tb")
 
 
-ABOUT = """python -m mjvar.evaluate: post-evaluate and robustness-test evolved controllers.
+@dataclasses.dataclass
+class EvaluateConfig(EvalSettings, RunSelection):
+    """The command line (`python -m mjvar.evaluate --help`): run, sweep, then EvalSettings."""
 
-    python -m mjvar.evaluate run=<run dir>            # or run=[dir1,dir2], run=dir1,dir2
-    python -m mjvar.evaluate sweep=<multirun dir>     # every run (dir with run.json) in it
-    python -m mjvar.evaluate run=DIR init_noise=0.03 action_noise=0.3 episodes=20 seed=1
-    python -m mjvar.evaluate -m run=DIR1,DIR2 seed=0,1   # one job per run and seed
+    def settings(self) -> EvalSettings:
+        return part_of(self, EvalSettings)
 
-Writes <run>/evaluation.json, <run>/evaluation.csv and eval/* TensorBoard scalars."""
+
+ABOUT = about_of("mjvar.evaluate", __doc__)
 
 
 def plan(cfg: EvaluateConfig):
@@ -352,10 +338,8 @@ def plan(cfg: EvaluateConfig):
     first bad input (every run is checked before any episode runs)."""
     if not cfg.run and not cfg.sweep:
         raise EvaluationError("nothing to evaluate: give run=<run dir> and/or sweep=<multirun dir>")
-    settings = EvalSettings(episodes=cfg.episodes, init_noise=cfg.init_noise, action_noise=cfg.action_noise,
-                            seed=cfg.seed, workers=cfg.workers, tensorboard=cfg.tensorboard)
     runs = resolve_runs(cfg.run, cfg.sweep)
-    return settings, runs, [check_run(r) for r in runs]
+    return cfg.settings(), runs, [check_run(r) for r in runs]
 
 
 def evaluate_all(cfg: EvaluateConfig) -> int:

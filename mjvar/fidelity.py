@@ -3,7 +3,7 @@
     python -m mjvar.fidelity                      # all five robots, the table
     python -m mjvar.fidelity task=hopper,ant out=fidelity.json seeds=10
 
-A Hydra app (see mjvar.cli): `--help` lists the keys (:class:`FidelityConfig`), `--cfg
+mjvar.cli's command line: `--help` lists the keys (:class:`FidelityConfig`), `--cfg
 job` prints the config.
 
 The reference (`mjvar/data/pybullet_locomotion.json`) holds what PyBullet 3.2 really
@@ -33,7 +33,7 @@ from typing import Dict, List, Optional, Sequence
 import mujoco
 import numpy as np
 
-from mjvar.cli import UsageError, check_writable_file, hydra_app, key
+from mjvar.cli import UsageError, about_of, check_writable_file, hydra_app, key
 
 REFERENCE = pathlib.Path(__file__).with_name("data") / "pybullet_locomotion.json"
 MASS_TOL = 0.01          # relative
@@ -210,14 +210,11 @@ class FidelityConfig:
     task: List[str] = key(["hopper", "walker2d", "halfcheetah", "ant", "humanoid"],
                           "robots: task=hopper, task=hopper,ant")
     out: Optional[str] = key(None, "write the results as JSON here")
-    seeds: int = key(10, "episode seeds 0..seeds-1 of each protocol (1 to 10: the reference has 0-9)")
+    seeds: int = key(10, "episode seeds 0..seeds-1 of each protocol", ge=1, le=10,
+                      why="the reference has seeds 0-9")
 
 
-ABOUT = """python -m mjvar.fidelity: our robots beside PyBullet's measured bodies (masses,
-torques, joint ranges, open-loop protocols), with a verdict against the targets.
-
-    python -m mjvar.fidelity                      # all five robots, the table
-    python -m mjvar.fidelity task=hopper,ant out=fidelity.json seeds=10"""
+ABOUT = about_of("mjvar.fidelity", __doc__)
 
 
 def check_config(cfg: FidelityConfig) -> None:
@@ -227,8 +224,6 @@ def check_config(cfg: FidelityConfig) -> None:
             get_spec(t)
     except ValueError as e:
         raise UsageError(str(e)) from None
-    if not 1 <= cfg.seeds <= 10:
-        raise UsageError(f"seeds={cfg.seeds}: allowed 1 to 10 (the reference has seeds 0-9)")
     if cfg.out is not None:
         check_writable_file(cfg.out, "out")
 

@@ -170,20 +170,13 @@ class LocomotionEnv(gymnasium.Env):
             gymnasium.logger.warn("render() without render_mode: make the environment with "
                                   "render_mode='rgb_array'")
             return None
-        from mjvar import rendering as render
+        from mjvar.rendering import TrackCamera
         if self._camera is None:
-            import mujoco
-            physics = self._env.physics
-            render._fit_view(physics.model, self.width, self.height)
-            try:
-                self._camera = self._gl.Camera(physics, height=self.height, width=self.width,
-                                               camera_id=render.CAMERA)
-                self._camera.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-                return self._camera.render().copy()
-            except Exception as e:
-                self._camera = None
-                raise render.RenderBackendError(render._cannot_render(e)) from e
-        return self._camera.render().copy()   # render() returns a reused buffer
+            camera = TrackCamera(self._env.physics, self.width, self.height)
+            frame = camera.render()   # raises RenderBackendError if this backend cannot render
+            self._camera = camera
+            return frame
+        return self._camera.render()
 
     # copy.deepcopy and pickle (vectorised-env libraries copy environments): everything but
     # the renderer, whose GL context belongs to this environment; a copy makes its own

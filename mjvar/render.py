@@ -5,7 +5,7 @@ the robot's "track" camera (the rendering itself: mjvar.rendering; the files: mj
     python -m mjvar.render controller=best.npz gif=true width=320 height=240 every=2 seed=7
     python -m mjvar.render -m run=runs/a,runs/b seed=0,1    # one video per run and seed
 
-A Hydra app (see mjvar.cli): ``--help`` lists the keys (:class:`RenderConfig`), ``--cfg
+mjvar.cli's command line: ``--help`` lists the keys (:class:`RenderConfig`), ``--cfg
 job`` prints the config, ``-m`` runs one job per value of a swept key. Exactly one of
 ``run`` (a run directory holding ``best.npz``) or ``controller`` (a controller file).
 Frames are taken at the reset state and after every ``every``-th control step, so an
@@ -28,40 +28,33 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from mjvar.cli import UsageError, check_overrides, check_writable_dir, check_writable_file, hydra_app, key
-from mjvar.rendering import RenderBackendError, check_episode_args, import_gl, record_episode
-from mjvar.variations import EPISODE_STEPS
+from mjvar.cli import (UsageError, about_of, check_overrides, check_writable_dir, check_writable_file, hydra_app,
+                       key, part_of)
+from mjvar.rendering import RenderBackendError, RenderSettings, import_gl, record_episode
 from mjvar.video import GifEncoder, Mp4Writer, VideoWriteError, add_video_to_tensorboard, check_fps
 
 TB_TAG = "videos/best_seed{seed}"
 
 
 @dataclasses.dataclass
-class RenderConfig:
-    """The command line (`python -m mjvar.render --help`)."""
+class RenderTarget:
+    """What to render and the files made: the keys of the command line before RenderSettings'."""
     run: Optional[str] = key(None, "run directory; renders its best.npz")
     controller: Optional[str] = key(None, "controller file (.npz) to render instead of run=")
     out: Optional[str] = key(None, "MP4 path (null: <run>/videos/<task>_seed<seed>.mp4, "
-                                            "or <controller dir>/<stem>_<task>_seed<seed>.mp4)")
+                                   "or <controller dir>/<stem>_<task>_seed<seed>.mp4)")
     gif: bool = key(False, "also write an animated GIF beside the MP4")
     tensorboard: bool = key(False, "also add the clip to <run>/tb, or tb/ beside controller=")
-    width: int = key(640, "frame width in pixels, even")
-    height: int = key(480, "frame height in pixels, even")
     fps: Optional[float] = key(None, "playback frames/s (null: real time, 1/(0.0165*every))")
-    every: int = key(1, "keep every N-th control step's frame")
-    seed: int = key(0, "episode seed")
-    steps: int = key(EPISODE_STEPS, f"at most this many control steps (1 to {EPISODE_STEPS})")
-    init_noise: Optional[float] = key(None, "initial-posture noise (null: the controller's)")
-    action_noise: Optional[float] = key(None, "action noise (null: the controller's)")
-    shadows: bool = key(False, "draw shadows (false: invisible in these models, and slow on software GL)")
 
 
-ABOUT = """python -m mjvar.render: a video of one episode of a controller (MP4, optionally GIF
-and TensorBoard), rendered off-screen; MUJOCO_GL unset means EGL, with an OSMesa fallback.
+@dataclasses.dataclass
+class RenderConfig(RenderSettings, RenderTarget):
+    """The command line (`python -m mjvar.render --help`): RenderTarget's keys, then the
+    episode's (mjvar.rendering.RenderSettings)."""
 
-    python -m mjvar.render run=<run dir>          # -> <run>/videos/<task>_seed0.mp4
-    python -m mjvar.render controller=best.npz gif=true width=320 height=240 every=2 seed=7
-    python -m mjvar.render -m run=DIR1,DIR2 seed=0,1   # one video per run and seed"""
+
+ABOUT = about_of("mjvar.render", __doc__)
 
 
 def check_config(cfg: RenderConfig) -> RenderConfig:
@@ -74,9 +67,7 @@ def check_config(cfg: RenderConfig) -> RenderConfig:
                          "(gif=true writes the .gif beside it)")
     if cfg.fps is not None:
         check_fps(cfg.fps)
-    check_episode_args(cfg.width, cfg.height, cfg.seed, cfg.every, cfg.steps, cfg.init_noise,
-                       cfg.action_noise)
-    return cfg
+    return cfg   # the episode's keys were checked when cfg was made (RenderSettings)
 
 
 def parse_args(argv: Sequence[str]) -> RenderConfig:
@@ -144,10 +135,7 @@ def run(cfg: RenderConfig) -> Dict:
             mp4.append(frame)
             if gif is not None:
                 gif.append(frame)
-        info = record_episode(controller, on_frame, width=cfg.width, height=cfg.height,
-                              seed=cfg.seed, every=cfg.every, steps=cfg.steps,
-                              init_noise=cfg.init_noise, action_noise=cfg.action_noise,
-                              shadows=cfg.shadows)
+        info = record_episode(controller, on_frame, **dataclasses.asdict(part_of(cfg, RenderSettings)))
         mp4.close()
         os.replace(partial, out)
     except BaseException:

@@ -1,30 +1,35 @@
-"""Rendering one episode of a controller off-screen, frame by frame, from the robot's
-"track" camera: the OpenGL backend choice and the episode loop. Rendering changes only
-the model's visual settings, never its physics: the near clipping plane is pulled in (see
-``_fit_view``) and shadows are off unless asked for.
+"""Everything mjvar renders goes through here: the choice of OpenGL backend, the robot's
+"track" camera and one episode rendered frame by frame. `mjvar.render` (videos),
+`mjvar.clips` (the training's TensorBoard clips) and `mjvar.gym` (rgb_array frames) all
+use :func:`gl_candidates`/:func:`gl_env`, :class:`TrackCamera` and :func:`record_episode`.
+Rendering changes only the model's visual settings, never its physics: the near clipping
+plane is pulled in (:func:`fit_view`) and shadows are off unless asked for.
 
 OpenGL backend. dm_control fixes its OpenGL platform the first time its rendering module
 is imported (``dm_control.mujoco`` imports it, and so does ``mjvar.tasks``), and with
 ``MUJOCO_GL=egl`` that import itself fails when no EGL display can be initialised, leaving
 no way back in the same process. So this module imports nothing of dm_control or
-``mjvar.tasks`` at module level, and :func:`select_gl_backend` decides first: MUJOCO_GL
-unset means egl; egl is tried by rendering one frame in a subprocess, and if that fails
-the reason is printed and MUJOCO_GL / PYOPENGL_PLATFORM are set to osmesa (software
-rendering). Other modules that want videos call :func:`select_gl_backend` before they
-import ``mjvar.tasks``; when dm_control is already loaded it keeps the backend it has.
+``mjvar.tasks`` at module level. The backends to try are :func:`gl_candidates`: EGL,
+then OSMesa (software rendering) when MUJOCO_GL is unset or egl, else the one it names.
+:func:`select_gl_backend` decides for this process, trying each candidate but the last by
+rendering one frame in a subprocess, and exports the choice (:func:`gl_env`); the
+training's clip worker (mjvar.clips) tries the same candidates by starting itself with
+each. Other modules that want frames call :func:`select_gl_backend` (or
+:func:`import_gl`) before they import ``mjvar.tasks``; when dm_control is already loaded
+it keeps the backend it has.
 """
 from __future__ import annotations
 
-import math
+import dataclasses
 import os
 import subprocess
 import sys
 import time
-from typing import Callable, Dict, Optional
+from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from mjvar.cli import UsageError
+from mjvar.cli import check_values, key
 from mjvar.variations import EPISODE_STEPS, SEED_HIGH
 
 CAMERA = "track"          # every robot's MJCF has this trackcom camera
@@ -52,16 +57,31 @@ assert image.shape == (16, 16, 3) and image.any(), "rendered an empty image"
 _backend: Optional[str] = None
 
 
+def gl_candidates(requested: Optional[str] = None) -> List[str]:
+    """The OpenGL backends to try, in order, for MUJOCO_GL=`requested` (default: the
+    environment's): unset or egl: egl, then osmesa; anything else: that one alone."""
+    requested = (os.environ.get("MUJOCO_GL", "") if requested is None else requested).strip().lower()
+    return ["egl", "osmesa"] if requested in ("", "egl") else [requested]
+
+
+def gl_env(backend: str, env=None) -> Dict[str, str]:
+    """`env` (default: os.environ) as a process rendering with `backend` needs it:
+    MUJOCO_GL, and PyOpenGL's platform to match (dm_control refuses a mismatch)."""
+    env = dict(os.environ if env is None else env, MUJOCO_GL=backend)
+    if backend in ("egl", "osmesa"):
+        env["PYOPENGL_PLATFORM"] = backend
+    elif env.get("PYOPENGL_PLATFORM", backend) != backend:
+        del env["PYOPENGL_PLATFORM"]
+    return env
+
+
 def probe_gl(backend: str, timeout: float = 120.0) -> Optional[str]:
     """Try to render one frame with MUJOCO_GL=`backend` in a fresh process.
 
     Returns None when it worked, else a one-line reason (the probe's last error line).
     """
-    env = dict(os.environ, MUJOCO_GL=backend)
-    if env.get("PYOPENGL_PLATFORM", backend) != backend:  # dm_control refuses a mismatch
-        del env["PYOPENGL_PLATFORM"]
     try:
-        proc = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
+        proc = subprocess.run([sys.executable, "-c", _PROBE], env=gl_env(backend), capture_output=True,
                               text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return f"rendering one frame took longer than {timeout:.0f} s"
@@ -74,8 +94,8 @@ def probe_gl(backend: str, timeout: float = 120.0) -> Optional[str]:
 def select_gl_backend(verbose: bool = True) -> str:
     """Choose and export the OpenGL backend before dm_control is imported; returns its name.
 
-    MUJOCO_GL unset or egl: egl if it renders, else osmesa, with the reason on stderr.
-    Any other MUJOCO_GL value (osmesa, glfw) is respected as is. Decided once per process.
+    The first of :func:`gl_candidates` that renders one frame in a subprocess (the last
+    is taken untried), the reason for each failure on stderr. Decided once per process.
     """
     global _backend
     if _backend is not None:
@@ -84,22 +104,21 @@ def select_gl_backend(verbose: bool = True) -> str:
     if loaded is not None:  # too late to choose: use what dm_control already has
         _backend = loaded.BACKEND or "none"
         return _backend
-    requested = os.environ.get("MUJOCO_GL", "").strip().lower() or "egl"
-    if requested == "egl":
-        why = probe_gl("egl")
+    *tried, last = gl_candidates()
+    chosen = last
+    for backend in tried:
+        why = probe_gl(backend)
         if why is None:
-            os.environ["MUJOCO_GL"] = "egl"
-            if os.environ.get("PYOPENGL_PLATFORM") not in (None, "egl"):
-                os.environ["PYOPENGL_PLATFORM"] = "egl"
-        else:
-            if verbose:
-                print(f"mjvar.render: EGL failed ({why}); falling back to OSMesa "
-                      "(software rendering, MUJOCO_GL=osmesa)", file=sys.stderr, flush=True)
-            os.environ["MUJOCO_GL"] = "osmesa"
-            os.environ["PYOPENGL_PLATFORM"] = "osmesa"
-    else:
-        os.environ["MUJOCO_GL"] = requested
-    _backend = os.environ["MUJOCO_GL"]
+            chosen = backend
+            break
+        if verbose:
+            print(f"mjvar.render: {backend.upper()} failed ({why}); falling back to OSMesa "
+                  "(software rendering, MUJOCO_GL=osmesa)", file=sys.stderr, flush=True)
+    env = gl_env(chosen)
+    os.environ["MUJOCO_GL"] = chosen
+    if "PYOPENGL_PLATFORM" in env:
+        os.environ["PYOPENGL_PLATFORM"] = env["PYOPENGL_PLATFORM"]
+    _backend = chosen
     return _backend
 
 
@@ -114,7 +133,8 @@ def import_gl():
     return dm_mujoco
 
 
-def _cannot_render(e: Exception) -> str:
+def cannot_render(e: Exception) -> str:
+    """Why the selected backend could not render, in one line."""
     backend = select_gl_backend()
     msg = f"OpenGL backend {backend!r} cannot render ({type(e).__name__}: {e})"
     if backend not in ("egl", "osmesa"):
@@ -123,27 +143,9 @@ def _cannot_render(e: Exception) -> str:
     return msg
 
 
-# ---- episodes ----------------------------------------------------------------------------
+# ---- the camera ----------------------------------------------------------------------------
 
-def check_episode_args(width, height, seed, every, steps, init_noise, action_noise) -> None:
-    for name, v, lo, hi in (("width", width, 2, MAX_SIDE), ("height", height, 2, MAX_SIDE),
-                            ("every", every, 1, None), ("steps", steps, 1, EPISODE_STEPS),
-                            ("seed", seed, 0, SEED_HIGH)):
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) \
-                or v < lo or (hi is not None and v > hi):
-            allowed = f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi}]"
-            raise UsageError(f"{name}={v!r} is not allowed: it must be {allowed}")
-    for name, v in (("width", width), ("height", height)):
-        if v % 2:  # H.264 in yuv420p, the MP4 every player reads, needs even sides
-            raise UsageError(f"{name}={v} is not allowed: it must be even")
-    for name, v in (("init_noise", init_noise), ("action_noise", action_noise)):
-        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float, np.floating))
-                              or not math.isfinite(v) or v < 0):
-            raise UsageError(f"{name}={v!r} is not allowed: it must be a finite number >= 0 "
-                             "(or unset: the controller's own)")
-
-
-def _fit_view(model, width: int, height: int) -> None:
+def fit_view(model, width: int, height: int) -> None:
     """Make the model's visual settings fit this video (rendering only; physics untouched)."""
     # the GL contexts are made at the first render, sized by the model's offscreen buffer
     buf = model.vis.global_
@@ -156,85 +158,117 @@ def _fit_view(model, width: int, height: int) -> None:
         model.vis.map.znear = NEAR_CLIP / extent
 
 
-def record_episode(controller, on_frame: Callable[[np.ndarray], None], *, width: int = 640,
-                   height: int = 480, seed: int = 0, every: int = 1, steps: int = EPISODE_STEPS,
-                   init_noise: Optional[float] = None, action_noise: Optional[float] = None,
-                   shadows: bool = False) -> Dict:
+class TrackCamera:
+    """The robot's "track" camera on `physics`, `width` x `height` pixels: the model's view
+    fitted (:func:`fit_view`), shadows and floor reflections as asked. `render()` returns
+    a frame [H, W, 3] uint8 the caller owns. A backend that cannot render fails where the
+    GL contexts are made, at construction or the first frame: RenderBackendError, one line."""
+
+    def __init__(self, physics, width: int, height: int, *, shadows: bool = False,
+                 reflections: bool = True):
+        from dm_control import mujoco as dm_mujoco
+        import mujoco
+        fit_view(physics.model, width, height)
+        self._first = True
+        try:
+            self._camera = dm_mujoco.Camera(physics, height=height, width=width, camera_id=CAMERA)
+            flags = self._camera.scene.flags
+            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(shadows)
+            if not reflections:
+                flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        except Exception as e:
+            raise RenderBackendError(cannot_render(e)) from e
+
+    def render(self) -> np.ndarray:
+        if not self._first:
+            return self._camera.render().copy()   # render() returns a view of a reused buffer
+        try:
+            image = self._camera.render().copy()
+        except Exception as e:
+            raise RenderBackendError(cannot_render(e)) from e
+        self._first = False
+        return image
+
+
+# ---- episodes ----------------------------------------------------------------------------
+
+@dataclasses.dataclass
+class RenderSettings:
+    """One rendered episode: its frame size, episode, variations and look (the keys of
+    `mjvar.render` but its files; also :func:`record_episode`'s keywords), each key's
+    rule stated here once and checked on construction."""
+    width: int = key(640, "frame width in pixels", ge=2, le=MAX_SIDE, even=True,
+                     why="H.264 in yuv420p, the MP4 every player reads, needs even sides")
+    height: int = key(480, "frame height in pixels", ge=2, le=MAX_SIDE, even=True,
+                      why="H.264 in yuv420p, the MP4 every player reads, needs even sides")
+    every: int = key(1, "keep every N-th control step's frame", ge=1)
+    seed: int = key(0, "episode seed", ge=0, le=SEED_HIGH)
+    steps: int = key(EPISODE_STEPS, "at most this many control steps", ge=1, le=EPISODE_STEPS)
+    init_noise: Optional[float] = key(None, "initial-posture noise (null: the controller's)", ge=0)
+    action_noise: Optional[float] = key(None, "action noise (null: the controller's)", ge=0)
+    shadows: bool = key(False, "draw shadows (false: invisible in these models, and slow on software GL)")
+
+    def __post_init__(self):
+        check_values(self)
+
+
+def record_episode(controller, on_frame: Callable[[np.ndarray], None], **settings) -> Dict:
     """Run one episode of `controller`, passing each kept frame ([H, W, 3] uint8, owned by
-    the callee) to `on_frame`; returns the episode's info (see :func:`render_episode`).
+    the callee) to `on_frame`; returns the episode's info (see :func:`render_episode`,
+    whose keywords, :class:`RenderSettings`, these are).
 
     Streaming keeps memory flat: a 1000-step 640x480 episode is 0.9 GB of frames.
     """
-    check_episode_args(width, height, seed, every, steps, init_noise, action_noise)
-    dm_mujoco = import_gl()
-    import mujoco
+    s = RenderSettings(**settings)
+    import_gl()
+    from mjvar.rollout import rollout
     from mjvar.tasks.robots import CONTROL_DT
 
-    overrides = {k: float(v) for k, v in (("init_noise", init_noise),
-                                          ("action_noise", action_noise)) if v is not None}
+    overrides = {k: float(v) for k, v in (("init_noise", s.init_noise),
+                                          ("action_noise", s.action_noise)) if v is not None}
     env = controller.environment(**overrides)
-    physics = env.physics
-    try:
-        _fit_view(physics.model, width, height)
-        env.task.next_episode_seed = int(seed)
-        ts = env.reset()
-        t0 = time.perf_counter()
-        try:  # the first frame makes the GL contexts: where a backend that cannot render fails
-            camera = dm_mujoco.Camera(physics, height=height, width=width, camera_id=CAMERA)
-            camera.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(shadows)
-            image = camera.render().copy()  # render() returns a view of a reused buffer
-        except Exception as e:
-            raise RenderBackendError(_cannot_render(e)) from e
-        first_s = render_s = time.perf_counter() - t0
+    clock = dict(render_s=0.0, frames=0)
+
+    def shoot(step, ts):
+        if step % s.every:
+            return
+        t = time.perf_counter()
+        if step == 0:   # the first frame makes the GL contexts: where a backend that cannot render fails
+            clock["t0"] = t
+            clock["camera"] = TrackCamera(env.physics, s.width, s.height, shadows=s.shadows)
+        image = clock["camera"].render()
+        clock["render_s"] += time.perf_counter() - t
+        if step == 0:
+            clock["first_s"] = clock["render_s"]
         on_frame(image)
-        frames, length, episode_return = 1, 0, 0.0
+        clock["frames"] += 1
 
-        def shoot():
-            nonlocal frames, render_s
-            t = time.perf_counter()
-            image = camera.render().copy()
-            render_s += time.perf_counter() - t
-            on_frame(image)
-            frames += 1
-
-        while not ts.last() and length < steps:
-            ts = env.step(controller.act(ts.observation["observations"]))
-            length += 1
-            episode_return += float(ts.reward)
-            if length % every == 0:
-                shoot()
-        if ts.last():
-            ended = "terminated" if ts.discount == 0 else "time limit"
-        else:
-            ended = f"steps={steps}"
+    try:
+        ep = rollout(env, controller, shoot, seed=s.seed, max_steps=s.steps)
         return dict(task=controller.task, episode_seed=env.task.episode_seed,
-                    episode_return=episode_return, length=length, ended=ended, frames=frames,
-                    every=every, frame_dt=CONTROL_DT * every, width=width, height=height,
-                    backend=select_gl_backend(), render_seconds=render_s,
-                    first_frame_seconds=first_s, total_seconds=time.perf_counter() - t0)
+                    episode_return=ep.reward, length=ep.length, ended=ep.ended, frames=clock["frames"],
+                    every=s.every, frame_dt=CONTROL_DT * s.every, width=s.width, height=s.height,
+                    backend=select_gl_backend(), render_seconds=clock["render_s"],
+                    first_frame_seconds=clock["first_s"], total_seconds=time.perf_counter() - clock["t0"])
     finally:
-        physics.free()  # GL contexts now, not at exit (OSMesa's atexit free is noisy)
+        env.physics.free()  # GL contexts now, not at exit (OSMesa's atexit free is noisy)
 
 
-def render_episode(controller, *, width: int = 640, height: int = 480, seed: int = 0,
-                   every: int = 1, steps: int = EPISODE_STEPS,
-                   init_noise: Optional[float] = None, action_noise: Optional[float] = None,
-                   shadows: bool = False):
+def render_episode(controller, **settings):
     """Frames [T, H, W, 3] uint8 of one episode of `controller`, and its info dict.
 
-    seed: the episode seed (all of the episode's variations come from it).
-    every: keep the reset frame and every `every`-th control step's, T = length // every + 1.
-    steps: stop after this many control steps (episodes end at 1000 anyway, or on a fall).
-    init_noise / action_noise: override the controller's variation levels (None: its own).
-    shadows: draw MuJoCo's shadows. Off by default: the shadow map spans the model's extent,
-    which the 2000 m floor makes 400 m, so the robots' shadows come out invisible, while the
-    4096^2 shadow pass makes a frame 2-3.5x slower on llvmpipe.
+    Keywords (:class:`RenderSettings`): width, height; seed: the episode seed (all of the
+    episode's variations come from it); every: keep the reset frame and every `every`-th
+    control step's, T = length // every + 1; steps: stop after this many control steps
+    (episodes end at 1000 anyway, or on a fall); init_noise / action_noise: override the
+    controller's variation levels (None: its own); shadows: draw MuJoCo's shadows. Off by
+    default: the shadow map spans the model's extent, which the 2000 m floor makes 400 m,
+    so the robots' shadows come out invisible, while the 4096^2 shadow pass makes a frame
+    2-3.5x slower on llvmpipe.
     info: task, episode_seed, episode_return, length, ended ("terminated", "time limit",
     "steps=N"), frames, every, frame_dt (simulated seconds between frames), width, height,
     backend, render_seconds, first_frame_seconds (GL start-up included), total_seconds.
     """
     frames = []
-    info = record_episode(controller, frames.append, width=width, height=height, seed=seed,
-                          every=every, steps=steps, init_noise=init_noise,
-                          action_noise=action_noise, shadows=shadows)
+    info = record_episode(controller, frames.append, **settings)
     return np.stack(frames), info

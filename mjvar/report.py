@@ -1,6 +1,6 @@
 """`python -m mjvar.report`: the paper's figures, tables and tests from one or more sweeps.
 
-Usage (a Hydra app, see mjvar.cli: `--help`, `--cfg job`, `-m`)::
+Usage (mjvar.cli's convention: `--help`, `--cfg job`, `-m`)::
 
     python -m mjvar.report sweep=<multirun dir>                    # report in <sweep>/report
     python -m mjvar.report sweep=[dirA,dirB] out=report_dir evaluate=true spread=ci95
@@ -60,7 +60,7 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from mjvar.cli import UsageError, check_writable_dir, hydra_app, key
+from mjvar.cli import UsageError, about_of, check_value, check_values, check_writable_dir, hydra_app, key
 from mjvar.evaluate import ROBUSTNESS_ACTION_NOISE, EvalSettings, EvaluationError, find_runs
 from mjvar.iv import CHANCE_IV
 from mjvar.report_figures import fig_box, fig_iv_bars, fig_iv_curves, fig_robustness_curves
@@ -227,18 +227,41 @@ def write_markdown(path: pathlib.Path, sw: Sweep, sweeps, spread, tables: dict, 
 
 
 # -- entry point ----------------------------------------------------------------------------------------
-def make_report(sweeps: Sequence, out=None, evaluate: bool = False, spread: str = "std", smooth: int = 1,
-                settings: EvalSettings = EvalSettings()) -> dict:
-    """Write every figure and table of the sweeps into `out`; return what was written."""
-    if spread not in SPREADS:
-        raise EvaluationError(f"spread={spread!r} is unknown; allowed: {', '.join(SPREADS)}")
-    if isinstance(smooth, bool) or not isinstance(smooth, int) or smooth < 1:
-        raise EvaluationError(f"smooth={smooth!r} is not allowed: it must be an integer >= 1")
-    sweeps = [pathlib.Path(s) for s in sweeps]
+@dataclasses.dataclass
+class ReportConfig:
+    """The command line (`python -m mjvar.report --help`)."""
+    sweep: List[str] = key([], "multirun directories, searched for runs (dirs with run.json): sweep=DIR, "
+                               "sweep=[a,b], sweep=a,b (-m: one report each)")
+    out: Optional[str] = key(None, "output directory (null: <first sweep>/report)")
+    evaluate: bool = key(False, "run mjvar.evaluate (with seed, workers) on runs without evaluation.json")
+    spread: str = key("std", "spread across replications", choices=SPREADS)
+    smooth: int = key(1, "moving-average window of the IV curves, in generations (1 = raw)", ge=1)
+    seed: int = key(0, "evaluate=true: the evaluation's episode seeds", ge=0)
+    workers: int = key(0, "evaluate=true: physics threads (0 = all cores)", ge=0)
+
+    def __post_init__(self):
+        check_values(self, EvaluationError)
+
+    def settings(self) -> EvalSettings:
+        """The evaluation's settings for evaluate=true."""
+        return EvalSettings(seed=self.seed, workers=self.workers)
+
+
+def check_sweeps(sweeps: Sequence) -> List[pathlib.Path]:
+    """The sweep directories, each holding runs, or EvaluationError naming the first that does not."""
     if not sweeps:
         raise EvaluationError("no sweep given: sweep=<multirun dir>")
     for s in sweeps:
-        find_runs(s)  # a missing or empty sweep is an error before anything is written
+        find_runs(s)
+    return [pathlib.Path(s) for s in sweeps]
+
+
+def make_report(sweeps: Sequence, out=None, evaluate: bool = False, spread: str = "std", smooth: int = 1,
+                settings: EvalSettings = EvalSettings()) -> dict:
+    """Write every figure and table of the sweeps into `out`; return what was written."""
+    check_value(ReportConfig, "spread", spread, EvaluationError)
+    check_value(ReportConfig, "smooth", smooth, EvaluationError)
+    sweeps = check_sweeps(sweeps)  # a missing or empty sweep is an error before anything is written
     out = pathlib.Path(out) if out else sweeps[0] / "report"
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -284,36 +307,12 @@ def make_report(sweeps: Sequence, out=None, evaluate: bool = False, spread: str 
             "kruskal_wallis": kw_rows}
 
 
-@dataclasses.dataclass
-class ReportConfig:
-    """The command line (`python -m mjvar.report --help`)."""
-    sweep: List[str] = key([], "multirun directories, searched for runs (dirs with run.json): sweep=DIR, "
-                               "sweep=[a,b], sweep=a,b (-m: one report each)")
-    out: Optional[str] = key(None, "output directory (null: <first sweep>/report)")
-    evaluate: bool = key(False, "run mjvar.evaluate (with seed, workers) on runs without evaluation.json")
-    spread: str = key("std", f"spread across replications: {' | '.join(SPREADS)}")
-    smooth: int = key(1, "moving-average window of the IV curves, in generations (1 = raw)")
-    seed: int = key(0, "evaluate=true: the evaluation's episode seeds")
-    workers: int = key(0, "evaluate=true: physics threads (0 = all cores)")
-
-
-ABOUT = """python -m mjvar.report: the paper's figures, tables and tests from one or more sweeps.
-
-    python -m mjvar.report sweep=<multirun dir>                 # report in <sweep>/report
-    python -m mjvar.report sweep=[dirA,dirB] out=report_dir evaluate=true spread=ci95"""
+ABOUT = about_of("mjvar.report", __doc__)
 
 
 def check_options(cfg: ReportConfig) -> None:
     """What the command line asks for, before anything is read or written."""
-    if cfg.spread not in SPREADS:
-        raise EvaluationError(f"spread={cfg.spread!r} is unknown; allowed: {', '.join(SPREADS)}")
-    if cfg.smooth < 1:
-        raise EvaluationError(f"smooth={cfg.smooth!r} is not allowed: it must be an integer >= 1")
-    if not cfg.sweep:
-        raise EvaluationError("no sweep given: sweep=<multirun dir>")
-    EvalSettings(seed=cfg.seed, workers=cfg.workers)
-    for s in cfg.sweep:
-        find_runs(s)
+    check_sweeps(cfg.sweep)   # the keys' own rules were checked when cfg was made
     if cfg.out is not None:
         try:
             check_writable_dir(cfg.out, f"out={cfg.out}")
@@ -324,7 +323,7 @@ def check_options(cfg: ReportConfig) -> None:
 def report(cfg: ReportConfig) -> int:
     t0 = time.perf_counter()
     res = make_report(cfg.sweep, out=cfg.out, evaluate=cfg.evaluate, spread=cfg.spread, smooth=cfg.smooth,
-                      settings=EvalSettings(seed=cfg.seed, workers=cfg.workers))
+                      settings=cfg.settings())
     print(f"report of {res['runs']} runs, {len(res['conditions'])} conditions "
           f"({'; '.join(res['conditions'])}) in {res['out']}: {len(res['figures'])} figure files, "
           f"{len(res['tables'])} tables, report.md; {len(res['warnings'])} warnings; "

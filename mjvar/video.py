@@ -126,17 +126,26 @@ def write_video(frames, path, fps: float) -> pathlib.Path:
     return path
 
 
+def add_gif(writer, tag: str, gif: bytes, width: int, height: int, global_step: int = 0) -> None:
+    """Add an animated GIF to the TensorBoard event file `writer` (tensorboard's
+    EventFileWriter) as the record SummaryWriter.add_video writes: an image summary
+    holding a GIF. add_video itself needs moviepy, and moviepy<2 at that (it imports
+    moviepy.editor); building the same record from our own GIF avoids both, and
+    tensorboard's own writer needs no torch."""
+    import time
+    from tensorboard.compat.proto.event_pb2 import Event
+    from tensorboard.compat.proto.summary_pb2 import Summary
+    image = Summary.Image(height=height, width=width, colorspace=3, encoded_image_string=gif)
+    writer.add_event(Event(wall_time=time.time(), step=int(global_step),
+                           summary=Summary(value=[Summary.Value(tag=tag, image=image)])))
+
+
 def add_video_to_tensorboard(tb_dir, tag: str, gif: bytes, width: int, height: int,
                              global_step: int = 0) -> None:
-    """Add an animated GIF to TensorBoard as the record SummaryWriter.add_video writes (an
-    image summary holding a GIF). add_video itself needs moviepy, and moviepy<2 at that
-    (it imports moviepy.editor); building the same record from our own GIF avoids both."""
-    from tensorboard.compat.proto.summary_pb2 import Summary
-    from torch.utils.tensorboard import SummaryWriter
-    image = Summary.Image(height=height, width=width, colorspace=3, encoded_image_string=gif)
-    writer = SummaryWriter(log_dir=str(tb_dir))
+    """:func:`add_gif` into a new event file in `tb_dir`."""
+    from tensorboard.summary.writer.event_file_writer import EventFileWriter
+    writer = EventFileWriter(str(tb_dir))
     try:
-        writer._get_file_writer().add_summary(Summary(value=[Summary.Value(tag=tag, image=image)]),
-                                              global_step)
+        add_gif(writer, tag, gif, width, height, global_step)
     finally:
         writer.close()

@@ -3,10 +3,12 @@ the list forms, -m, --cfg job, --help, one-line errors with status 2, and nothin
 Hydra's written where the command runs."""
 import dataclasses
 import os
+import re
 import subprocess
 import sys
 from typing import List, Optional
 
+import numpy as np
 import pytest
 
 from mjvar.cli import UsageError, check_overrides, hydra_app, key
@@ -119,3 +121,73 @@ def test_every_tool_answers_help_and_cfg_job_without_files(module, tmp_path):
         assert proc.returncode == 0, proc.stderr
         assert "seed" in proc.stdout or "task" in proc.stdout
     assert os.listdir(tmp_path) == []
+
+
+def test_hydras_own_settings_are_refused_in_one_line(tmp_path, monkeypatch, capsys):
+    """The tools run their jobs in this process and write nothing of Hydra's: a hydra.*
+    key or a launcher would be ignored, so it is refused, naming the keys allowed."""
+    monkeypatch.chdir(tmp_path)
+    for args in (["hydra.run.dir=out"], ["-m", "hydra/launcher=joblib", "seed=1,2"]):
+        assert hydra_app("mjvar.toy", Toy, _ran([]), args) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("mjvar.toy: error: ") and len(err.splitlines()) == 1, err
+        assert "Hydra's own settings do not apply" in err and "allowed keys: run, seed, noise, tensorboard" in err
+    assert os.listdir(tmp_path) == []
+
+
+def test_flags_other_than_the_conventions_are_one_line_errors(capsys):
+    for args in (["--cfg", "hydra"], ["--shell-completion"]):
+        assert hydra_app("mjvar.toy", Toy, _ran([]), args) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "allowed flags: --help, --cfg job, -m" in err, err
+
+
+def test_a_callers_own_hydra_is_left_as_it_was(tmp_path):
+    """The tools compose with Hydra's Compose API; an application that has initialised
+    Hydra itself (a test, a notebook) keeps its configuration after calling one."""
+    from hydra import compose, initialize_config_dir
+    conf = tmp_path / "conf"
+    conf.mkdir()
+    (conf / "mine.yaml").write_text("colour: red\n")
+    seen = []
+    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
+        assert hydra_app("mjvar.toy", Toy, _ran(seen), ["seed=5"]) == 0
+        assert compose("mine").colour == "red"
+    assert seen == [Toy(seed=5)]
+
+
+@dataclasses.dataclass
+class Ruled:
+    episodes: int = key(10, "episodes", ge=1)
+    level: Optional[float] = key(None, "a level", ge=0, le=1)
+    side: int = key(4, "a side", ge=2, le=8, even=True, why="the codec needs it")
+    spread: str = key("std", "a spread", choices=("std", "ci95"))
+
+
+@pytest.mark.parametrize("arg,message", [
+    ("episodes=0", "episodes=0 is not allowed: it must be an integer >= 1"),
+    ("level=1.5", "level=1.5 is not allowed: it must be a finite number in [0, 1] or null"),
+    ("level=nan", "level=nan is not allowed: it must be a finite number in [0, 1] or null"),
+    ("side=5", "side=5 is not allowed: it must be an integer in [2, 8], even (the codec needs it)"),
+    ("side=10", "side=10 is not allowed"),
+    ("spread=iqr", "spread='iqr' is not allowed: it must be one of std, ci95"),
+])
+def test_a_keys_rule_is_checked_on_the_command_line_and_shown_in_help(arg, message, capsys):
+    with pytest.raises(UsageError, match="^" + re.escape(message)):
+        check_overrides([arg], Ruled, False)
+    hydra_app("mjvar.toy", Ruled, _ran([]), ["--help"])
+    rule = message.split("it must be ")[1].split(" (")[0] if "it must be" in message else None
+    if rule:
+        assert f"({rule}; default" in capsys.readouterr().out
+
+
+def test_the_same_rule_holds_a_library_value_object():
+    from mjvar.evaluate import EvalSettings, EvaluationError
+    from mjvar.rendering import RenderSettings
+    with pytest.raises(EvaluationError, match=r"^episodes=0 is not allowed: it must be an integer >= 1$"):
+        EvalSettings(episodes=0)
+    with pytest.raises(UsageError, match=r"^width=95 is not allowed: .*even"):
+        RenderSettings(width=95)
+    assert RenderSettings(width=np.int64(96)).width == 96     # numpy integers are integers
+    with pytest.raises(UsageError, match=r"^seed=True is not allowed"):
+        EvalSettings(seed=True)

@@ -100,7 +100,7 @@ def test_cli_prints_ours_beside_pybullets_and_writes_json(tmp_path):
 @pytest.mark.parametrize("args,message", [
     (["task=dog"], "unknown robot 'dog'"),
     (["speed=3"], "unknown key 'speed'"),
-    (["seeds=11"], "seeds=11: allowed 1 to 10"),
+    (["seeds=11"], "seeds=11 is not allowed: it must be an integer in [1, 10] (the reference has seeds 0-9)"),
     (["hopper"], "is not key=value"),
 ])
 def test_cli_bad_arguments_exit_2_with_the_reason(args, message):
