@@ -90,8 +90,8 @@ def jobs_of(preset, *overrides):
 
 def facts(job):
     c, n = job.config, job.config.noise
-    return (c.task, c.reward, c.reward_alive, c.reward_stall, c.hidden, n.init, n.init_dist, n.action, n.schedule,
-            n.action_max, c.episodes, c.step_budget, c.iv_enabled)
+    return (c.task.name, c.reward.name, c.reward.alive, c.reward.stall, c.task.hidden, n.init, n.init_dist, n.action,
+            n.schedule, n.action_max, c.es.episodes, c.step_budget, c.iv.enabled)
 
 
 def test_every_round_preset_has_its_expected_job_list():
@@ -156,10 +156,10 @@ def test_a_sweep_started_with_shell_arguments_resumes_with_its_preset(preset):
 
 def test_runs_of_one_condition_from_two_presets_stay_one_condition():
     def run(i, experiment, noise):
-        return S.Run(path=pathlib.Path(f"r{i}"), config={"task": "hopper", "reward": "ea", "seed": i,
+        return S.Run(path=pathlib.Path(f"r{i}"), config={"task": {"name": "hopper"}, "reward": {"name": "ea"},
                                                           "noise": {"a03": {"init": 0.03, "action": 0.3},
                                                                     "a001": {"init": 0.03, "action": 0.01}}[noise],
-                                                          "max_steps": 50 * M},
+                                                          "es": {"seed": i, "max_steps": 50 * M}},
                      overrides=[f"+experiment={experiment}", f"noise={noise}", f"es.seed={i}"]
                      + (["scale=small", "es.max_steps=50000000", "iv.enabled=false"] if experiment == "action_noise"
                         else []))

@@ -452,7 +452,7 @@ def test_a_foreign_controller_in_a_run_directory_is_refused(tmp_path):
     ant = Controller(task="ant", reward="ea", hidden=4, params=policy.init_params(np.random.default_rng(0)),
                      normalizer=Normalizer(28), noise=NoiseConfig())
     save_controller(tmp_path / "run" / "best.npz", ant)
-    with pytest.raises(EvaluationError, match=r"does not belong to its run directory.*'task': \('ant', 'hopper'\)"):
+    with pytest.raises(EvaluationError, match=r"does not belong to its run directory.*'task.name': \('ant', 'hopper'\)"):
         check_run(tmp_path / "run")
     assert json.loads((tmp_path / "run" / "run.json").read_text())["task"]["name"] == "hopper"
 

@@ -90,8 +90,8 @@ def test_conditions_are_the_overrides_other_than_task_reward_and_seed(sweep, rep
 
 
 def test_equal_condition_values_written_differently_are_one_condition():
-    runs = [S.Run(path=pathlib.Path(f"r{i}"), config={"task": "hopper", "reward": "ea", "seed": i,
-                                                      "noise": {"action": 0.3}, "max_steps": 3000},
+    runs = [S.Run(path=pathlib.Path(f"r{i}"), config={"task": {"name": "hopper"}, "reward": {"name": "ea"},
+                                                      "noise": {"action": 0.3}, "es": {"seed": i, "max_steps": 3000}},
                   overrides=[f"noise.action={spelled}", "es.max_steps=3000", f"es.seed={i}", "log.console=false"])
             for i, spelled in enumerate(["0.3", "0.30", "3e-1"])]
     common = S.assign_conditions(runs)
@@ -101,8 +101,8 @@ def test_equal_condition_values_written_differently_are_one_condition():
 
 def test_a_config_group_choice_is_a_condition_by_its_name_and_iv_enabled_is_not_one():
     noise = {"a03": {"init": 0.03, "action": 0.3}, "inc_ep055": {"init": 0.03, "action": 0.01}}
-    runs = [S.Run(path=pathlib.Path(f"r{i}"), config={"task": "hopper", "reward": "ea", "seed": 0,
-                                                      "noise": noise[n], "iv_enabled": n == "a03"},
+    runs = [S.Run(path=pathlib.Path(f"r{i}"), config={"task": {"name": "hopper"}, "reward": {"name": "ea"}, "es": {"seed": 0},
+                                                      "noise": noise[n], "iv": {"enabled": n == "a03"}},
                   overrides=[f"noise={n}", "+experiment=action_noise", "scale=small", "es.seed=0"]
                   + ([] if n == "a03" else ["iv.enabled=false"]))
             for i, n in enumerate(["a03", "inc_ep055"])]
@@ -260,7 +260,8 @@ def _synthetic_sweep(n_conditions=3, reps=5):
               "robustness": {"action_noise_levels": E.ROBUSTNESS_ACTION_NOISE.tolist(),
                              "mean": (score - np.arange(10)).tolist(), "overall_mean": score - 4.5}}
         runs.append(S.Run(path=pathlib.Path(f"run{c}_{seed}"),
-                          config={"task": "hopper", "reward": "ea", "seed": seed, "noise": {"action": 0.1 * c}},
+                          config={"task": {"name": "hopper"}, "reward": {"name": "ea"}, "es": {"seed": seed},
+                                  "noise": {"action": 0.1 * c}},
                           overrides=[f"noise.action={0.1 * c:g}", f"es.seed={seed}"], evaluation=ev,
                           steps=np.arange(1, 6) * 100.0, iv=np.full(5, 0.1 + 0.01 * c)))
     common = S.assign_conditions(runs)
