@@ -188,10 +188,11 @@ BAD = {
     "reward.alive=nan": "reward.alive=nan is not allowed: it must be null (the robot's own value) or a finite "
                         "number in [0, 10]",
     "reward.stall=-0.5": "reward.stall=-0.5 is not allowed",
-    "reward.alive=11": "reward.alive=11 is not allowed",
-    "reward.stall=abc": "reward.stall='abc' is not allowed",
-    "reward.alive=true": "reward.alive=True is not allowed",
+    "reward.alive=11": "reward.alive=11.0 is not allowed",   # the schema types it as a float
 }
+# values of the wrong type are refused by the schema while Hydra composes (on the command
+# line, by mjvar.preflight in one line: tests/test_config.py, tests/test_bad_input.py)
+BAD_TYPES = ["reward.stall=abc", "reward.alive=true"]
 
 
 @pytest.mark.parametrize("override", BAD)
@@ -201,12 +202,19 @@ def test_bad_values_are_refused_naming_the_key_and_what_is_allowed(override):
     assert str(e.value).startswith(BAD[override]) and "\n" not in str(e.value)
 
 
+@pytest.mark.parametrize("override", BAD_TYPES)
+def test_values_of_the_wrong_type_are_refused_by_the_schema_naming_the_key(override):
+    from hydra.errors import ConfigCompositionException
+    with pytest.raises(ConfigCompositionException, match=override.split("=")[0]):
+        make_cfg("task=humanoid", override)
+
+
 @pytest.mark.parametrize("task", ["hopper", "walker2d", "halfcheetah"])
 def test_keys_are_refused_for_an_ea_without_the_term_and_allowed_for_rl(task):
     with pytest.raises(ValueError, match=f"^reward.alive=1 is not allowed with task={task} reward=ea: "
                                          f"{task}'s R-EA has no alive term"):
         make_cfg(f"task={task}", "reward=ea_authors")
-    assert make_cfg(f"task={task}", "reward=rl", "reward.alive=1.5", "reward.stall=0").reward_alive == 1.5
+    assert make_cfg(f"task={task}", "reward=rl", "reward.alive=1.5", "reward.stall=0").reward.alive == 1.5
 
 
 def test_the_cli_refuses_a_bad_value_in_one_line_with_exit_2_before_any_compute(tmp_path):

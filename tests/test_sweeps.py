@@ -134,7 +134,7 @@ def test_a_re_run_may_change_cores_and_logging_but_not_what_decides_the_results(
     p = _sweep(sweep, "es.max_steps=3000")
     _, err = p.communicate(timeout=300)
     assert p.returncode == 2
-    assert "written with another configuration (max_steps differ)" in err
+    assert "written with another configuration (es.max_steps differ)" in err
 
 
 def test_a_plain_sweep_names_its_folder_and_the_command_that_resumes_it(tmp_path):

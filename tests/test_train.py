@@ -338,8 +338,8 @@ def test_resume_refuses_another_configuration(tmp_path):
 
 def test_episodes_per_evaluation_multiply_the_step_budget():
     one, two = make_cfg(), make_cfg("es.episodes=2")
-    assert one.step_budget == 3000 and one.episodes == 1
-    assert two.step_budget == 6000 and two.episodes == 2
+    assert one.step_budget == 3000 and one.es.episodes == 1
+    assert two.step_budget == 6000 and two.es.episodes == 2
     assert make_cfg("es.episodes=5", "es.max_steps=777").step_budget == 5 * 777
 
 
@@ -371,7 +371,7 @@ def test_cli_multirun_sweeps_conditions_into_one_run_directory_each(tmp_path):
         assert {o.lower() for o in meta["overrides"]} >= {
             f"task={task}", "noise.action=0.3", "es.max_steps=2000", "es.pop_size=4", "task.hidden=4",
             "log.console=false"}
-        assert meta["console"] is False
+        assert meta["log"]["console"] is False
         rows = read_jsonl(run / "progress.jsonl")
         assert rows and rows[-1]["steps"] >= 2000
         controller = ckpt.load_controller(run / "best.npz")
