@@ -35,19 +35,23 @@ def snapshot(folder: pathlib.Path) -> dict:
 
 
 def _forge(path, header, params, norm):
-    from mjvar.checkpoint import _with_file_digest
-    buf = io.BytesIO()
-    text = header if isinstance(header, str) else json.dumps(header)
-    np.savez(buf, header=np.array(text), params=params, **{f"normalizer.{k}": v for k, v in norm.items()})
-    path.write_bytes(_with_file_digest(buf.getvalue()))
+    """A controller file of these parts in this mjvar's container, sealed with a valid SHA-256
+    when the header is a JSON object (one that is not has no place for it: written as it is)."""
+    import safetensors.numpy
+    from mjvar.checkpoint import META_KEY, _sealed
+    tensors = {"params": np.ascontiguousarray(params), **{f"normalizer.{k}": np.asarray(v) for k, v in norm.items()}}
+    if isinstance(header, dict):
+        path.write_bytes(_sealed(tensors, header))
+    else:
+        path.write_bytes(safetensors.numpy.save(tensors, metadata={META_KEY: header}))
 
 
 def forgeries(ref: pathlib.Path, where: pathlib.Path) -> dict:
     """name -> a controller file with a valid digest and a content mjvar.train never writes."""
-    with np.load(ref / "best.npz") as z:
-        header = json.loads(str(z["header"]))
-        params = z["params"].copy()
-        norm = {k.split(".", 1)[1]: z[k].copy() for k in z.files if "." in k}
+    from mjvar.checkpoint import _unsealed
+    header, tensors = _unsealed((ref / "best.npz").read_bytes(), str(ref / "best.npz"))
+    params = tensors["params"].copy()
+    norm = {k.split(".", 1)[1]: v.copy() for k, v in tensors.items() if k.startswith("normalizer.")}
 
     def h(**kw):
         d = dict(header)
