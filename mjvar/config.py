@@ -15,6 +15,7 @@ whose defaults are conf/noise/default.yaml's) and the two optional top-level key
 from __future__ import annotations
 
 import dataclasses
+import re
 import os
 from typing import Any, Mapping, Optional
 
@@ -173,7 +174,9 @@ class ParallelConf:
     def __post_init__(self):
         _check_types(self, "parallel")
         _one_of("parallel.backend", self.backend, BACKENDS)
-        if self.address is not None and not isinstance(self.address, str):
+        # the schema types it as text, so `parallel.address=3` arrives as "3": held to its forms
+        if self.address is not None and not (isinstance(self.address, str) and (
+                self.address == "auto" or re.fullmatch(r"(ray://)?[^\s:/]+:[0-9]{1,5}", self.address))):
             raise ValueError(f"parallel.address={self.address!r} is not allowed: it must be null, auto or host:port")
 
 

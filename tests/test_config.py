@@ -43,6 +43,8 @@ CASES = {
     "es.pop_size=10000000": ["es.pop_size=10000000", "GiB", "fits in memory"],
     "es.pop_size=10000000 task.hidden=4 es.max_steps=1000000": ["es.pop_size=10000000", "es.max_steps", "not one generation"],
     "noise.init=100": ["noise.init", "100", "[0, 3.1416]"],
+    # the schema types it as text: a number arrives as "3" and is held to the address forms
+    "parallel.address=3": ["parallel.address", "'3'", "null, auto or host:port"],
     "log.video_every=-1": ["log.video_every", "-1", "integer >= 0"],
 }
 # values not of the key's type, as Hydra's grammar reads them: refused by the preflight
