@@ -10,6 +10,7 @@ post-evaluation observations, so all members of a generation see the same normal
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import pathlib
@@ -364,8 +365,16 @@ def preflight(argv) -> None:
     if ns.help or ns.hydra_help or ns.info or ns.shell_completion or ns.config_name or ns.config_path \
             or ns.config_dir:
         return   # Hydra's own screens, or another config than mjvar's
-    try:
+    with refused_in_one_line():
         train_jobs(ns.overrides, ns.multirun, validate=not ns.cfg)
+
+
+@contextlib.contextmanager
+def refused_in_one_line():
+    """A bad configuration, checkpoint or busy run directory ends the command in one line
+    with exit status 2 (before Hydra starts, and again in the job)."""
+    try:
+        yield
     except (ckpt.CheckpointError, RunDirBusy) as e:
         print(f"mjvar.train: {e}", file=sys.stderr)
         sys.exit(2)
@@ -385,7 +394,7 @@ def main():
 
     @hydra.main(config_path=conf_dir, config_name="config", version_base="1.3")
     def _main(cfg):
-        try:
+        with refused_in_one_line():
             if cfg.resume:
                 run_dir = pathlib.Path(cfg.resume)
                 tcfg = check_resume(run_dir)   # the run's own configuration, its files agreeing
@@ -398,12 +407,6 @@ def main():
                 tcfg = from_hydra(cfg)
                 run_dir = pathlib.Path(HydraConfig.get().runtime.output_dir)
                 run_json = list(HydraConfig.get().overrides.task)
-        except (ckpt.CheckpointError, RunDirBusy) as e:
-            print(f"mjvar.train: {e}", file=sys.stderr)
-            sys.exit(2)
-        except ValueError as e:
-            print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
-            sys.exit(2)
         out = {}
 
         def fit():
