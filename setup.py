@@ -1,8 +1,8 @@
 """The build steps pyproject.toml cannot declare: the compiled kernel and the data folders.
 
-* `mjvar/_kernel.c` becomes the extension `mjvar/_kernel_lib*.so` (a plain shared library
+* `mjvar/kernel/kernel.c` becomes the extension `mjvar/kernel/_lib*.so` (a plain shared library
   that mjvar loads with ctypes), compiled against the headers of the `mujoco` build
-  requirement with `mjvar/_kernel_build.py`'s recipe. Without a C compiler the build
+  requirement with `mjvar/kernel/build.py`'s recipe. Without a C compiler the build
   stops with one line saying what to install.
 * The checkout's top-level `assets/` and `conf/` are copied into the package, as
   `mjvar/assets` and `mjvar/conf` (mjvar.resources finds either place).
@@ -21,8 +21,8 @@ DATA_FOLDERS = ("assets", "conf")
 
 
 def _recipe():
-    """mjvar/_kernel_build.py, loaded by path: mjvar itself cannot be imported yet."""
-    spec = importlib.util.spec_from_file_location("_kernel_build", HERE / "mjvar" / "_kernel_build.py")
+    """mjvar/kernel/build.py, loaded by path: mjvar itself cannot be imported yet."""
+    spec = importlib.util.spec_from_file_location("_kernel_build", HERE / "mjvar" / "kernel" / "build.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -33,7 +33,7 @@ class BuildKernel(build_ext):
         cc = self.compiler.compiler_so[0] if getattr(self.compiler, "compiler_so", None) else None
         if cc is not None and shutil.which(cc) is None:
             raise PlatformError(
-                f"mjvar: building from source compiles its evaluation kernel (mjvar/_kernel.c) and needs a C "
+                f"mjvar: building from source compiles its evaluation kernel (mjvar/kernel/kernel.c) and needs a C "
                 f"compiler; {cc!r} was not found. Install one (Debian/Ubuntu: apt-get install gcc libc6-dev; "
                 f"Fedora: dnf install gcc; macOS: xcode-select --install) or set CC, or install a built "
                 f"mjvar wheel (it needs no compiler)")
@@ -65,7 +65,7 @@ class BuildPyWithData(build_py):
 
 recipe = _recipe()
 setup(
-    ext_modules=[Extension(recipe.EXTENSION, sources=["mjvar/_kernel.c"], libraries=["m"],
-                           extra_compile_args=recipe.COMPILE_FLAGS, depends=["mjvar/_kernel.c"])],
+    ext_modules=[Extension(recipe.EXTENSION, sources=["mjvar/kernel/kernel.c"], libraries=["m"],
+                           extra_compile_args=recipe.COMPILE_FLAGS, depends=["mjvar/kernel/kernel.c"])],
     cmdclass={"build_ext": BuildKernel, "build_py": BuildPyWithData},
 )

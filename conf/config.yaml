@@ -37,8 +37,8 @@ resume: null            # path of a run directory to continue
 
 hydra:
   callbacks:
-    mjvar_sweep:        # a multirun prints its directory and resume command; Slurm jobs watched (mjvar/cluster.py)
-      _target_: mjvar.cluster.SweepCallback
+    mjvar_sweep:        # a multirun prints its directory and resume command; Slurm jobs watched (mjvar/apps/cluster.py)
+      _target_: mjvar.apps.cluster.SweepCallback
   run:
     dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}_${task.name}_${reward.name}   # microseconds: two runs started in one second get two directories
   sweep:

@@ -86,7 +86,7 @@ class LocomotionEnv(gymnasium.Env):
                                           schedule=schedule, action_max=action_max)
         self.render_mode, self.width, self.height = render_mode, width, height
         if render_mode is not None:
-            from mjvar import rendering as render
+            from mjvar.render import camera as render
             for name, v in (("width", width), ("height", height)):
                 if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral) \
                         or not 2 <= v <= render.MAX_SIDE:
@@ -161,7 +161,7 @@ class LocomotionEnv(gymnasium.Env):
             gymnasium.logger.warn("render() without render_mode: make the environment with "
                                   "render_mode='rgb_array'")
             return None
-        from mjvar.rendering import TrackCamera
+        from mjvar.render.camera import TrackCamera
         if self._camera is None:
             camera = TrackCamera(self._env.physics, self.width, self.height)
             frame = camera.render()   # raises RenderBackendError if this backend cannot render
@@ -180,7 +180,7 @@ class LocomotionEnv(gymnasium.Env):
     def __setstate__(self, state):
         self.__dict__.update(state)
         if self.render_mode is not None:
-            from mjvar import rendering as render
+            from mjvar.render import camera as render
             self._gl = render.import_gl()
 
     def close(self):

@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mjvar import _native
+from mjvar.kernel import native as _native
 
 __all__ = ["normc", "Weights", "MLPPolicy", "Normalizer"]
 
@@ -125,7 +125,7 @@ class MLPPolicy:
         Promise: the action of (individual i, observation x) is bit-identical whatever the
         batch size and whatever other entries share the batch, and identical to the
         population evaluator's: the forward pass is the compiled kernel's
-        (`mjvar/_kernel.c`, the one the evaluator runs), one fixed summation order per
+        (`mjvar/kernel/kernel.c`, the one the evaluator runs), one fixed summation order per
         output, never BLAS (whose kernels and thread splits vary with operand size).
         Each row reads its individual's parameters in place: no gathered copy is made.
         """

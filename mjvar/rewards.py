@@ -4,7 +4,7 @@ R-RL is PyBullet's locomotion reward (used by RL papers); R-EA is the reward of 
 Milano & Nolfi (2020) that the paper uses for evolution. Every function takes arrays of
 shape [B, ...] and returns [B]. These are the readable definitions; the control loop (the
 dm_control tasks and the population evaluator, which therefore cannot drift apart) runs
-the same formulas compiled in `mjvar/_kernel.c`, held to these by tests/test_kernel.py.
+the same formulas compiled in `mjvar/kernel/kernel.c`, held to these by tests/test_kernel.py.
 
 Each fact once: the numbers of the formulas live here (the kernel receives them in its
 Robot struct and writes none of its own); which terms each formula has, and their order,
@@ -136,7 +136,7 @@ def reward_terms(reward: str, params: RewardParams, *, progress: np.ndarray, upr
 
     `action` is the noisy, unclipped action (as the original computes its costs).
     """
-    from mjvar import _native
+    from mjvar.kernel import native as _native
     kind = formula(reward, params)
     kinds = _native.reward_kinds()
     if kind not in kinds:

@@ -8,7 +8,7 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "disable")   # the hostile API cases import dm_control; nothing here renders
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-from mjvar.checkpoint import load_checkpoint, load_controller, CheckpointError
+from mjvar.store.checkpoint import load_checkpoint, load_controller, CheckpointError
 PARTS = sys.argv[1:] or ["flips", "kills", "hostile"]
 tmp = pathlib.Path(tempfile.mkdtemp())
 env = dict(os.environ, MUJOCO_GL="disable")

@@ -38,7 +38,7 @@ def _forge(path, header, params, norm):
     """A controller file of these parts in this mjvar's container, sealed with a valid SHA-256
     when the header is a JSON object (one that is not has no place for it: written as it is)."""
     import safetensors.numpy
-    from mjvar.checkpoint import META_KEY, _sealed
+    from mjvar.store.checkpoint import META_KEY, _sealed
     tensors = {"params": np.ascontiguousarray(params), **{f"normalizer.{k}": np.asarray(v) for k, v in norm.items()}}
     if isinstance(header, dict):
         path.write_bytes(_sealed(tensors, header))
@@ -48,7 +48,7 @@ def _forge(path, header, params, norm):
 
 def forgeries(ref: pathlib.Path, where: pathlib.Path) -> dict:
     """name -> a controller file with a valid digest and a content mjvar.train never writes."""
-    from mjvar.checkpoint import _unsealed
+    from mjvar.store.checkpoint import _unsealed
     header, tensors = _unsealed((ref / "best.npz").read_bytes(), str(ref / "best.npz"))
     params = tensors["params"].copy()
     norm = {k.split(".", 1)[1]: v.copy() for k, v in tensors.items() if k.startswith("normalizer.")}
@@ -281,7 +281,7 @@ def run_cli_case(item, cwd: pathlib.Path):
 # -- the Python API and the Gymnasium adapter --------------------------------------------------------
 def api_cases(ref: pathlib.Path, work: pathlib.Path):
     """name -> a function that must raise ValueError/TypeError in one line (or return True)."""
-    from mjvar.checkpoint import load_checkpoint, load_controller
+    from mjvar.store.checkpoint import load_checkpoint, load_controller
     from mjvar.config import TrainConfig
     from mjvar.variations import NoiseConfig
     from mjvar import tasks

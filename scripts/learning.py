@@ -27,7 +27,7 @@ import sys
 
 import numpy as np
 
-from mjvar.report import write_csv
+from mjvar.apps.report import write_csv
 
 THIN_STEPS = 50_000
 STILL_METRES = 2.0
@@ -50,8 +50,8 @@ def read_run(d: pathlib.Path):
 def behaviour(d: pathlib.Path):
     """One episode of the run's best controller (its own noise settings, episode seed 0):
     length, displacement of PyBullet's floor position, mean speed."""
-    from mjvar.checkpoint import load_controller
-    from mjvar.evaluate import gait
+    from mjvar.store.checkpoint import load_controller
+    from mjvar.apps.evaluate import gait
     g = gait(load_controller(d / "best.npz"))
     return g["length"], g["distance_m"], g["speed_m_s"]
 

@@ -37,7 +37,7 @@ import sys
 import numpy as np
 
 from mjvar.config import upgrade
-from mjvar.report import write_csv
+from mjvar.apps.report import write_csv
 
 THIN_STEPS = 100_000
 
@@ -73,15 +73,15 @@ def _finished(cfg: dict, rows) -> bool:
 
 def without_variations(run: pathlib.Path) -> dict:
     """One noiseless episode of the run's best controller in its dm_control environment."""
-    from mjvar.checkpoint import load_controller
-    from mjvar.evaluate import gait
+    from mjvar.store.checkpoint import load_controller
+    from mjvar.apps.evaluate import gait
     g = gait(load_controller(run / "best.npz"), init_noise=0.0, action_noise=0.0, schedule="fixed", action_max=None)
     return {"return": round(g["return"], 3), "length": g["length"], "distance_m": round(g["distance_m"], 3),
             "speed_m_s": round(g["speed_m_s"], 4)}
 
 
 def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
-    from mjvar.evaluate import EvalSettings, evaluate_run
+    from mjvar.apps.evaluate import EvalSettings, evaluate_run
     out.mkdir(parents=True, exist_ok=True)
     (out / "evaluations").mkdir(exist_ok=True)
     table, curves = [], []

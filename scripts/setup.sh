@@ -32,6 +32,6 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ setup.py -nt "$stam
   "$VENV/bin/pip" install -q -e ".[ray,launchers,test,gym]"
   touch "$stamp"
 fi
-# the kernel `pip install -e .` built in place (mjvar/_kernel_lib*.so), or, after an edit
-# of mjvar/_kernel.c, its on-demand build in $MJVAR_CACHE (~/.cache/mjvar): load it now
-"$VENV/bin/python" -c "from mjvar import _native; _native.lib()"
+# the kernel `pip install -e .` built in place (mjvar/kernel/_lib*.so), or, after an edit
+# of mjvar/kernel/kernel.c, its on-demand build in $MJVAR_CACHE (~/.cache/mjvar): load it now
+"$VENV/bin/python" -c "from mjvar.kernel import native as _native; _native.lib()"

@@ -23,7 +23,7 @@ pip build
 sdist=$(ls "$work"/dist/mjvar-*.tar.gz)
 wheel=$(ls "$work"/dist/mjvar-*.whl)
 tar -tzf "$sdist" >"$work/sdist.txt"
-for f in assets/hopper.xml conf/config.yaml mjvar/_kernel.c setup.py MANIFEST.in tests/conftest.py; do
+for f in assets/hopper.xml conf/config.yaml mjvar/kernel/kernel.c setup.py MANIFEST.in tests/conftest.py; do
   grep -q "^mjvar-[^/]*/$f\$" "$work/sdist.txt" || fail "the sdist lacks $f"
 done
 echo "smoke_wheel: $(basename "$wheel"): $(( $(stat -c %s "$wheel") / 1024 )) KiB, sdist $(( $(stat -c %s "$sdist") / 1024 )) KiB"
@@ -42,7 +42,7 @@ run() { env -u PYTHONPATH PATH="$venv/bin" MJVAR_CACHE="$work/cache" MUJOCO_GL=e
 [ -z "$(env PATH="$venv/bin" sh -c 'command -v cc gcc clang' 2>/dev/null)" ] || fail "a C compiler is on the smoke PATH"
 
 run - <<'EOF'
-import pathlib, mjvar, mjvar._native as native
+import pathlib, mjvar, mjvar.kernel.native as native
 from mjvar.tasks import ROBOTS, load
 site = pathlib.Path(mjvar.__file__).parent
 assert "site-packages" in str(site), site

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import safetensors.numpy
 
-from mjvar.checkpoint import META_KEY, _sealed, _unsealed, load_controller, save_controller
+from mjvar.store.checkpoint import META_KEY, _sealed, _unsealed, load_controller, save_controller
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 TINY = ["es.pop_size=4", "task.hidden=4", "es.max_steps=2000", "log.console=false", "parallel.workers=1",
@@ -77,7 +77,7 @@ def test_item01_a_refused_start_leaves_an_existing_run_byte_identical(run_copy):
 
 
 def test_item01_a_busy_run_directory_is_refused_before_hydra_writes_into_it(run_copy):
-    from mjvar.fileio import RunDirLock
+    from mjvar.store.fileio import RunDirLock
     before = snapshot(run_copy)
     held = RunDirLock(run_copy)
     try:
@@ -120,7 +120,7 @@ def test_item02_the_preflight_sees_the_configs_the_jobs_get():
     line's sweeps) are Hydra's own, and each composed config is the one its job gets."""
     from hydra import compose, initialize_config_dir
     from mjvar.config import from_hydra
-    from mjvar.preflight import train_jobs
+    from mjvar.apps.preflight import train_jobs
     args = ["+experiment=posture", "scale=small", "task=hopper,ant", "es.sigma=0.03,0.05", "es.pop_size=4",
             "hydra.sweep.subdir=${hydra.job.num}"]
     jobs = train_jobs(args, multirun=True)
@@ -363,7 +363,7 @@ def test_item14_evaluate_blames_run_json_not_an_intact_best_npz(run_copy, text, 
 
 
 def test_two_jobs_of_a_sweep_writing_one_directory_are_refused_before_any_starts(tmp_path):
-    from mjvar.preflight import train_jobs
+    from mjvar.apps.preflight import train_jobs
     with pytest.raises(ValueError, match=r"jobs 0 and 1 of the sweep would both write .*same"):
         train_jobs(["es.seed=0,1", "es.pop_size=4", f"hydra.sweep.dir={tmp_path}", "hydra.sweep.subdir=same"],
                    multirun=True)

@@ -4,8 +4,8 @@ recording changes nothing about the episode."""
 import mujoco
 import numpy as np
 
-from mjvar.bench import StepRecorder
-from mjvar.evaluator import PopulationEvaluator
+from mjvar.apps.bench import StepRecorder
+from mjvar.evaluation.evaluator import PopulationEvaluator
 from test_evaluator import NOISE, controllers, load_env
 
 

@@ -1,4 +1,4 @@
-"""The command-line convention the smaller tools share (mjvar.cli.hydra_app): typed keys,
+"""The command-line convention the smaller tools share (mjvar.apps.cli.hydra_app): typed keys,
 the list forms, -m, --cfg job, --help, one-line errors with status 2, and nothing of
 Hydra's written where the command runs."""
 import dataclasses
@@ -11,7 +11,7 @@ from typing import List, Optional
 import numpy as np
 import pytest
 
-from mjvar.cli import UsageError, check_overrides, hydra_app, key
+from mjvar.apps.cli import UsageError, check_overrides, hydra_app, key
 
 
 @dataclasses.dataclass
@@ -182,8 +182,8 @@ def test_a_keys_rule_is_checked_on_the_command_line_and_shown_in_help(arg, messa
 
 
 def test_the_same_rule_holds_a_library_value_object():
-    from mjvar.evaluate import EvalSettings, EvaluationError
-    from mjvar.rendering import RenderSettings
+    from mjvar.apps.evaluate import EvalSettings, EvaluationError
+    from mjvar.render.camera import RenderSettings
     with pytest.raises(EvaluationError, match=r"^episodes=0 is not allowed: it must be an integer >= 1$"):
         EvalSettings(episodes=0)
     with pytest.raises(UsageError, match=r"^width=95 is not allowed: .*even"):

@@ -22,7 +22,7 @@ import time
 import numpy as np
 import pytest
 
-from mjvar.checkpoint import load_checkpoint, load_controller
+from mjvar.store.checkpoint import load_checkpoint, load_controller
 
 pytestmark = pytest.mark.cluster
 

@@ -127,7 +127,7 @@ def test_the_schema_is_conf_config_yaml_every_key_of_every_file_a_field():
 
 @pytest.mark.parametrize("override", list(TYPE_CASES))
 def test_the_command_line_values_are_held_to_the_schema_types_naming_key_value_and_what_is_allowed(override):
-    from mjvar.preflight import check_values
+    from mjvar.apps.preflight import check_values
     with pytest.raises(ValueError) as err:
         check_values(override.split())
     assert_names(str(err.value), TYPE_CASES[override])
@@ -224,7 +224,7 @@ def test_train_prints_no_glfw_warning_without_a_display(tmp_path):
 
 
 def test_group_choices_are_checked_in_sweeps_too_and_sweep_functions_are_left_to_hydra():
-    from mjvar.preflight import check_override_keys
+    from mjvar.apps.preflight import check_override_keys
     check_override_keys(["task=hopper,ant", "reward=rl", "+experiment=posture", "es.seed=range(3)",
                          "task=glob(*)", "hydra/launcher=joblib", "noise=a03"], CONF)
     with pytest.raises(ValueError, match=r"noise='a3': there is no noise/a3.yaml; allowed: a001, a03"):
@@ -234,7 +234,7 @@ def test_group_choices_are_checked_in_sweeps_too_and_sweep_functions_are_left_to
 
 
 def test_an_unwritable_output_directory_is_a_configuration_error(tmp_path):
-    from mjvar.preflight import train_jobs
+    from mjvar.apps.preflight import train_jobs
     locked = tmp_path / "ro"
     locked.mkdir()
     (tmp_path / "file").write_text("x")
@@ -263,7 +263,7 @@ def test_differences_name_the_keys_that_decide_results_and_skip_the_run_settings
 
 
 # a run of mjvar before the schema (commit f375f64, its flat configuration layout): three of
-# its generations, written by that commit's mjvar.train.train(cfg, dir, stop_after=3)
+# its generations, written by that commit's mjvar.apps.train.train(cfg, dir, stop_after=3)
 OLD_RUN = REPO / "tests" / "data" / "run_f375f64"
 OLD_OVERRIDES = ["task=ant", "es.pop_size=4", "task.hidden=4", "es.max_steps=1200", "log.console=false",
                  "parallel.workers=1", "log.tensorboard=false", "reward.alive=0.5", "noise.action=0.05", "es.seed=2"]
@@ -273,7 +273,7 @@ def test_a_run_written_before_the_schema_is_read_through_it_and_resumes_to_a_fre
     import json
     import shutil
     import numpy as np
-    from mjvar import checkpoint as ckpt
+    from mjvar.store import checkpoint as ckpt
     # the fixture is in mjvar 0.1's container too: converted first (the documented step)
     old, new = tmp_path / "old", tmp_path / "new"
     shutil.copytree(OLD_RUN, old)

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from mjvar import evaluate as E
-from mjvar.checkpoint import load_controller
-from mjvar.parallel import LocalBackend
+from mjvar.apps import evaluate as E
+from mjvar.store.checkpoint import load_controller
+from mjvar.evaluation.parallel import LocalBackend
 from mjvar.variations import NoiseConfig
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -30,7 +30,7 @@ OVERRIDES = ["task=hopper", "reward=ea", "noise.init=0.05", "es.seed=0", "es.max
 def make_run(run_dir, overrides):
     """What `python -m mjvar.train <overrides>` leaves in its run directory."""
     from mjvar.config import from_hydra
-    from mjvar.train import _run_json, train
+    from mjvar.apps.train import _run_json, train
     run_dir = pathlib.Path(run_dir)
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = from_hydra(compose("config", overrides=list(overrides)))

@@ -9,7 +9,7 @@ import pytest
 
 import mjvar.tasks as T
 from mjvar import rewards as R
-from mjvar.evaluator import PopulationEvaluator
+from mjvar.evaluation.evaluator import PopulationEvaluator
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
 
@@ -181,7 +181,7 @@ def test_results_do_not_depend_on_the_number_of_worker_threads():
 
 @pytest.mark.parametrize("block", [1, 7, 1000])
 def test_results_do_not_depend_on_how_episodes_are_cut_into_blocks(monkeypatch, block):
-    import mjvar.evaluator as E
+    import mjvar.evaluation.evaluator as E
     spec, policy, params, normalizer = controllers("ant", 5, seed=12)
     seeds = np.random.default_rng(13).integers(0, 2**31 - 1, (5, 2))
     ref = PopulationEvaluator(spec, "ea", NOISE, policy, workers=2, max_steps=MAX_STEPS).evaluate(

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import mjvar.tasks as T
-from mjvar import fidelity as F
+from mjvar.apps import fidelity as F
 from mjvar.tasks.base import make_physics
 
 ROBOTS = list(T.ROBOTS)

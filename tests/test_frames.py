@@ -1,5 +1,5 @@
-"""The pixels every renderer of mjvar makes, pinned: `mjvar.rendering.render_episode`
-(what `mjvar.render` encodes), the training's clips (`mjvar.clips`, a GIF in TensorBoard)
+"""The pixels every renderer of mjvar makes, pinned: `mjvar.render.camera.render_episode`
+(what `mjvar.render` encodes), the training's clips (`mjvar.render.clips`, a GIF in TensorBoard)
 and `mjvar.gym`'s rgb_array frames, for a fixed controller and episode seed.
 
 The digests were taken before the camera, GL and episode-loop code was gathered into one
@@ -21,8 +21,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 _SCRIPT = r"""
 import hashlib, json, sys, tempfile
 import numpy as np
-from mjvar import rendering
-from mjvar.checkpoint import Controller, save_controller
+from mjvar.render import camera as rendering
+from mjvar.store.checkpoint import Controller, save_controller
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
 
@@ -47,7 +47,7 @@ env.step(np.full(3, 0.5))
 out["gym"].append(digest(env.render()))
 env.close()
 
-from mjvar import clips
+from mjvar.render import clips
 tmp = tempfile.mkdtemp()
 save_controller(tmp + "/best.npz", c)
 cl = clips._Clips(dict(tb_dir=tmp + "/tb", task="halfcheetah", reward="rl",

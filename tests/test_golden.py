@@ -19,7 +19,7 @@ import sys
 import numpy as np
 import pytest
 
-from mjvar import checkpoint as ckpt
+from mjvar.store import checkpoint as ckpt
 
 pytestmark = pytest.mark.slow   # two training runs from the command line
 REPO = pathlib.Path(__file__).resolve().parents[1]

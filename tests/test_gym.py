@@ -166,8 +166,8 @@ def test_unknown_keywords_and_bad_seeds_are_refused_naming_the_allowed_ones():
 _RENDER_CHECK = r"""
 import numpy as np, gymnasium, mjvar.gym
 from gymnasium.utils.env_checker import check_env
-from mjvar import rendering as render
-from mjvar.checkpoint import Controller
+from mjvar.render import camera as render
+from mjvar.store.checkpoint import Controller
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
 for env_id in ("mjvar/Hopper-v0", "mjvar/Humanoid-v0"):

@@ -1,4 +1,4 @@
-"""The compiled kernel (mjvar/_kernel.c) against the numpy reference formulas.
+"""The compiled kernel (mjvar/kernel/kernel.c) against the numpy reference formulas.
 
 The dm_control task, MLPPolicy.act and the population evaluator all run the kernel, so
 their mutual exactness is by construction (tests/test_evaluator.py checks it end to end).
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import mjvar.tasks as T
-from mjvar import _native
+from mjvar.kernel import native as _native
 from mjvar import rewards as R
 from mjvar.policy import MLPPolicy
 from mjvar.tasks import robots
@@ -136,7 +136,7 @@ def test_weights_that_are_not_views_of_one_matrix_give_the_same_actions():
 
 
 def test_the_kernel_is_built_into_the_cache_folder_once(tmp_path):
-    code = "from mjvar import _native; print(_native.cached_library())"
+    code = "from mjvar.kernel import native as _native; print(_native.cached_library())"
     env = dict(os.environ, MJVAR_CACHE=str(tmp_path))
     first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     path = first.stdout.strip()
@@ -148,7 +148,7 @@ def test_the_kernel_is_built_into_the_cache_folder_once(tmp_path):
 
 
 def test_a_missing_compiler_is_a_clear_error(tmp_path):
-    code = "from mjvar import _native; _native.cached_library()"
+    code = "from mjvar.kernel import native as _native; _native.cached_library()"
     env = dict(os.environ, MJVAR_CACHE=str(tmp_path), PATH=str(tmp_path), CC="")
     res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert res.returncode != 0

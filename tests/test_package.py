@@ -13,7 +13,8 @@ import zipfile
 import numpy as np
 import pytest
 
-from mjvar import _kernel_build, _native, resources
+from mjvar import resources
+from mjvar.kernel import build as _kernel_build, native as _native
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
@@ -73,7 +74,7 @@ def test_the_kernel_describes_the_same_structs_as_ctypes():
 
 def _like(struct, fields):
     """A ctypes Structure of `struct`'s name with other fields: what a _native.py that
-    drifted from _kernel.c would hold."""
+    drifted from kernel.c would hold."""
     return type(struct.__name__, (ctypes.Structure,), {"_fields_": fields})
 
 
@@ -111,9 +112,9 @@ def test_a_library_built_against_another_mujoco_is_refused(monkeypatch):
 
 
 @pytest.mark.parametrize("patch,message", [
-    ("from mjvar import _native; _native.installed_mujoco_version = lambda: 9009009",
+    ("from mjvar.kernel import native as _native; _native.installed_mujoco_version = lambda: 9009009",
      "built against MuJoCo .* but MuJoCo 9.9.9 is installed"),
-    ("import ctypes; from mjvar import _native as n\n"
+    ("import ctypes; from mjvar.kernel import native as n\n"
      "n.STRUCTS = (n.Robot, type('Sim', (ctypes.Structure,), {'_fields_': n.Sim._fields_[:-1]}), n.Ctx, n.Episode)",
      r"Sim\.warning is in the C struct, not in ctypes"),
 ])
@@ -144,7 +145,7 @@ def test_a_checkout_uses_its_built_kernel_only_while_it_matches_the_source(tmp_p
     monkeypatch.setenv("MJVAR_BUILD_KERNEL", "1")   # asked for the on-demand build
     assert _native.library_path() == _native.cached_library()
     monkeypatch.delenv("MJVAR_BUILD_KERNEL")
-    stale = _compile(tmp_path, "stale.so", "0123456789abcdef")   # built from an older _kernel.c
+    stale = _compile(tmp_path, "stale.so", "0123456789abcdef")   # built from an older kernel.c
     monkeypatch.setattr(_native, "BUILT", stale)
     assert _native.library_path() == _native.cached_library()
 
@@ -203,7 +204,7 @@ def test_the_wheel_carries_models_configs_reference_data_and_the_built_kernel(tm
     conf = {f"mjvar/conf/{p.relative_to(REPO / 'conf')}" for p in (REPO / "conf").rglob("*.yaml")}
     assert "mjvar/conf/config.yaml" in conf and conf <= names        # every config group, every option
     assert "mjvar/data/pybullet_locomotion.json" in names
-    (kernel,) = [n for n in names if n.startswith("mjvar/_kernel_lib") and n.endswith(".so")]
+    (kernel,) = [n for n in names if n.startswith("mjvar/kernel/_lib") and n.endswith(".so")]
     assert not [n for n in names if n.endswith(".c")]                # nothing an install could compile
     # the shipped library is the kernel this mjvar expects: its structs and this MuJoCo
     so_path = tmp_path / "unpacked" / kernel

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from mjvar.config import paper_task
-from mjvar.bench import KEYS, _population
-from mjvar.parallel import LocalBackend
+from mjvar.apps.bench import KEYS, _population
+from mjvar.evaluation.parallel import LocalBackend
 from mjvar.variations import NoiseConfig
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -45,7 +45,7 @@ def test_local_backend_results_do_not_depend_on_the_worker_count(task):
 def _train_rows(tmp_path, name, *overrides):
     from hydra import compose, initialize_config_dir
     from mjvar.config import from_hydra
-    from mjvar.train import train
+    from mjvar.apps.train import train
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
         cfg = from_hydra(compose("config", overrides=[
             "es.pop_size=6", "task.hidden=8", "es.max_steps=100000", "log.console=false", *overrides]))
@@ -72,7 +72,7 @@ def ray_local():
 
 
 def test_ray_backend_gives_the_local_backends_results(ray_local):
-    from mjvar.parallel import RayBackend
+    from mjvar.evaluation.parallel import RayBackend
     spec, params, norm, seeds = _setup("hopper")
     local = LocalBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, workers=2).evaluate(params, norm, seeds, record_obs=False)
     backend = RayBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, actors=2)
@@ -87,7 +87,7 @@ def test_ray_backend_gives_the_local_backends_results(ray_local):
 
 
 def test_a_lost_ray_actor_is_replaced_and_its_chunk_rerun_with_the_same_results(ray_local):
-    from mjvar.parallel import RayBackend
+    from mjvar.evaluation.parallel import RayBackend
     spec, params, norm, seeds = _setup("hopper")
     local = LocalBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, workers=2).evaluate(params, norm, seeds)
     backend = RayBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, actors=2)
@@ -102,7 +102,7 @@ def test_a_lost_ray_actor_is_replaced_and_its_chunk_rerun_with_the_same_results(
 
 
 def test_ray_gives_up_with_a_clear_error_after_a_few_lost_actors(ray_local):
-    from mjvar.parallel import RayBackend
+    from mjvar.evaluation.parallel import RayBackend
     spec, params, norm, seeds = _setup("hopper")
     backend = RayBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, actors=1)
     make = backend._new_actor
@@ -131,7 +131,7 @@ def _cpus_free(ray, n, timeout=60):
 def test_ray_with_every_actor_lost_and_no_cpu_for_a_replacement_stops_after_its_timeout(ray_local):
     """No stall: the run waits REPLACE_TIMEOUT_S for a replacement, then a one-line error."""
     import time
-    from mjvar.parallel import BackendLost, RayBackend
+    from mjvar.evaluation.parallel import BackendLost, RayBackend
     spec, params, norm, seeds = _setup("hopper")
     backend = RayBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, actors=1)
     backend.REPLACE_TIMEOUT_S = 3.0

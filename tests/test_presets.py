@@ -16,8 +16,8 @@ import sys
 
 import pytest
 
-from mjvar import presets
-from mjvar import sweep as S
+from mjvar.apps import presets
+from mjvar.analysis import sweep as S
 from mjvar.config import compared
 
 REPO = pathlib.Path(__file__).resolve().parents[1]

@@ -18,7 +18,7 @@ import pytest
 import safetensors.numpy
 import torch
 
-from mjvar.checkpoint import CheckpointError, Controller, load_checkpoint, load_controller, save_checkpoint, save_controller
+from mjvar.store.checkpoint import CheckpointError, Controller, load_checkpoint, load_controller, save_checkpoint, save_controller
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
 
@@ -168,7 +168,7 @@ def test_mjvar_0_1_files_are_refused_in_one_line_naming_their_version_and_the_co
 
 def test_converted_0_1_files_hold_what_0_1_saved_and_the_run_resumes_as_if_never_converted(tmp_path):
     from mjvar.config import TrainConfig
-    from mjvar.train import train
+    from mjvar.apps.train import train
     run = tmp_path / "run"
     shutil.copytree(V1_RUN, run)
     proc = _convert(run)
@@ -233,7 +233,7 @@ def test_resume_from_a_damaged_checkpoint_exits_2_with_one_line(tmp_path):
 # they take it even where `pip install -e .` built the kernel in place)
 
 def _kernel_path_in(folder, monkeypatch):
-    from mjvar import _native
+    from mjvar.kernel import native as _native
     monkeypatch.setenv("MJVAR_CACHE", str(folder))
     return _native
 
@@ -290,7 +290,7 @@ def _rows(n):
 
 
 def _log_with(tmp_path, text):
-    from mjvar.runlog import RunLog
+    from mjvar.store.runlog import RunLog
     (tmp_path / "progress.jsonl").write_text(text)
     return RunLog(tmp_path, {}, tensorboard=False, resume_generation=3)
 
@@ -306,7 +306,7 @@ def test_resume_drops_a_last_line_cut_short_by_a_kill(tmp_path):
 
 def test_resume_refuses_a_log_that_does_not_fit_its_checkpoint(tmp_path):
     import json
-    from mjvar.runlog import RunLogError
+    from mjvar.store.runlog import RunLogError
     with pytest.raises(RunLogError, match="checkpoint is at generation 3"):
         _log_with(tmp_path, "".join(json.dumps(r) + "\n" for r in _rows(2)))
     with pytest.raises(RunLogError, match="line 2 is not JSON"):
@@ -314,8 +314,8 @@ def test_resume_refuses_a_log_that_does_not_fit_its_checkpoint(tmp_path):
 
 
 def test_a_killed_atomic_write_leaves_no_temporary_for_long(tmp_path):
-    from mjvar.fileio import atomic_write
-    from mjvar.runlog import RunLog
+    from mjvar.store.fileio import atomic_write
+    from mjvar.store.runlog import RunLog
     (tmp_path / "checkpoint.pt.abc123.tmp").write_bytes(b"half")   # what kill -9 mid-write leaves
     (tmp_path / "notes.txt.tmp").write_bytes(b"not ours")
     log = RunLog(tmp_path, {}, tensorboard=False)
@@ -345,8 +345,8 @@ def _cfg(*overrides):
 
 
 def test_a_second_writer_of_a_run_directory_is_refused_naming_the_first(tmp_path):
-    from mjvar.fileio import RunDirBusy
-    from mjvar.train import Trainer
+    from mjvar.store.fileio import RunDirBusy
+    from mjvar.apps.train import Trainer
     first = Trainer(_cfg(), tmp_path)
     try:
         with pytest.raises(RunDirBusy, match=rf"being written by another mjvar run \(pid {os.getpid()}\)"):
@@ -357,7 +357,7 @@ def test_a_second_writer_of_a_run_directory_is_refused_naming_the_first(tmp_path
 
 
 def test_the_cli_refuses_a_run_directory_in_use_before_writing_anything(tmp_path):
-    from mjvar.fileio import RunDirLock
+    from mjvar.store.fileio import RunDirLock
     run = tmp_path / "run"
     run.mkdir()
     held = RunDirLock(run)
@@ -375,8 +375,8 @@ def test_the_cli_refuses_a_run_directory_in_use_before_writing_anything(tmp_path
 
 
 def test_a_fresh_run_with_another_config_leaves_the_directory_as_it_was(tmp_path):
-    from mjvar.checkpoint import CheckpointError
-    from mjvar.train import train
+    from mjvar.store.checkpoint import CheckpointError
+    from mjvar.apps.train import train
     train(_cfg(), tmp_path, stop_after=1, run_json=["es.pop_size=4"])
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
     with pytest.raises(CheckpointError, match="written with another configuration"):
@@ -423,7 +423,7 @@ def test_the_kernels_errors_are_one_line_exits_of_train(tmp_path):
 def test_a_full_disk_during_training_is_one_line_naming_the_file_and_resume(tmp_path):
     # a fake full disk: the run's checkpoint write fails with ENOSPC
     code = (
-        "import errno, sys, mjvar.fileio as fio, mjvar.checkpoint as ck\n"
+        "import errno, sys, mjvar.store.fileio as fio, mjvar.store.checkpoint as ck\n"
         "real = fio.atomic_write\n"
         "def full(path, fn):\n"
         "    if str(path).endswith('checkpoint.pt'):\n"
@@ -444,8 +444,8 @@ def test_a_full_disk_during_training_is_one_line_naming_the_file_and_resume(tmp_
 
 def test_a_foreign_controller_in_a_run_directory_is_refused(tmp_path):
     import json
-    from mjvar.evaluate import EvaluationError, check_run
-    from mjvar.train import train
+    from mjvar.apps.evaluate import EvaluationError, check_run
+    from mjvar.apps.train import train
     train(_cfg(), tmp_path / "run", stop_after=1, run_json=[])
     assert check_run(tmp_path / "run").task == "hopper"
     policy = MLPPolicy(28, 8, 4)
@@ -534,10 +534,10 @@ def test_no_compiler_is_a_one_line_exit_of_train(tmp_path):
 
 
 def test_a_full_disk_during_evaluation_is_one_line(tmp_path):
-    from mjvar.train import train
+    from mjvar.apps.train import train
     train(_cfg(), tmp_path / "run", stop_after=1, run_json=[])
     code = (
-        "import errno, sys, mjvar.evaluate as ev\n"
+        "import errno, sys, mjvar.apps.evaluate as ev\n"
         "def full(path, fn):\n"
         "    raise OSError(errno.ENOSPC, 'No space left on device', str(path))\n"
         "ev.atomic_write = full\n"

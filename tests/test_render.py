@@ -14,8 +14,9 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from mjvar import render, video
-from mjvar.checkpoint import Controller, save_controller
+from mjvar.apps import render
+from mjvar.render import video
+from mjvar.store.checkpoint import Controller, save_controller
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
 

@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from mjvar import evaluate as E
-from mjvar import report as R
-from mjvar import report_figures as RF
-from mjvar import stats
-from mjvar import sweep as S
+from mjvar.apps import evaluate as E
+from mjvar.apps import report as R
+from mjvar.analysis import report_figures as RF
+from mjvar.analysis import stats
+from mjvar.analysis import sweep as S
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 TINY = ["es.max_steps=3000", "es.pop_size=6", "task.hidden=8", "log.console=false", "parallel.workers=1"]

@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from mjvar import checkpoint as ckpt
+from mjvar.store import checkpoint as ckpt
 from mjvar.config import TrainConfig, from_hydra
-from mjvar.evaluate import EvalSettings, evaluate_run, gait, post_evaluate, _backend, _test_noise
-from mjvar.train import Trainer, train
+from mjvar.apps.evaluate import EvalSettings, evaluate_run, gait, post_evaluate, _backend, _test_noise
+from mjvar.apps.train import Trainer, train
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 CONF = REPO / "conf"
@@ -191,7 +191,7 @@ BAD = {
     "reward.alive=11": "reward.alive=11.0 is not allowed",   # the schema types it as a float
 }
 # values of the wrong type are refused by the schema while Hydra composes (on the command
-# line, by mjvar.preflight in one line: tests/test_config.py, tests/test_bad_input.py)
+# line, by mjvar.apps.preflight in one line: tests/test_config.py, tests/test_bad_input.py)
 BAD_TYPES = ["reward.stall=abc", "reward.alive=true"]
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from mjvar.checkpoint import load_checkpoint, load_controller
+from mjvar.store.checkpoint import load_checkpoint, load_controller
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 CONF = REPO / "conf"
@@ -166,7 +166,7 @@ def test_a_plain_sweep_names_its_folder_and_the_command_that_resumes_it(tmp_path
 
 
 def test_a_presets_resume_command_is_the_command_itself():
-    from mjvar.cluster import resume_command
+    from mjvar.apps.cluster import resume_command
     argv = ["-m", "+experiment=posture", "scale=small", "task=hopper"]
     assert resume_command("outputs/experiments/posture_small", argv, fixed=True) == \
         "python -m mjvar.train -m +experiment=posture scale=small task=hopper"

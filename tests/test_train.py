@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from mjvar import checkpoint as ckpt
+from mjvar.store import checkpoint as ckpt
 from mjvar.config import from_hydra
-from mjvar.parallel import LocalBackend
-from mjvar.runlog import CSV_KEYS, HPARAM_METRIC, INDEX_KEYS, TAGS
-from mjvar.train import Trainer, _pair_seeds, train
+from mjvar.evaluation.parallel import LocalBackend
+from mjvar.store.runlog import CSV_KEYS, HPARAM_METRIC, INDEX_KEYS, TAGS
+from mjvar.apps.train import Trainer, _pair_seeds, train
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 CONF = REPO / "conf"
@@ -289,7 +289,7 @@ def test_measuring_iv_leaves_evolution_as_it_is(tmp_path):
 
 
 def test_iv_variations_are_fresh_and_depend_only_on_seed_and_generation():
-    from mjvar.train import iv_seeds
+    from mjvar.apps.train import iv_seeds
     cfg = make_cfg("es.seed=3")
     a, b = iv_seeds(cfg, 0), iv_seeds(cfg, 1)
     assert a.shape == (6, 1) and (a[0::2] == a[1::2]).all()        # mirrored pairs share theirs
@@ -406,7 +406,7 @@ def test_cli_resume_of_a_directory_without_checkpoint_is_a_configuration_error(t
 
 
 def test_a_non_finite_es_centre_stops_the_run_naming_the_cause(tmp_path):
-    from mjvar.train import TrainingDiverged
+    from mjvar.apps.train import TrainingDiverged
     cfg = make_cfg("es.lr=1e300")
     with pytest.raises(TrainingDiverged, match=r"ES centre became NaN or inf at generation \d+ \(es.lr=1e\+300"):
         train(cfg, tmp_path / "run", stop_after=20)

@@ -8,9 +8,9 @@ import sys
 import pytest
 from hydra import compose, initialize_config_dir
 
-from mjvar import clips as video
+from mjvar.render import clips as video
 from mjvar.config import from_hydra
-from mjvar.train import Trainer, train
+from mjvar.apps.train import Trainer, train
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 CONF = REPO / "conf"
@@ -65,7 +65,7 @@ def test_a_clip_every_n_generations_and_at_the_end_against_the_step_axis(runs):
 
 def test_a_clip_is_an_animated_gif_of_the_best_controllers_episode(runs):
     from PIL import Image
-    from mjvar.checkpoint import load_controller
+    from mjvar.store.checkpoint import load_controller
     _, on = runs
     last = clips(on)[-1]
     assert (last.width, last.height) == (video.WIDTH, video.HEIGHT)

@@ -10,7 +10,7 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
-from mjvar import _native
+from mjvar.kernel import native as _native
 from mjvar import rewards as R
 from mjvar.tasks import robots
 from mjvar.variations import EPISODE_STEPS, SEED_HIGH, NoiseConfig, action_noise, draw_episode_noise
@@ -106,7 +106,7 @@ class LocomotionTask(base.Task):
         physics.forward()  # reset_context forwards again afterwards; mj_forward is idempotent
         self.step_count = 0
         # observations and rewards come from the compiled kernel, the very functions the
-        # population evaluator runs (mjvar/_kernel.c)
+        # population evaluator runs (mjvar/kernel/kernel.c)
         self._robot = _native.make_robot(self.spec, lay, physics.model.ptr, self.reward, self.weights)
         self._obs = np.empty(self.spec.obs_size)
         self._z0, self._dist = _native.start(self._robot, physics.kernel_sim())

@@ -8,10 +8,10 @@ names to indices in a compiled MjModel once. `measure` turns raw batched MuJoCo 
 
 These numpy functions are the readable definition. What runs in the control loop — in
 the dm_control task and in the population evaluator alike — is the compiled kernel
-(`mjvar/_kernel.c`), which computes the same formulas; tests/test_kernel.py holds the two
+(`mjvar/kernel/kernel.c`), which computes the same formulas; tests/test_kernel.py holds the two
 together on random states. `RobotPhysics.quantities()` uses them to name a Physics' state.
 The numbers here (time step, target, clip, scales, the parts' count) are the kernel's
-too: it receives them in its Robot struct (`mjvar._native.make_robot`).
+too: it receives them in its Robot struct (`mjvar.kernel.native.make_robot`).
 """
 from __future__ import annotations
 

@@ -444,10 +444,10 @@ def run_guarded(prog: str, fn: Callable[[], int], prefix: str = "error: ",
     except Exception as e:
         # imported only now: importing mujoco (through _native) before `fn` has chosen its
         # OpenGL backend would fix PyOpenGL's platform too early (mjvar.render's fallback)
-        from mjvar._native import KernelError
-        from mjvar.checkpoint import CheckpointError
-        from mjvar.fileio import WRITE_ERRORS, RunDirBusy
-        from mjvar.runlog import RunLogError
+        from mjvar.kernel.native import KernelError
+        from mjvar.store.checkpoint import CheckpointError
+        from mjvar.store.fileio import WRITE_ERRORS, RunDirBusy
+        from mjvar.store.runlog import RunLogError
         if isinstance(e, (KernelError, CheckpointError, RunDirBusy, RunLogError)):
             print(f"{prog}: {prefix}{e}", file=sys.stderr)
             return 2

@@ -12,7 +12,7 @@ import math
 import pathlib
 from typing import Dict, Optional
 
-from mjvar.fileio import atomic_write, remove_stale_temporaries
+from mjvar.store.fileio import atomic_write, remove_stale_temporaries
 
 # JSONL/CSV key -> TensorBoard tag
 TAGS = {

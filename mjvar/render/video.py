@@ -10,7 +10,7 @@ from typing import Sequence
 
 import numpy as np
 
-from mjvar.cli import UsageError
+from mjvar.apps.cli import UsageError
 
 
 class VideoWriteError(OSError):

@@ -1,6 +1,6 @@
 """Everything mjvar renders goes through here: the choice of OpenGL backend, the robot's
 "track" camera and one episode rendered frame by frame. `mjvar.render` (videos),
-`mjvar.clips` (the training's TensorBoard clips) and `mjvar.gym` (rgb_array frames) all
+`mjvar.render.clips` (the training's TensorBoard clips) and `mjvar.gym` (rgb_array frames) all
 use :func:`gl_candidates`/:func:`gl_env`, :class:`TrackCamera` and :func:`record_episode`.
 Rendering changes only the model's visual settings, never its physics: the near clipping
 plane is pulled in (:func:`fit_view`) and shadows are off unless asked for.
@@ -13,7 +13,7 @@ no way back in the same process. So this module imports nothing of dm_control or
 then OSMesa (software rendering) when MUJOCO_GL is unset or egl, else the one it names.
 :func:`select_gl_backend` decides for this process, trying each candidate but the last by
 rendering one frame in a subprocess, and exports the choice (:func:`gl_env`); the
-training's clip worker (mjvar.clips) tries the same candidates by starting itself with
+training's clip worker (mjvar.render.clips) tries the same candidates by starting itself with
 each. Other modules that want frames call :func:`select_gl_backend` (or
 :func:`import_gl`) before they import ``mjvar.tasks``; when dm_control is already loaded
 it keeps the backend it has.
@@ -29,7 +29,7 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from mjvar.cli import check_values, key
+from mjvar.apps.cli import check_values, key
 from mjvar.variations import EPISODE_STEPS, SEED_HIGH
 
 CAMERA = "track"          # every robot's MJCF has this trackcom camera
@@ -138,7 +138,7 @@ def cannot_render(e: Exception) -> str:
     backend = select_gl_backend()
     msg = f"OpenGL backend {backend!r} cannot render ({type(e).__name__}: {e})"
     if backend not in ("egl", "osmesa"):
-        msg += ("; dm_control was imported before mjvar.render.select_gl_backend() could pick "
+        msg += ("; dm_control was imported before mjvar.apps.render.select_gl_backend() could pick "
                 "a headless backend: set MUJOCO_GL=egl (or osmesa) before importing mjvar.tasks")
     return msg
 
@@ -221,7 +221,7 @@ def record_episode(controller, on_frame: Callable[[np.ndarray], None], **setting
     """
     s = RenderSettings(**settings)
     import_gl()
-    from mjvar.rollout import rollout
+    from mjvar.evaluation.rollout import rollout
     from mjvar.tasks.robots import CONTROL_DT
 
     overrides = {k: float(v) for k, v in (("init_noise", s.init_noise),

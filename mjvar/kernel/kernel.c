@@ -30,7 +30,7 @@
 #include <mujoco/mujoco.h>
 
 /* the kernel's facts, exported to Python by mjv_limits / mjv_reward_kinds below (as
- * mjv_layout exports the structs): mjvar/_native.py reads them, nothing restates them */
+ * mjv_layout exports the structs): mjvar/kernel/native.py reads them, nothing restates them */
 
 /* the sizes of the Robot struct's arrays: actuated joints, tracked contacts, part sites */
 #define LIMITS(X) X(MAXJ, 32) X(MAXC, 8) X(MAXP, 48)
@@ -52,7 +52,7 @@
 enum { LIMITS(LIMIT_ENUM) };
 enum { REWARD_KINDS(KIND_ENUM) };
 
-/* the digest of this file, given by the build (setup.py or mjvar/_native.py) */
+/* the digest of this file, given by the build (setup.py or mjvar/kernel/native.py) */
 #ifndef MJVAR_SOURCE_DIGEST
 #define MJVAR_SOURCE_DIGEST ""
 #endif
@@ -398,7 +398,7 @@ int mjv_episode_steps(const Robot *r, const Ctx *c, const Sim *s, Episode *e, in
   return 0;
 }
 
-/* ---- what this library was built from: mjvar/_native.py checks it before any call --- */
+/* ---- what this library was built from: mjvar/kernel/native.py checks it before any call --- */
 
 /* every struct that crosses the ctypes boundary, field by field (X-macros: one list
  * gives the offsets, the counts and the names) */

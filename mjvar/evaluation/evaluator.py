@@ -2,7 +2,7 @@
 
 Each running episode holds a simulation slot (an MjData). A pool of `workers` threads
 takes episodes from a queue and runs a block of `_BLOCK` control steps of one of them in
-`mjvar/_kernel.c` (observation, normaliser, controller, action noise, MuJoCo's steps,
+`mjvar/kernel/kernel.c` (observation, normaliser, controller, action noise, MuJoCo's steps,
 reward, termination: no Python per control step, the GIL released), then puts it back
 if it is still running; the queue serves the episodes that have run longest first, so
 about one episode per thread runs at a time and a finished episode's slot, still in
@@ -35,7 +35,7 @@ from typing import Optional, Protocol
 import mujoco
 import numpy as np
 
-from mjvar import _native
+from mjvar.kernel import native as _native
 from mjvar import rewards as R
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.tasks import robots

@@ -1,14 +1,14 @@
 """One episode of a controller in a dm_control environment: the loop every tool that
-steps an environment itself runs (`mjvar.evaluate.gait`, `mjvar.rendering.record_episode`,
-the training's clips in `mjvar.clips`, and `mjvar.bench`'s dm_control baseline).
+steps an environment itself runs (`mjvar.apps.evaluate.gait`, `mjvar.render.camera.record_episode`,
+the training's clips in `mjvar.render.clips`, and `mjvar.bench`'s dm_control baseline).
 
     episode = rollout(env, controller, on_step, seed=3, max_steps=200)
 
-`controller`: anything with `act(observation) -> action` (an `mjvar.checkpoint.Controller`)
+`controller`: anything with `act(observation) -> action` (an `mjvar.store.checkpoint.Controller`)
 or such a function. `on_step(step, timestep)` is called after the reset (step 0) and after
 every control step (1, 2, ...), before the next action is chosen: the place to take a
 frame or read the physics. The episode's return is the sum of the rewards in step order.
-The batched evaluator (`mjvar.evaluator`) does not use this loop: it runs its episodes in C.
+The batched evaluator (`mjvar.evaluation.evaluator`) does not use this loop: it runs its episodes in C.
 """
 from __future__ import annotations
 

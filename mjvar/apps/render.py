@@ -1,11 +1,11 @@
 """`python -m mjvar.render`: a video of a controller, one episode rendered off-screen from
-the robot's "track" camera (the rendering itself: mjvar.rendering; the files: mjvar.video).
+the robot's "track" camera (the rendering itself: mjvar.render.camera; the files: mjvar.render.video).
 
     python -m mjvar.render run=runs/hop     # -> runs/hop/videos/hopper_seed0.mp4
     python -m mjvar.render controller=best.npz gif=true width=320 height=240 every=2 seed=7
     python -m mjvar.render -m run=runs/a,runs/b seed=0,1    # one video per run and seed
 
-mjvar.cli's command line: ``--help`` lists the keys (:class:`RenderConfig`), ``--cfg
+mjvar.apps.cli's command line: ``--help`` lists the keys (:class:`RenderConfig`), ``--cfg
 job`` prints the config, ``-m`` runs one job per value of a swept key. Exactly one of
 ``run`` (a run directory holding ``best.npz``) or ``controller`` (a controller file).
 Frames are taken at the reset state and after every ``every``-th control step, so an
@@ -15,7 +15,7 @@ time (one control step is 0.0165 s of simulated time, 60.6 frames/s with every=1
 the tag ``videos/best_seed<seed>``, at global step ``meta["steps"]`` of the controller.
 
 The OpenGL backend is chosen before anything imports mujoco or dm_control (see
-mjvar.rendering): this module and what it imports at module level import neither, the
+mjvar.render.camera): this module and what it imports at module level import neither, the
 command line is checked without them, and :func:`run` picks the backend first.
 """
 from __future__ import annotations
@@ -28,10 +28,10 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from mjvar.cli import (UsageError, about_of, check_overrides, check_writable_dir, check_writable_file, hydra_app,
+from mjvar.apps.cli import (UsageError, about_of, check_overrides, check_writable_dir, check_writable_file, hydra_app,
                        key, part_of)
-from mjvar.rendering import RenderBackendError, RenderSettings, import_gl, record_episode
-from mjvar.video import GifEncoder, Mp4Writer, VideoWriteError, add_video_to_tensorboard, check_fps
+from mjvar.render.camera import RenderBackendError, RenderSettings, import_gl, record_episode
+from mjvar.render.video import GifEncoder, Mp4Writer, VideoWriteError, add_video_to_tensorboard, check_fps
 
 TB_TAG = "videos/best_seed{seed}"
 
@@ -51,7 +51,7 @@ class RenderTarget:
 @dataclasses.dataclass
 class RenderConfig(RenderSettings, RenderTarget):
     """The command line (`python -m mjvar.render --help`): RenderTarget's keys, then the
-    episode's (mjvar.rendering.RenderSettings)."""
+    episode's (mjvar.render.camera.RenderSettings)."""
 
 
 ABOUT = about_of("mjvar.render", __doc__)
@@ -115,7 +115,7 @@ def _global_step(meta: dict) -> int:
 def run(cfg: RenderConfig) -> Dict:
     path = controller_path(cfg)
     import_gl()  # chooses the backend before mjvar.tasks pulls in dm_control
-    from mjvar.checkpoint import check_belongs_to_run, load_controller
+    from mjvar.store.checkpoint import check_belongs_to_run, load_controller
     try:
         controller = load_controller(path)
         if cfg.run is not None:
@@ -187,7 +187,3 @@ def check_job(cfg: RenderConfig) -> pathlib.Path:
         given = f"run={cfg.run}" if cfg.run is not None else f"controller={cfg.controller}"
         check_writable_dir(default_out(cfg, "task").parent, f"{given} (the video's default folder)")
     return path
-
-
-if __name__ == "__main__":
-    sys.exit(main())

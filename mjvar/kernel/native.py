@@ -1,11 +1,11 @@
-"""The compiled kernel (`_kernel.c`), loaded with ctypes.
+"""The compiled kernel (`kernel.c`), loaded with ctypes.
 
-An installed mjvar carries the kernel built with the package (`mjvar/_kernel_lib*.so`, a
+An installed mjvar carries the kernel built with the package (`mjvar/kernel/_lib*.so`, a
 setuptools extension compiled by `pip install` / `pip wheel`): no compiler is needed at
 run time. A checkout (the source beside this file) uses the built library while it was
-built from that very source against this MuJoCo, and otherwise compiles `_kernel.c` on
+built from that very source against this MuJoCo, and otherwise compiles `kernel.c` on
 demand with the system's C compiler into a cache folder (`$MJVAR_CACHE`, default
-`~/.cache/mjvar`; `MJVAR_BUILD_KERNEL=1` always does). `_kernel_build` holds the one
+`~/.cache/mjvar`; `MJVAR_BUILD_KERNEL=1` always does). `build` holds the one
 compile recipe.
 
 ctypes releases the GIL during every call, so several Python threads run episodes at
@@ -37,7 +37,7 @@ import threading
 import mujoco
 import numpy as np
 
-from mjvar import _kernel_build as build
+from mjvar.kernel import build
 
 PACKAGE = pathlib.Path(__file__).resolve().parent
 SOURCE = build.SOURCE
@@ -144,7 +144,7 @@ def _compiler() -> str:
     for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
         if cc and shutil.which(cc):
             return cc
-    raise KernelError("mjvar compiles its evaluation kernel (mjvar/_kernel.c) on first use in a checkout "
+    raise KernelError("mjvar compiles its evaluation kernel (mjvar/kernel/kernel.c) on first use in a checkout "
                        "and found no C compiler: install one (Debian: apt-get install gcc) or set CC, or "
                        "install mjvar's wheel, which carries the kernel built")
 
@@ -164,7 +164,7 @@ def library_path() -> pathlib.Path:
 
 def _built_from_here(path: pathlib.Path) -> bool:
     """Whether a checkout's built library (`pip install -e .` builds it in place) was
-    built from the `_kernel.c` beside it, against the MuJoCo installed now."""
+    built from the `kernel.c` beside it, against the MuJoCo installed now."""
     so = ctypes.CDLL(str(path))
     if not hasattr(so, "mjv_source_digest"):
         return False
@@ -174,7 +174,7 @@ def _built_from_here(path: pathlib.Path) -> bool:
 
 
 def cached_library() -> pathlib.Path:
-    """The on-demand build of a checkout's `_kernel.c` for these flags and this MuJoCo,
+    """The on-demand build of a checkout's `kernel.c` for these flags and this MuJoCo,
     compiled into the cache folder if missing."""
     key = SOURCE.read_bytes() + " ".join(CFLAGS).encode() + str(installed_mujoco_version()).encode()
     digest = hashlib.sha256(key).hexdigest()[:16]
@@ -321,7 +321,7 @@ def check_build(so: ctypes.CDLL, path, structs=None) -> None:
     _declare_robot(kernel_limits(so, path))
     diff = _layout_difference(kernel_layout(so), expected_layout(structs))
     if diff:
-        raise KernelError(f"mjvar's kernel {path} does not match mjvar/_native.py's ctypes structs ({diff}): "
+        raise KernelError(f"mjvar's kernel {path} does not match mjvar/kernel/native.py's ctypes structs ({diff}): "
                            f"calling it would corrupt memory; {rebuild}")
     so.mjv_mujoco_version.restype = ctypes.c_int
     built, installed = so.mjv_mujoco_version(), installed_mujoco_version()
@@ -467,7 +467,7 @@ def reward(robot: Robot, sim: Sim, dist_prev: float, action: np.ndarray):
                              terms.ctypes.data, ctypes.byref(n), ctypes.byref(dist), ctypes.byref(done))
     if n.value != len(names):
         raise KernelError(f"the kernel filled {n.value} reward terms for a formula it names {len(names)} "
-                          f"({', '.join(names)}): REWARD_KINDS and reward_terms disagree in mjvar/_kernel.c")
+                          f"({', '.join(names)}): REWARD_KINDS and reward_terms disagree in mjvar/kernel/kernel.c")
     return total, dict(zip(names, terms[:n.value].tolist())), dist.value, bool(done.value)
 
 

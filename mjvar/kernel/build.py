@@ -1,4 +1,4 @@
-"""How `_kernel.c` is compiled: the one recipe of setup.py (the wheel's extension) and of
+"""How `kernel.c` is compiled: the one recipe of setup.py (the wheel's extension) and of
 `_native`'s on-demand build in a checkout.
 
 Standard library only: setup.py loads this file by its path, before mjvar or its
@@ -13,15 +13,15 @@ import hashlib
 import importlib.util
 import pathlib
 
-SOURCE = pathlib.Path(__file__).with_name("_kernel.c")
-# the extension's module name: mjvar/_kernel_lib<EXT_SUFFIX> in the package (a shared
+SOURCE = pathlib.Path(__file__).with_name("kernel.c")
+# the extension's module name: mjvar/kernel/_lib<EXT_SUFFIX> in the package (a shared
 # library loaded with ctypes, not a Python module: it defines no PyInit)
-EXTENSION = "mjvar._kernel_lib"
+EXTENSION = "mjvar.kernel._lib"
 COMPILE_FLAGS = ["-O3", "-ffp-contract=off", "-fno-fast-math", "-std=c99"]
 
 
 def source_digest() -> str:
-    """The digest of `_kernel.c` that the build writes into the library."""
+    """The digest of `kernel.c` that the build writes into the library."""
     return hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
 
 

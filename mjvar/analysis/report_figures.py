@@ -9,9 +9,9 @@ from typing import List
 
 import numpy as np
 
-from mjvar.evaluate import ROBUSTNESS_ACTION_NOISE
-from mjvar.stats import spread_of, spread_rows
-from mjvar.sweep import REWARD_LABEL, Run, Sweep
+from mjvar.apps.evaluate import ROBUSTNESS_ACTION_NOISE
+from mjvar.analysis.stats import spread_of, spread_rows
+from mjvar.analysis.sweep import REWARD_LABEL, Run, Sweep
 
 FIGURES = ("iv_bars", "iv_curves", "performance_box", "robustness_box", "robustness_curves")
 

@@ -4,12 +4,12 @@ The trainer's process never loads OpenGL (its backend would be fixed at the firs
 dm_control import, long before the configuration is read, and `python -m mjvar.train`
 turns it off). A clip is rendered instead by one worker process per run, started before
 any compute. The worker renders a first frame of the robot to prove it can: with EGL, and
-if that fails with OSMesa (software): the candidates of `mjvar.rendering.gl_candidates`, as
+if that fails with OSMesa (software): the candidates of `mjvar.render.camera.gl_candidates`, as
 `select_gl_backend` tries them, but by starting a second worker rather than probing first,
 since a worker is disposable; a MUJOCO_GL naming another backend is used alone (`disable`
 is the trainer saying that it does not render itself, not a choice for the worker). The
-worker's camera is `mjvar.rendering.TrackCamera`, its episode `mjvar.rollout.rollout`,
-its TensorBoard record `mjvar.video.add_gif`. Then it turns each request into an
+worker's camera is `mjvar.render.camera.TrackCamera`, its episode `mjvar.evaluation.rollout.rollout`,
+its TensorBoard record `mjvar.render.video.add_gif`. Then it turns each request into an
 animated GIF under the tag `videos/best` in the run's `tb/` (its own event file,
 `*.videos`). Requests carry a copy of `best.npz`, so the
 training may write a new best while a clip renders; the worker runs at lower priority
@@ -82,7 +82,7 @@ class VideoRecorder:
     def launch(self) -> "VideoRecorder":
         """Start the worker with the first backend; the caller may work until `wait_ready`
         (the worker's imports and first frame take a second or two)."""
-        from mjvar.rendering import gl_candidates
+        from mjvar.render.camera import gl_candidates
         requested = os.environ.get("MUJOCO_GL", "").strip().lower()
         self._backends = gl_candidates("" if requested == "disable" else requested)
         self._tmp = pathlib.Path(tempfile.mkdtemp(prefix="mjvar-video-"))
@@ -108,14 +108,14 @@ class VideoRecorder:
         raise VideoUnavailable("no OpenGL backend renders here (" + "; ".join(failures) + ")")
 
     def _launch(self, backend: str) -> None:
-        from mjvar.rendering import gl_env
+        from mjvar.render.camera import gl_env
         env = gl_env(backend)
         env.setdefault("LP_NUM_THREADS", "1")   # llvmpipe: one thread, the cores are the training's
-        root = str(pathlib.Path(__file__).resolve().parents[1])   # this mjvar, not another install
+        root = str(pathlib.Path(__file__).resolve().parents[2])   # this mjvar, not another install
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
         self._lines = queue.Queue()
         try:
-            self._proc = subprocess.Popen([sys.executable, "-m", "mjvar.clips", json.dumps(self.config)],
+            self._proc = subprocess.Popen([sys.executable, "-m", "mjvar.render.clips", json.dumps(self.config)],
                                           stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env,
                                           text=True, bufsize=1)
         except OSError as e:
@@ -223,7 +223,7 @@ class _Clips:
     """One environment and camera for the whole run; each clip is one episode."""
 
     def __init__(self, cfg: dict):
-        from mjvar.rendering import RenderBackendError, TrackCamera
+        from mjvar.render.camera import RenderBackendError, TrackCamera
         from mjvar.tasks import load
         from mjvar.variations import NoiseConfig
         self.cfg = cfg
@@ -241,10 +241,10 @@ class _Clips:
         self.writer = EventFileWriter(cfg["tb_dir"], filename_suffix=TB_SUFFIX)
 
     def clip(self, job: dict) -> tuple:
-        from mjvar.checkpoint import load_controller
-        from mjvar.rollout import rollout
+        from mjvar.store.checkpoint import load_controller
+        from mjvar.evaluation.rollout import rollout
         from mjvar.tasks.robots import CONTROL_DT
-        from mjvar.video import GifEncoder, add_gif
+        from mjvar.render.video import GifEncoder, add_gif
         t0 = time.perf_counter()
         controller = load_controller(job["controller"])
         cfg, env = self.cfg, self.env

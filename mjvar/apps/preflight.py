@@ -30,7 +30,7 @@ from typing import List, Optional, Sequence
 
 from mjvar import config as C
 from mjvar.config import TrainConfig, from_hydra
-from mjvar.fileio import RunDirLock
+from mjvar.store.fileio import RunDirLock
 from mjvar.resources import resource
 
 CONFIG_NAME = "config"
@@ -273,7 +273,7 @@ def _run_dir(cfg, multirun: bool, num: int) -> pathlib.Path:
 
 
 def _saved_config(path: pathlib.Path, state) -> TrainConfig:
-    from mjvar.checkpoint import CheckpointError
+    from mjvar.store.checkpoint import CheckpointError
     try:
         return TrainConfig.from_dict(state["config"])
     except (KeyError, TypeError, ValueError, AttributeError) as e:
@@ -284,7 +284,7 @@ def _saved_config(path: pathlib.Path, state) -> TrainConfig:
 def check_existing_run(cfg: TrainConfig, run_dir: pathlib.Path) -> None:
     """A fresh run into `run_dir`: a checkpoint already there must be intact and of the
     same configuration (then the run continues it, as a re-run sweep does)."""
-    from mjvar import checkpoint as ckpt
+    from mjvar.store import checkpoint as ckpt
     if not run_dir.is_dir():
         return
     RunDirLock.check_free(run_dir)
@@ -316,7 +316,7 @@ def _lookup(tree, key: str):
 def check_resume(run_dir: pathlib.Path) -> TrainConfig:
     """The configuration `resume=run_dir` continues with, once the run's checkpoint is
     intact and valid and its run.json (when there is one) says the same."""
-    from mjvar import checkpoint as ckpt
+    from mjvar.store import checkpoint as ckpt
     if not run_dir.is_dir():
         raise ValueError(f"resume={run_dir}: there is no such directory (resume= takes a run directory "
                          "holding a checkpoint.pt)")
@@ -354,7 +354,7 @@ def check_can_create(path: pathlib.Path, key: str) -> None:
     """ValueError unless the directory `path` exists or can be made (probed by making and
     removing a directory beside where it would go: permissions alone do not say it, e.g.
     for root under /proc)."""
-    from mjvar.cli import UsageError, check_writable_dir
+    from mjvar.apps.cli import UsageError, check_writable_dir
     try:
         check_writable_dir(path, key)
     except UsageError as e:

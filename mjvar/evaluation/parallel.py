@@ -12,7 +12,7 @@ from typing import Optional
 
 import numpy as np
 
-from mjvar.evaluator import EvalResult, PopulationEvaluator
+from mjvar.evaluation.evaluator import EvalResult, PopulationEvaluator
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.rewards import RewardWeights
 from mjvar.tasks import get_spec
