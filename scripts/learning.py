@@ -51,7 +51,7 @@ def behaviour(d: pathlib.Path):
     """One episode of the run's best controller (its own noise settings, episode seed 0):
     length, displacement of PyBullet's floor position, mean speed."""
     from mjvar.store.checkpoint import load_controller
-    from mjvar.apps.evaluate import gait
+    from mjvar.evaluation.protocol import gait
     g = gait(load_controller(d / "best.npz"))
     return g["length"], g["distance_m"], g["speed_m_s"]
 

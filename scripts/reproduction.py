@@ -74,14 +74,14 @@ def _finished(cfg: dict, rows) -> bool:
 def without_variations(run: pathlib.Path) -> dict:
     """One noiseless episode of the run's best controller in its dm_control environment."""
     from mjvar.store.checkpoint import load_controller
-    from mjvar.apps.evaluate import gait
+    from mjvar.evaluation.protocol import gait
     g = gait(load_controller(run / "best.npz"), init_noise=0.0, action_noise=0.0, schedule="fixed", action_max=None)
     return {"return": round(g["return"], 3), "length": g["length"], "distance_m": round(g["distance_m"], 3),
             "speed_m_s": round(g["speed_m_s"], 4)}
 
 
 def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
-    from mjvar.apps.evaluate import EvalSettings, evaluate_run
+    from mjvar.evaluation.protocol import EvalSettings, evaluate_run
     out.mkdir(parents=True, exist_ok=True)
     (out / "evaluations").mkdir(exist_ok=True)
     table, curves = [], []

@@ -11,7 +11,8 @@ from typing import List, Optional
 import numpy as np
 import pytest
 
-from mjvar.apps.cli import UsageError, check_overrides, hydra_app, key
+from mjvar.settings import UsageError, key
+from mjvar.apps.cli import check_overrides, hydra_app
 
 
 @dataclasses.dataclass
@@ -182,7 +183,7 @@ def test_a_keys_rule_is_checked_on_the_command_line_and_shown_in_help(arg, messa
 
 
 def test_the_same_rule_holds_a_library_value_object():
-    from mjvar.apps.evaluate import EvalSettings, EvaluationError
+    from mjvar.evaluation.protocol import EvalSettings, EvaluationError
     from mjvar.render.camera import RenderSettings
     with pytest.raises(EvaluationError, match=r"^episodes=0 is not allowed: it must be an integer >= 1$"):
         EvalSettings(episodes=0)

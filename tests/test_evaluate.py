@@ -16,6 +16,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from mjvar.apps import evaluate as E
+from mjvar.evaluation import protocol as P
 from mjvar.store.checkpoint import load_controller
 from mjvar.evaluation.parallel import LocalBackend
 from mjvar.variations import NoiseConfig
@@ -68,20 +69,20 @@ def cli(*args, timeout=120):
 
 def test_robustness_levels_are_exactly_the_papers():
     paper = [0.01, 0.07, 0.13, 0.19, 0.25, 0.31, 0.37, 0.43, 0.49, 0.55]
-    assert E.ROBUSTNESS_ACTION_NOISE.tolist() == paper      # exact float equality, not approx
-    assert E.ROBUSTNESS_INIT_NOISE == 0.1
-    assert E.ROBUSTNESS_EPISODES == 10
-    assert (E.POSTEVAL_EPISODES, E.POSTEVAL_ACTION_NOISE) == (10, 0.01)
+    assert P.ROBUSTNESS_ACTION_NOISE.tolist() == paper      # exact float equality, not approx
+    assert P.ROBUSTNESS_INIT_NOISE == 0.1
+    assert P.ROBUSTNESS_EPISODES == 10
+    assert (P.POSTEVAL_EPISODES, P.POSTEVAL_ACTION_NOISE) == (10, 0.01)
 
 
 def test_episode_seeds_depend_only_on_the_seed_key():
-    post, robust = E.episode_seeds(0)
+    post, robust = P.episode_seeds(0)
     assert post.shape == (10,) and robust.shape == (10, 10)
-    np.testing.assert_array_equal(post, E.episode_seeds(0)[0])
-    np.testing.assert_array_equal(robust, E.episode_seeds(0)[1])
+    np.testing.assert_array_equal(post, P.episode_seeds(0)[0])
+    np.testing.assert_array_equal(robust, P.episode_seeds(0)[1])
     assert len(np.unique(robust)) == 100                      # 100 different episodes
-    assert not np.array_equal(post, E.episode_seeds(1)[0])
-    assert E.episode_seeds(0, episodes=20)[0].shape == (20,)
+    assert not np.array_equal(post, P.episode_seeds(1)[0])
+    assert P.episode_seeds(0, episodes=20)[0].shape == (20,)
 
 
 # ---- what evaluate writes ------------------------------------------------------------------------
@@ -105,7 +106,7 @@ def test_evaluate_writes_both_result_files_with_the_documented_shape(run_copy, c
     assert post["std"] == pytest.approx(np.std(post["returns"]))
     rb = ev["robustness"]
     assert rb["init_noise"] == 0.1
-    assert rb["action_noise_levels"] == E.ROBUSTNESS_ACTION_NOISE.tolist()
+    assert rb["action_noise_levels"] == P.ROBUSTNESS_ACTION_NOISE.tolist()
     returns = np.array(rb["returns"])
     assert returns.shape == (10, 10) and np.array(rb["lengths"]).shape == (10, 10)
     np.testing.assert_allclose(rb["mean"], returns.mean(axis=1))
@@ -113,7 +114,7 @@ def test_evaluate_writes_both_result_files_with_the_documented_shape(run_copy, c
     assert rb["overall_mean"] == pytest.approx(returns.mean())
 
     rows = read_csv(run_copy / "evaluation.csv")
-    assert list(rows[0]) == list(E.CSV_COLUMNS)
+    assert list(rows[0]) == list(P.CSV_COLUMNS)
     assert len(rows) == 10 + 100
     post_rows = [r for r in rows if r["test"] == "post_evaluation"]
     robust_rows = [r for r in rows if r["test"] == "robustness"]
@@ -130,14 +131,14 @@ def test_evaluate_writes_both_result_files_with_the_documented_shape(run_copy, c
 
 def test_evaluate_logs_the_documented_tensorboard_tags(run_copy):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-    E.evaluate_run(run_copy)
+    P.evaluate_run(run_copy)
     ev = json.loads((run_copy / "evaluation.json").read_text())
     eval_files = sorted((run_copy / "tb").glob("*.eval"))
     assert eval_files
     acc = EventAccumulator(str(eval_files[-1]))
     acc.Reload()
     tags = set(acc.Tags()["scalars"])
-    levels = [f"eval/robustness/sigma_{x:.2f}" for x in E.ROBUSTNESS_ACTION_NOISE]
+    levels = [f"eval/robustness/sigma_{x:.2f}" for x in P.ROBUSTNESS_ACTION_NOISE]
     assert {"eval/posteval_mean", "eval/posteval_std", "eval/robustness_mean", "eval/robustness_curve",
             *levels} == tags
     last_steps = json.loads((run_copy / "progress.jsonl").read_text().splitlines()[-1])["steps"]
@@ -152,19 +153,19 @@ def test_evaluate_logs_the_documented_tensorboard_tags(run_copy):
 
 
 def test_post_evaluation_is_reproducible_for_the_same_seed(run_copy):
-    settings = E.EvalSettings(tensorboard=False)
-    a = E.evaluate_run(run_copy, settings)
-    b = E.evaluate_run(run_copy, settings)
+    settings = P.EvalSettings(tensorboard=False)
+    a = P.evaluate_run(run_copy, settings)
+    b = P.evaluate_run(run_copy, settings)
     assert a["post_evaluation"]["returns"] == b["post_evaluation"]["returns"]
     assert a["robustness"]["returns"] == b["robustness"]["returns"]
-    c = E.evaluate_run(run_copy, E.EvalSettings(seed=1, tensorboard=False))
+    c = P.evaluate_run(run_copy, P.EvalSettings(seed=1, tensorboard=False))
     assert c["post_evaluation"]["seeds"] != a["post_evaluation"]["seeds"]
     assert c["post_evaluation"]["returns"] != a["post_evaluation"]["returns"]
 
 
 def test_episodes_are_the_backends_with_the_tested_noise(run_copy):
     """Each test is the batched evaluator on the stated seeds and variations, nothing else."""
-    res = E.evaluate_run(run_copy, E.EvalSettings(tensorboard=False))
+    res = P.evaluate_run(run_copy, P.EvalSettings(tensorboard=False))
     ctrl = load_controller(run_copy / "best.npz")
     backend = LocalBackend(ctrl.task, ctrl.reward, ctrl.noise, ctrl.hidden, workers=1)
     post = res["post_evaluation"]
@@ -174,7 +175,7 @@ def test_episodes_are_the_backends_with_the_tested_noise(run_copy):
     rb = res["robustness"]
     level = 7
     direct = backend.evaluate(ctrl.params[None], ctrl.normalizer, np.array([rb["seeds"][level]]),
-                              noise=NoiseConfig(init=0.1, action=float(E.ROBUSTNESS_ACTION_NOISE[level])))
+                              noise=NoiseConfig(init=0.1, action=float(P.ROBUSTNESS_ACTION_NOISE[level])))
     assert direct.returns[0].tolist() == rb["returns"][level]
     # the tested action noise matters: the 0.55 set is not the 0.01 set rerun
     assert rb["returns"][0] != rb["returns"][-1]
@@ -271,17 +272,17 @@ def test_cli_exits_with_status_2_and_no_traceback(run_copy):
 
 
 def test_gait_is_the_backends_episode_and_without_variations_ignores_the_seed(trained_run):
-    """E.gait runs one episode in the dm_control environment: with the controller's own
+    """P.gait runs one episode in the dm_control environment: with the controller's own
     variations it is the batched evaluator's episode of the same seed; without variations
     every seed gives the same episode."""
     ctrl = load_controller(trained_run / "best.npz")
     backend = LocalBackend(ctrl.task, ctrl.reward, ctrl.noise, ctrl.hidden, workers=1)
     direct = backend.evaluate(ctrl.params[None], ctrl.normalizer, np.array([[7, 8]]))
     for i, seed in enumerate((7, 8)):
-        g = E.gait(ctrl, seed=seed)
+        g = P.gait(ctrl, seed=seed)
         assert g["length"] == direct.lengths[0, i]
         assert g["return"] == pytest.approx(float(direct.returns[0, i]), rel=1e-9, abs=1e-9)
         assert g["speed_m_s"] == pytest.approx(g["distance_m"] / (g["length"] * 0.0165))
-    assert E.gait(ctrl, seed=7)["return"] != E.gait(ctrl, seed=8)["return"]
-    still = [E.gait(ctrl, seed=s, init_noise=0.0, action_noise=0.0) for s in (7, 8)]
+    assert P.gait(ctrl, seed=7)["return"] != P.gait(ctrl, seed=8)["return"]
+    still = [P.gait(ctrl, seed=s, init_noise=0.0, action_noise=0.0) for s in (7, 8)]
     assert still[0] == still[1]

@@ -240,3 +240,49 @@ def test_a_source_build_without_a_compiler_says_what_to_install(tmp_path):
     assert "needs a C compiler" in out and "no-such-cc" in out and "apt-get install gcc" in out, out
     assert "Traceback" not in out, out
     assert not list((tmp_path / "dist").glob("*.whl"))
+
+
+# the architecture: each sub-package builds only on those below it; the method (the
+# top-level modules, tasks/ and kernel/) knows nothing of files, evaluation, rendering,
+# analysis or command lines
+LAYERS = {"store": 1, "evaluation": 2, "render": 3, "gym": 4, "analysis": 4, "apps": 5}
+ENTRY_POINTS = {"train", "evaluate", "report", "bench", "fidelity", "presets", "checkpoint"}
+
+
+def _layer(module: str) -> int:
+    parts = module.split(".")
+    if len(parts) == 1 or parts[1] in ENTRY_POINTS or parts[-1] == "__main__":
+        return 9   # mjvar itself and the `python -m mjvar.<name>` entry points: above everything
+    return LAYERS.get(parts[1], 0)
+
+
+def _imports(path: pathlib.Path):
+    """Every mjvar module that `path` imports, at the top or inside a function."""
+    import ast
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "mjvar":
+            yield from ([node.module] if node.module != "mjvar" else [f"mjvar.{a.name}" for a in node.names])
+        elif isinstance(node, ast.Import):
+            yield from (a.name for a in node.names if a.name.split(".")[0] == "mjvar")
+
+
+def test_no_module_imports_one_of_a_higher_layer():
+    package = REPO / "mjvar"
+    breaks = []
+    for path in sorted(package.rglob("*.py")):
+        module = ".".join(path.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__")
+        for target in _imports(path):
+            if _layer(target) > _layer(module):
+                breaks.append(f"{module} imports {target}")
+    assert not breaks, "layers broken (method < store < evaluation < render < gym, analysis < apps): " + "; ".join(breaks)
+    # and the check sees imports at all: the apps import the layers below them
+    assert "mjvar.evaluation.protocol" in set(_imports(package / "apps" / "evaluate.py"))
+
+
+def test_the_entry_points_only_start_their_apps():
+    """`python -m mjvar.<name>` modules hold no code of their own: each imports its app's
+    main (under __main__ only, so importing them runs nothing)."""
+    for name in sorted(ENTRY_POINTS):
+        text = (REPO / "mjvar" / f"{name}.py").read_text()
+        assert 'if __name__ == "__main__":' in text and "import main" in text, name
+        assert "def " not in text and "class " not in text, name

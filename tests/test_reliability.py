@@ -444,7 +444,7 @@ def test_a_full_disk_during_training_is_one_line_naming_the_file_and_resume(tmp_
 
 def test_a_foreign_controller_in_a_run_directory_is_refused(tmp_path):
     import json
-    from mjvar.apps.evaluate import EvaluationError, check_run
+    from mjvar.evaluation.protocol import EvaluationError, check_run
     from mjvar.apps.train import train
     train(_cfg(), tmp_path / "run", stop_after=1, run_json=[])
     assert check_run(tmp_path / "run").task == "hopper"
@@ -537,10 +537,10 @@ def test_a_full_disk_during_evaluation_is_one_line(tmp_path):
     from mjvar.apps.train import train
     train(_cfg(), tmp_path / "run", stop_after=1, run_json=[])
     code = (
-        "import errno, sys, mjvar.apps.evaluate as ev\n"
+        "import errno, sys, mjvar.apps.evaluate as ev, mjvar.evaluation.protocol as protocol\n"
         "def full(path, fn):\n"
         "    raise OSError(errno.ENOSPC, 'No space left on device', str(path))\n"
-        "ev.atomic_write = full\n"
+        "protocol.atomic_write = full\n"
         "sys.exit(ev.main(sys.argv[1:]))\n")
     env = dict(os.environ, MUJOCO_GL="disable")
     proc = subprocess.run([sys.executable, "-c", code, f"run={tmp_path / 'run'}", "episodes=2", "tensorboard=false"],

@@ -18,6 +18,7 @@ import pytest
 import scipy.stats
 
 from mjvar.apps import evaluate as E
+from mjvar.evaluation import protocol as P
 from mjvar.apps import report as R
 from mjvar.analysis import report_figures as RF
 from mjvar.analysis import stats
@@ -39,7 +40,7 @@ def sweep(tmp_path_factory):
     proc = run_module("mjvar.train", "-m", "task=hopper", "reward=ea,rl", "noise.action=0.01,0.3",
                       "es.seed=0,1", *TINY, f"hydra.sweep.dir={sweep_dir}")
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert len(E.find_runs(sweep_dir)) == 8
+    assert len(P.find_runs(sweep_dir)) == 8
     assert E.main([f"sweep={sweep_dir}", "tensorboard=false"]) == 0
     return sweep_dir
 
@@ -257,7 +258,7 @@ def _synthetic_sweep(n_conditions=3, reps=5):
         score = 10.0 * c + rng.normal()
         ev = {"post_evaluation": {"mean": score, "std": 1.0, "episodes": 10, "init_noise": 0.1,
                                   "action_noise": 0.01},
-              "robustness": {"action_noise_levels": E.ROBUSTNESS_ACTION_NOISE.tolist(),
+              "robustness": {"action_noise_levels": P.ROBUSTNESS_ACTION_NOISE.tolist(),
                              "mean": (score - np.arange(10)).tolist(), "overall_mean": score - 4.5}}
         runs.append(S.Run(path=pathlib.Path(f"run{c}_{seed}"),
                           config={"task": {"name": "hopper"}, "reward": {"name": "ea"}, "es": {"seed": seed},
@@ -310,7 +311,7 @@ def test_synthetic_report_with_three_conditions_and_ci95(tmp_path):
 def test_a_run_without_evaluation_is_a_warning_or_evaluated_on_request(sweep, tmp_path, capsys):
     copy = tmp_path / "sweep"
     shutil.copytree(sweep, copy, ignore=shutil.ignore_patterns("report", "tb", "checkpoint.pt"))
-    lacking = E.find_runs(copy)[3]
+    lacking = P.find_runs(copy)[3]
     (lacking / "evaluation.json").unlink()
     res = R.make_report([copy], out=tmp_path / "out1")
     assert len(res["warnings"]) == 1 and str(lacking) in res["warnings"][0]
@@ -329,7 +330,7 @@ def test_a_run_without_evaluation_is_a_warning_or_evaluated_on_request(sweep, tm
 
 def test_several_sweeps_make_one_report(sweep, tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
-    runs = E.find_runs(sweep)
+    runs = P.find_runs(sweep)
     for dst, part in ((a, runs[:4]), (b, runs[4:])):
         for r in part:
             shutil.copytree(r, dst / r.name, ignore=shutil.ignore_patterns("tb", "checkpoint.pt"))

@@ -20,7 +20,7 @@ from hydra import compose, initialize_config_dir
 
 from mjvar.store import checkpoint as ckpt
 from mjvar.config import TrainConfig, from_hydra
-from mjvar.apps.evaluate import EvalSettings, evaluate_run, gait, post_evaluate, _backend, _test_noise
+from mjvar.evaluation.protocol import EvalSettings, evaluate_run, gait, post_evaluate, _backend, _test_noise
 from mjvar.apps.train import Trainer, train
 
 REPO = pathlib.Path(__file__).resolve().parents[1]

@@ -9,7 +9,7 @@ from typing import List
 
 import numpy as np
 
-from mjvar.apps.evaluate import ROBUSTNESS_ACTION_NOISE
+from mjvar.evaluation.protocol import ROBUSTNESS_ACTION_NOISE
 from mjvar.analysis.stats import spread_of, spread_rows
 from mjvar.analysis.sweep import REWARD_LABEL, Run, Sweep
 

@@ -13,7 +13,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from mjvar.config import upgrade
-from mjvar.apps.evaluate import EvalSettings, EvaluationError, check_run, evaluate_run, find_runs
+from mjvar.evaluation.protocol import EvalSettings, EvaluationError, check_run, evaluate_run, find_runs
 
 TASK_ORDER = ("hopper", "halfcheetah", "ant", "walker2d", "humanoid")   # the paper's figures
 REWARD_ORDER = ("ea", "rl")

@@ -43,7 +43,8 @@ import numpy as np
 
 from mjvar.config import paper_task
 
-from mjvar.apps.cli import UsageError, about_of, check_writable_file, hydra_app, key
+from mjvar.settings import UsageError, key
+from mjvar.apps.cli import about_of, check_writable_file, hydra_app
 
 ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
 KEYS = ("steps_per_s", "ceiling_steps_per_s", "dm_control_steps_per_s", "ratio_to_ceiling",

@@ -10,12 +10,11 @@ ConfigStore) composed by Hydra's public Compose API (`hydra.initialize`,
 `hydra.compose`), once per job, so they write nothing of Hydra's: no output directory,
 no `.hydra/`, no log file; their jobs run one after the other in the process.
 
-**Each key stated once.** A field of a tool's schema is made by :func:`key`: its
-default, the line `--help` shows, and the rule its value obeys beyond its type (`ge`,
-`le`, `even`, `choices`). :func:`check_values` holds an instance to those rules, and
-`--help` prints them, so the help text and the check cannot disagree; a library value
-object built from the same fields (`EvalSettings`, `RenderSettings`) runs the same check
-in its `__post_init__`. Overrides are checked before any job starts, with Hydra's own
+**Each key stated once.** A field of a tool's schema is made by `mjvar.settings.key`: its
+default, the line `--help` shows, and the rule its value obeys beyond its type;
+`--help` prints those rules and the checks hold values to them, so the help text and the
+check cannot disagree (a library value object built from the same fields, `EvalSettings`,
+`RenderSettings`, runs the same check in its `__post_init__`). Overrides are checked before any job starts, with Hydra's own
 parser and OmegaConf's type checks on the dataclass, so an unknown key or a bad value is
 one line naming it and what is allowed, with exit status 2, before any compute (Hydra's
 own errors are tracebacks, status 1). List-valued keys keep their forms: `run=[a,b]`,
@@ -41,171 +40,14 @@ import textwrap
 import typing
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
+from mjvar.settings import (UsageError, check_value, check_values, fields_of, hints_of, is_list, key, keys_help,
+                            rule_of)
+
 HYDRA_VERSION_BASE = "1.3"
 FLAGS_HELP = """== Flags ==
   --help, -h        this help
   --cfg job         print the composed config (with your overrides) instead of running
   -m, --multirun    one job per value of each swept key (key=a,b), e.g. one per run"""
-
-
-class UsageError(ValueError):
-    """A command line that cannot run: the message names the key or value and what is
-    allowed; the entry point prints it in one line and exits with status 2."""
-
-
-def help_of(field: dataclasses.Field) -> str:
-    return field.metadata.get("help", "")
-
-
-def key(default=dataclasses.MISSING, help: str = "", *, ge=None, le=None, even: bool = False,
-        choices: Optional[Sequence[str]] = None, why: str = "", **kw):
-    """A dataclass field of a tool's config: its default, the line `--help` shows for it,
-    and the rule its value obeys beyond its type (see :func:`rule_of`): `ge`/`le`
-    bounds (numbers: finite too), `even`, `choices` (the allowed strings); `why` is
-    said after the rule when a value breaks it."""
-    if isinstance(default, list):
-        kw["default_factory"] = lambda d=tuple(default): list(d)
-    elif default is not dataclasses.MISSING:
-        kw["default"] = default
-    rule = dict(ge=ge, le=le, even=even, choices=tuple(choices) if choices else None, why=why)
-    return dataclasses.field(metadata={"help": help, "rule": rule}, **kw)
-
-
-# -- the schema's keys -------------------------------------------------------------------------
-def _fields(schema) -> Dict[str, dataclasses.Field]:
-    return {f.name: f for f in dataclasses.fields(schema)}
-
-
-def _hints(schema) -> Dict[str, Any]:
-    return typing.get_type_hints(schema)
-
-
-def _is_list(tp) -> bool:
-    return typing.get_origin(tp) in (list, List)
-
-
-def _kind(tp) -> str:
-    """What a value of type `tp` must be, in words."""
-    args = typing.get_args(tp)
-    if typing.get_origin(tp) is typing.Union and type(None) in args:
-        inner = [a for a in args if a is not type(None)][0]
-        return f"{_kind(inner)} or null"
-    if _is_list(tp):
-        return f"a list of {_kind(args[0])[2:]}s ([a,b] or a,b)" if args else "a list"
-    return {int: "an integer", float: "a number", bool: "true or false", str: "a string"}.get(tp, str(tp))
-
-
-def _default_text(field: dataclasses.Field) -> str:
-    if field.default_factory is not dataclasses.MISSING:
-        v = field.default_factory()
-    else:
-        v = field.default
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return str(v).lower()
-    if isinstance(v, list):
-        return "[" + ",".join(map(str, v)) + "]"
-    return str(v)
-
-
-def _base(tp):
-    """The non-None type of an Optional."""
-    args = typing.get_args(tp)
-    if typing.get_origin(tp) is typing.Union and type(None) in args:
-        return [a for a in args if a is not type(None)][0]
-    return tp
-
-
-def rule_of(schema, name: str) -> str:
-    """What a value of `schema`'s key `name` must be, in words: its type and rule."""
-    f, tp = _fields(schema)[name], _hints(schema)[name]
-    r = f.metadata.get("rule", {})
-    if r.get("choices"):
-        text = "one of " + ", ".join(r["choices"])
-    else:
-        text = _kind(_base(tp))
-        lo, hi = r.get("ge"), r.get("le")
-        if _base(tp) is float and (lo is not None or hi is not None):
-            text = "a finite number"
-        if lo is not None and hi is not None:
-            text += f" in [{lo}, {hi}]"
-        elif lo is not None:
-            text += f" >= {lo}"
-        elif hi is not None:
-            text += f" <= {hi}"
-        if r.get("even"):
-            text += ", even"
-    if _base(tp) is not tp:
-        text += " or null"
-    return text
-
-
-def _breaks(rule: dict, v) -> bool:
-    if v is None:
-        return False
-    if rule.get("choices") and v not in rule["choices"]:
-        return True
-    if not _is_number(v):
-        return False
-    lo, hi = rule.get("ge"), rule.get("le")
-    if (lo is not None or hi is not None) and not math.isfinite(v):
-        return True
-    return (lo is not None and v < lo) or (hi is not None and v > hi) or bool(rule.get("even") and v % 2)
-
-
-def _is_number(v) -> bool:
-    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np_bool()))
-
-
-def np_bool():
-    """numpy's bool type when numpy is loaded (it is no number here), else bool."""
-    np = sys.modules.get("numpy")
-    return np.bool_ if np is not None else bool
-
-
-def _type_ok(tp, v) -> bool:
-    """`v` (not None) is a value of the plain type `tp` (lists and strings: as OmegaConf made them)."""
-    if tp is bool:
-        return isinstance(v, (bool, np_bool()))
-    if tp is int:
-        return isinstance(v, numbers.Integral) and _is_number(v)
-    if tp is float:
-        return _is_number(v)
-    return True
-
-
-def check_value(schema, name: str, v, error=None, shown=dataclasses.MISSING) -> None:
-    """UsageError (or `error`, a subclass) unless `v` obeys the type and rule of
-    `schema`'s key `name`: `<name>=<v> is not allowed: it must be <rule>[ (why)]`
-    (`shown`: the value as the user gave it, if not `v`)."""
-    f, tp = _fields(schema)[name], _hints(schema)[name]
-    ok_none = v is None and _base(tp) is not tp
-    if not ok_none and (not _type_ok(_base(tp), v) or _breaks(f.metadata.get("rule", {}), v)):
-        why = f.metadata.get("rule", {}).get("why")
-        shown = v if shown is dataclasses.MISSING else shown
-        raise (error or UsageError)(f"{name}={shown!r} is not allowed: it must be {rule_of(schema, name)}"
-                                    + (f" ({why})" if why else ""))
-
-
-def check_values(obj, error=None) -> None:
-    """:func:`check_value` for every key of the dataclass instance `obj`."""
-    for name in _fields(type(obj)):
-        check_value(type(obj), name, getattr(obj, name), error)
-
-
-def part_of(obj, schema):
-    """The `schema` instance made of `obj`'s keys of the same names (a tool's config
-    -> the library settings it extends)."""
-    return schema(**{f.name: getattr(obj, f.name) for f in dataclasses.fields(schema)})
-
-
-def keys_help(schema) -> str:
-    lines = ["== Keys (key=value) =="]
-    for name, f in _fields(schema).items():
-        lines.append(f"  {name:<13} {help_of(f)}")
-        lines.append(f"  {'':<13} ({rule_of(schema, name)}; default {_default_text(f)})")
-    return "\n".join(lines)
 
 
 # -- checking the command line before Hydra ----------------------------------------------------
@@ -239,7 +81,7 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    fields, hints = _fields(schema), _hints(schema)
+    fields, hints = fields_of(schema), hints_of(schema)
     allowed = ", ".join(fields)
     parser = OverridesParser.create()
     lists, choices = {}, {}   # list keys merged; key -> the values of its jobs
@@ -258,21 +100,21 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
             raise UsageError(f"unknown key {name!r}; allowed keys: {allowed}")
         if o.is_delete():
             raise UsageError(f"{arg!r}: keys cannot be removed; give {name}=<value>")
-        is_list = _is_list(hints[name])
-        if name in choices and not is_list:
+        listed = is_list(hints[name])
+        if name in choices and not listed:
             raise UsageError(f"key {name!r} given twice")
         if o.is_sweep_override():
             if not o.is_discrete_sweep():
                 raise UsageError(f"{arg!r}: only lists of values (a,b) and range() can be swept here")
             values = list(o.sweep_iterator())
-            if not multirun and is_list and o.is_choice_sweep():
+            if not multirun and listed and o.is_choice_sweep():
                 values = [[x for v in values for x in _as_list(v)]]   # run=a,b: the list [a,b]
             elif not multirun:
                 raise UsageError(f"{arg}: sweeping {name} over several values needs -m (multirun); "
                                  f"allowed without -m: one value")
         else:
             values = [o.value()]
-        if is_list:
+        if listed:
             values = [_as_list(v) for v in values]
             if name in lists:                                # run=a run=b: one list
                 if len(values) != 1 or len(lists[name]) != 1:
@@ -284,9 +126,9 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
             try:
                 probe[name] = v
             except OmegaConfBaseException:
-                shown = o.value() if len(values) == 1 and not is_list else v
+                shown = o.value() if len(values) == 1 and not listed else v
                 raise UsageError(f"{name}={shown!r} is not allowed: it must be {rule_of(schema, name)}") from None
-            if not is_list:
+            if not listed:
                 check_value(schema, name, probe[name], shown=o.value() if len(values) == 1 else v)
         choices[name] = values
 
@@ -299,7 +141,7 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
 
 def _override_text(tp, v) -> str:
     """One value as Hydra's override grammar reads it back exactly."""
-    if _is_list(tp):
+    if is_list(tp):
         return _list_text(v)
     if v is None:
         return "null"

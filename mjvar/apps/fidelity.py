@@ -33,7 +33,8 @@ from typing import Dict, List, Optional, Sequence
 import mujoco
 import numpy as np
 
-from mjvar.apps.cli import UsageError, about_of, check_writable_file, hydra_app, key
+from mjvar.settings import UsageError, key
+from mjvar.apps.cli import about_of, check_writable_file, hydra_app
 
 REFERENCE = pathlib.Path(__file__).resolve().parents[1] / "data" / "pybullet_locomotion.json"
 MASS_TOL = 0.01          # relative

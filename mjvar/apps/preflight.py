@@ -354,7 +354,8 @@ def check_can_create(path: pathlib.Path, key: str) -> None:
     """ValueError unless the directory `path` exists or can be made (probed by making and
     removing a directory beside where it would go: permissions alone do not say it, e.g.
     for root under /proc)."""
-    from mjvar.apps.cli import UsageError, check_writable_dir
+    from mjvar.settings import UsageError
+    from mjvar.apps.cli import check_writable_dir
     try:
         check_writable_dir(path, key)
     except UsageError as e:

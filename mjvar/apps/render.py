@@ -28,8 +28,8 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from mjvar.apps.cli import (UsageError, about_of, check_overrides, check_writable_dir, check_writable_file, hydra_app,
-                       key, part_of)
+from mjvar.settings import UsageError, key, part_of
+from mjvar.apps.cli import about_of, check_overrides, check_writable_dir, check_writable_file, hydra_app
 from mjvar.render.camera import RenderBackendError, RenderSettings, import_gl, record_episode
 from mjvar.render.video import GifEncoder, Mp4Writer, VideoWriteError, add_video_to_tensorboard, check_fps
 

@@ -60,8 +60,9 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from mjvar.apps.cli import UsageError, about_of, check_value, check_values, check_writable_dir, hydra_app, key
-from mjvar.apps.evaluate import ROBUSTNESS_ACTION_NOISE, EvalSettings, EvaluationError, find_runs
+from mjvar.settings import UsageError, check_value, check_values, key
+from mjvar.apps.cli import about_of, check_writable_dir, hydra_app
+from mjvar.evaluation.protocol import ROBUSTNESS_ACTION_NOISE, EvalSettings, EvaluationError, find_runs
 from mjvar.iv import CHANCE_IV
 from mjvar.analysis.report_figures import fig_box, fig_iv_bars, fig_iv_curves, fig_robustness_curves
 from mjvar.analysis.stats import bonferroni, kruskal_wallis, mann_whitney, spread_of

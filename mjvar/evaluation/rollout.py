@@ -1,5 +1,5 @@
 """One episode of a controller in a dm_control environment: the loop every tool that
-steps an environment itself runs (`mjvar.apps.evaluate.gait`, `mjvar.render.camera.record_episode`,
+steps an environment itself runs (`mjvar.evaluation.protocol.gait`, `mjvar.render.camera.record_episode`,
 the training's clips in `mjvar.render.clips`, and `mjvar.bench`'s dm_control baseline).
 
     episode = rollout(env, controller, on_step, seed=3, max_steps=200)

@@ -29,7 +29,7 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from mjvar.apps.cli import check_values, key
+from mjvar.settings import check_values, key
 from mjvar.variations import EPISODE_STEPS, SEED_HIGH
 
 CAMERA = "track"          # every robot's MJCF has this trackcom camera

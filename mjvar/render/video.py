@@ -10,7 +10,7 @@ from typing import Sequence
 
 import numpy as np
 
-from mjvar.apps.cli import UsageError
+from mjvar.settings import UsageError
 
 
 class VideoWriteError(OSError):
