@@ -79,6 +79,10 @@ def test_small_sample_is_too_weak_whatever_the_effect():
     assert c["method"] == "bootstrap"
     assert R.directional(c) == R.TOO_WEAK and R.null([c]) == R.TOO_WEAK
     assert R.proportion(2, 2)["category"] == R.TOO_WEAK
+    # one run in an arm: no interval exists (a bootstrap needs two), and no error either
+    one = _one([1.0], [100.0, 200.0, 300.0])
+    assert one["delta"] is None and one["n"] == [1, 3] and one["median"] == [1.0, 200.0]
+    assert R.directional(one) == R.TOO_WEAK and R.null([one]) == R.TOO_WEAK
 
 
 def test_holm_matches_a_hand_computed_case():
@@ -199,7 +203,8 @@ def test_claims_over_folders_budgets_and_partial_seeds(tmp_path):
     _write(rep / "action_noise_more", [_run("a001", 0.01, "ea", s, 5_000_000, 400 + s) for s in range(5, 10)]
            + [_run("a03", 0.3, "ea", s, 5_000_000, 700 + s) for s in range(5, 10)])
     _write(rep / "action_noise_50m", [_run(n, a, "ea", s, 50_000_000, v + s) for n, a, v in
-                                      (("a001", 0.01, 400), ("a03", 0.3, 700)) for s in range(2)])
+                                      (("a001", 0.01, 400), ("a03", 0.3, 700)) for s in range(2)]
+           + [_run("a001", 0.01, "rl", 0, 50_000_000, 400), _run("a03", 0.3, "rl", 0, 50_000_000, 700)])
     c = {x["number"]: x for x in derive(tmp_path)["claims"]}
     parts = {(p["part"], p["budget"]): p for p in c[5]["parts"]}
     ea5, ea50, rl5 = parts[("hopper, R-EA", "5 M")], parts[("hopper, R-EA", "50 M")], parts[("hopper, R-RL", "5 M")]
@@ -207,6 +212,7 @@ def test_claims_over_folders_budgets_and_partial_seeds(tmp_path):
     assert rl5["n"] == {"fixed .01": 5, "fixed .3": 5} and rl5["category"] == R.AGREES
     assert ea50["n"] == {"fixed .01": 2, "fixed .3": 2} and ea50["category"] == R.TOO_WEAK
     assert ea50["causes"]["budget"].startswith("not a cause")
+    assert parts[("hopper, R-RL", "50 M")]["category"] == R.TOO_WEAK   # one seed: too weak, no error
     # claim 8 (no difference without variations planted? no: the same values) and claim 6's
     # behaviour counts come from the same runs
     six = {p["budget"]: p for p in c[6]["parts"]}

@@ -139,7 +139,7 @@ def compare(a: Sequence[float], b: Sequence[float], m: float) -> dict:
     a, b = _arr(a), _arr(b)
     out = {"n": [int(len(a)), int(len(b))], "margin": float(m),
            "median": [float(np.median(a)) if len(a) else None, float(np.median(b)) if len(b) else None]}
-    if min(len(a), len(b)) == 0:
+    if min(len(a), len(b)) < 2:   # no interval from one run (and too weak by section 3 anyway)
         return dict(out, delta=None, low=None, high=None, method=None, percent=None, p=None, p_holm=None)
     hl = hodges_lehmann(a, b)
     ref = abs(float(np.median(a)))
