@@ -192,3 +192,38 @@ def test_the_same_rule_holds_a_library_value_object():
     assert RenderSettings(width=np.int64(96)).width == 96     # numpy integers are integers
     with pytest.raises(UsageError, match=r"^seed=True is not allowed"):
         EvalSettings(seed=True)
+
+
+# -- Hydra's private API (mjvar/apps/hydra_private.py), held to the pinned Hydra -------------------
+def test_the_private_hydra_calls_do_what_mjvar_relies_on_in_the_pinned_hydra():
+    import hydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import OmegaConf
+
+    from mjvar.apps import hydra_private as H
+    assert hydra.__version__.startswith(H.TESTED + "."), (
+        f"Hydra {hydra.__version__} is installed; mjvar/apps/hydra_private.py is tested on {H.TESTED}.x "
+        f"(pyproject pins it): check each call there before moving the pin")
+    ns = H.args_parser().parse_args(["-m", "a=1", "b=2,3", "--cfg", "job"])
+    assert (ns.multirun, ns.overrides, ns.cfg) == (True, ["a=1", "b=2,3"], "job")
+    # the basic sweeper's order: the product, the first key slowest
+    assert H.split_sweeps(["a=1,2", "b=x,y", "c=3"]) == [["a=1", "b=x", "c=3"], ["a=1", "b=y", "c=3"],
+                                                         ["a=2", "b=x", "c=3"], ["a=2", "b=y", "c=3"]]
+    cfg = OmegaConf.create({"a": 1, "b": {"c": 2}})
+    H.apply_overrides(OverridesParser.create().parse_overrides(["b.c=5", "+d=3", "~a"]), cfg)
+    assert OmegaConf.to_container(cfg) == {"b": {"c": 5}, "d": 3}
+    parsed = OverridesParser.create().parse_overrides(["b=2", "a=1", "seed=4"])
+    assert H.overrides_dirname(parsed, "=", ",", ["seed"]) == "a=1,b=2"
+    # the sweeper preflight recognises is the one hydra-core uses by default
+    from hydra.core.config_store import ConfigStore
+    from hydra.core.plugins import Plugins  # noqa: F401  (registers the core plugins' configs)
+    from hydra.conf import HydraConf
+    assert HydraConf().sweeper is not None and H.BASIC_SWEEPER.endswith("BasicSweeper")
+    assert ConfigStore.instance().load("hydra/sweeper/basic.yaml").node["_target_"] == H.BASIC_SWEEPER
+
+
+def test_no_module_but_hydra_private_reaches_into_hydra_internals():
+    import pathlib
+    package = pathlib.Path(__file__).resolve().parents[1] / "mjvar"
+    users = sorted(str(p.relative_to(package)) for p in package.rglob("*.py") if "hydra._internal" in p.read_text())
+    assert users == ["apps/hydra_private.py"]

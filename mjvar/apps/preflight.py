@@ -30,12 +30,12 @@ from typing import List, Optional, Sequence
 
 from mjvar import config as C
 from mjvar.config import TrainConfig, from_hydra
+from mjvar.apps import hydra_private
 from mjvar.store.fileio import RunDirLock
 from mjvar.resources import resource
 
 CONFIG_NAME = "config"
 JOB_NAME = "train"          # Hydra's job name for python -m mjvar.train
-BASIC_SWEEPER = "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"
 
 
 @dataclasses.dataclass
@@ -183,14 +183,12 @@ def sweep_jobs(master, parsed) -> List[List[str]]:
     """The jobs' overrides, as Hydra's basic sweeper makes them: the config's
     `hydra.sweeper.params` first, then the command line's (non-Hydra) overrides, each
     sweep expanded and all combined (`BasicSweeper.split_arguments`)."""
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-    from hydra.core.override_parser.overrides_parser import OverridesParser
     from omegaconf import OmegaConf
     params = master.hydra.sweeper.get("params")
     params = {} if params is None else OmegaConf.to_container(params, resolve=False)
     lines = [f"{k}={v}" for k, v in params.items()] + [o.input_line for o in parsed if not o.is_hydra_override()]
     try:
-        [jobs] = BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(lines), None)
+        jobs = hydra_private.split_sweeps(lines)
     except Exception as e:   # a sweep type the basic sweeper does not take, e.g. interval()
         raise ValueError(_one_line(e)) from None
     return jobs
@@ -216,7 +214,6 @@ class _JobComposer:
 
     def compose(self, overrides: List[str]):
         import copy
-        from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
         from omegaconf import open_dict
         lines = self.hydra_args + overrides
         parsed = self.parser.parse_overrides(lines)
@@ -225,7 +222,7 @@ class _JobComposer:
             self.cache[key] = _compose(list(key))
         cfg = copy.deepcopy(self.cache[key])
         try:
-            ConfigLoaderImpl._apply_overrides_to_config([o for o in parsed if not self._is_group(o)], cfg)
+            hydra_private.apply_overrides([o for o in parsed if not self._is_group(o)], cfg)
         except Exception:
             return _compose(lines)
         app = [o for o in parsed if not o.is_hydra_override()]
@@ -233,8 +230,8 @@ class _JobComposer:
             cfg.hydra.overrides.hydra = [o.input_line for o in parsed if o.is_hydra_override()]
             cfg.hydra.overrides.task = [o.input_line for o in app]
             od = cfg.hydra.job.config.override_dirname
-            cfg.hydra.job.override_dirname = get_overrides_dirname(
-                overrides=app, kv_sep=od.kv_sep, item_sep=od.item_sep, exclude_keys=list(od.exclude_keys))
+            cfg.hydra.job.override_dirname = hydra_private.overrides_dirname(app, od.kv_sep, od.item_sep,
+                                                                             od.exclude_keys)
         return cfg
 
 
@@ -374,7 +371,7 @@ def train_jobs(args: Sequence[str], multirun: bool, validate: bool = True) -> Li
     with initialize_config_dir(config_dir=str(conf_dir), version_base="1.3", job_name=JOB_NAME):
         if multirun:
             master = _compose([o.input_line for o in parsed if not o.is_sweep_override()])
-            if master.hydra.sweeper.get("_target_") != BASIC_SWEEPER:
+            if master.hydra.sweeper.get("_target_") != hydra_private.BASIC_SWEEPER:
                 return []        # another sweeper expands its own jobs; each job checks itself
             job_args = sweep_jobs(master, parsed)
             if validate:

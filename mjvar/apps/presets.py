@@ -25,6 +25,7 @@ import pathlib
 import sys
 from typing import List, Optional, Sequence, Tuple
 
+from mjvar.apps import hydra_private
 from mjvar.config import TrainConfig
 from mjvar.resources import resource
 
@@ -68,9 +69,7 @@ def job_overrides(preset: str, *overrides: str, conf_dir: Optional[pathlib.Path]
     """Each job's Hydra overrides for `python -m mjvar.train -m +experiment=<preset>
     <overrides>`, in the order Hydra launches them (one composition: cheap)."""
     from hydra import initialize_config_dir
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.global_hydra import GlobalHydra
-    from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.types import RunMode
     conf = pathlib.Path(conf_dir or resource("conf"))
     _check_name(preset, conf)
@@ -80,7 +79,7 @@ def job_overrides(preset: str, *overrides: str, conf_dir: Optional[pathlib.Path]
         master = GlobalHydra.instance().hydra.compose_config("config", args, run_mode=RunMode.MULTIRUN)
     # the basic sweeper's order: its params, then the command line (which wins per key)
     params = [f"{k}={v}" for k, v in master.hydra.sweeper.params.items()] + args
-    return BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(params), None)[0]
+    return hydra_private.split_sweeps(params)
 
 
 def jobs(preset: str, *overrides: str, conf_dir: Optional[pathlib.Path] = None) -> List[Job]:

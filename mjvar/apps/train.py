@@ -22,6 +22,7 @@ import numpy as np
 
 from mjvar.store import checkpoint as ckpt
 from mjvar.config import TrainConfig, flatten
+from mjvar.apps import hydra_private
 from mjvar.apps.cli import run_guarded
 from mjvar.apps.cluster import CheckpointOnSignal
 from mjvar.es import OpenAIES
@@ -354,9 +355,8 @@ def preflight(argv) -> None:
     """The whole command line checked before Hydra starts (mjvar/apps/preflight.py: every
     override, every job's config, every job's directory): a problem is one line on stderr
     and exit status 2, with nothing written."""
-    from hydra._internal.utils import get_args_parser
     from mjvar.apps.preflight import train_jobs
-    ns = get_args_parser().parse_args(argv)
+    ns = hydra_private.args_parser().parse_args(argv)
     if ns.help or ns.hydra_help or ns.info or ns.shell_completion or ns.config_name or ns.config_path \
             or ns.config_dir:
         return   # Hydra's own screens, or another config than mjvar's
