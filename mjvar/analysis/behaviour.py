@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from typing import Iterable
 
-DT = 0.0165               # seconds per control step
-EPISODE = 1000            # control steps of a full episode
+from mjvar.tasks.robots import CONTROL_DT as DT      # seconds per control step
+from mjvar.variations import EPISODE_STEPS as EPISODE   # control steps of a full episode
+
 DIVE_STEPS = 100
 WALK_METRES = 2.0
 
