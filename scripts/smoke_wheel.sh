@@ -46,7 +46,7 @@ import pathlib, mjvar, mjvar.kernel.native as native
 from mjvar.tasks import ROBOTS, load
 site = pathlib.Path(mjvar.__file__).parent
 assert "site-packages" in str(site), site
-assert native.library_path().parent == site, native.library_path()
+assert native.library_path().parent == site / "kernel", native.library_path()
 for name in ROBOTS:
     env = load(name, seed=0)
     ts = env.step(env.action_spec().generate_value())
