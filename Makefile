@@ -7,9 +7,10 @@ export MUJOCO_GL ?= egl
 setup:
 	@bash scripts/setup.sh
 
-# the main job on a small default: Hopper, R-EA, paper's noise, a 1 M-step budget
+# the main job on a small default: Hopper, R-EA, paper's noise, a 2.5 M-step budget (the
+# smallest at which seeds 0-2 all clear a best post-evaluation of 1000: README, Quick start)
 train: setup
-	$(PY) -m mjvar.train es.max_steps=1000000 $(ARGS)
+	$(PY) -m mjvar.train es.max_steps=2500000 $(ARGS)
 
 test: setup
 	$(PY) -m pytest $(ARGS)
