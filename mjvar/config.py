@@ -226,6 +226,11 @@ class TrainConfig:
     def __post_init__(self):
         from mjvar.rewards import weighted_params
         weighted_params(self.task.name, self.task.spec.rewards, self.reward.name, self.reward.weights)
+        if self.noise.schedule == "iv_target" and not self.iv.enabled:
+            raise ValueError("noise.schedule=iv_target is not allowed with iv.enabled=false: it adapts the "
+                             f"amplitude of noise.scheduled={self.noise.scheduled} from the SNR measured every "
+                             "generation; set "
+                             "iv.enabled=true or choose another schedule (fixed, inc_episode, inc_generation)")
         self._check_population_fits()
 
     def _check_population_fits(self) -> None:
