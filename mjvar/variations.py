@@ -94,8 +94,13 @@ class NoiseConfig:
         return {k: getattr(self, f) for k, f in KEYWORDS.items()}
 
     def with_keywords(self, **keywords) -> "NoiseConfig":
-        """This noise with some fields replaced, given as `load`'s keywords (errors name them)."""
-        return self if not keywords else NoiseConfig.from_keywords(**{**self.keywords(), **keywords})
+        """This noise with some fields replaced, given as `load`'s keywords (errors name them);
+        the fields that are no keyword (the `iv_target` keys) kept as they are."""
+        if not keywords:
+            return self
+        changed = NoiseConfig.from_keywords(**{**self.keywords(), **keywords})
+        return dataclasses.replace(changed, **{f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                                                if f.name not in KEYWORDS.values()})
 
 
 # the keyword arguments of mjvar.tasks.load and the Gymnasium environments -> the fields
@@ -198,8 +203,9 @@ def _finite(v) -> bool:
 
 def _validate_iv_target(cfg: NoiseConfig, name) -> None:
     """The keys of the `iv_target` schedule (checked whatever the schedule, so a run.json
-    never holds a value the schedule would refuse), and, with it on, that the start
-    amplitude lies within its bounds."""
+    never holds a value the schedule would refuse). That a run starts within the bounds
+    is training's rule (mjvar.config.TrainConfig): an evolved controller's noise may be
+    run at any level (`Controller.environment(action_noise=0.0)`)."""
     if cfg.scheduled not in VARIATIONS:
         raise ValueError(f"{name('scheduled')}={cfg.scheduled!r} is unknown; allowed: {', '.join(VARIATIONS)}")
     kind = VARIATIONS[cfg.scheduled]
@@ -215,13 +221,6 @@ def _validate_iv_target(cfg: NoiseConfig, name) -> None:
                          f"({kind.upper_why})")
     if not _finite(cfg.step_factor) or cfg.step_factor <= 1:
         raise ValueError(f"{name('step_factor')}={cfg.step_factor!r} is not allowed: it must be a finite number > 1")
-    if cfg.schedule == "iv_target":
-        start = getattr(cfg, kind.field)
-        if not cfg.amplitude_min <= start <= cfg.amplitude_max:
-            raise ValueError(f"{name('schedule')}=iv_target starts from {name(kind.field)}={start!r}, which is "
-                             f"outside [{name('amplitude_min')}, {name('amplitude_max')}] = "
-                             f"[{cfg.amplitude_min!r}, {cfg.amplitude_max!r}]; allowed: a start amplitude "
-                             "within the bounds")
 
 
 @dataclasses.dataclass

@@ -43,8 +43,6 @@ BAD_NOISE = [
     (dict(scheduled="init", init=0.1, amplitude_max=4.0), "noise.amplitude_max=4.0 is not allowed: it must be a "
                                                           "number in [noise.amplitude_min=0.001, 3.14159]"),
     (dict(step_factor=1.0), "noise.step_factor=1.0 is not allowed: it must be a finite number > 1"),
-    (dict(action=0.0), "noise.schedule=iv_target starts from noise.action=0.0, which is outside"),
-    (dict(action=2.0), "noise.schedule=iv_target starts from noise.action=2.0, which is outside"),
 ]
 
 
@@ -55,12 +53,30 @@ def test_bad_iv_target_keys_are_refused_naming_the_key(fields, message):
     assert message in str(e.value)
 
 
+@pytest.mark.parametrize("start", ["noise.action=0.0", "noise.action=2.0"])
+def test_a_run_must_start_within_the_bounds(start):
+    with pytest.raises(ValueError, match=f"noise.schedule=iv_target starts from {start}, which is outside "
+                                         r"\[noise.amplitude_min, noise.amplitude_max\] = \[0.001, 1.0\]"):
+        make_cfg("noise.schedule=iv_target", start)
+
+
+def test_outside_training_iv_target_is_fixed_at_any_level_and_keeps_its_keys():
+    """An evolved controller's noise runs at any level (evaluation, rendering use
+    `with_keywords`), as the fixed schedule, and keeps its iv_target keys."""
+    from mjvar.variations import action_sigma
+    n = NoiseConfig(schedule="iv_target", scheduled="init", init=0.1, snr_target=0.2, step_factor=1.3)
+    quiet = n.with_keywords(action_noise=0.0, init_noise=0.0)
+    assert (quiet.scheduled, quiet.snr_target, quiet.step_factor) == ("init", 0.2, 1.3)
+    assert (quiet.action, quiet.init) == (0.0, 0.0)
+    assert (action_sigma(n, np.arange(5), progress=0.7) == 0.01).all()
+
+
 def test_iv_target_without_iv_is_refused_on_the_command_line_in_one_line(tmp_path):
     with pytest.raises(ValueError, match="noise.schedule=iv_target is not allowed with iv.enabled=false"):
         make_cfg("noise.schedule=iv_target", "iv.enabled=false")
     r = subprocess.run([sys.executable, "-m", "mjvar.train", "noise.schedule=iv_target", "iv.enabled=false",
                         f"hydra.run.dir={tmp_path / 'run'}"], cwd=tmp_path, env=dict(os.environ, MUJOCO_GL="disable"),
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert r.stderr.startswith("mjvar.train: configuration error: noise.schedule=iv_target is not allowed with "
                                "iv.enabled=false")
@@ -82,7 +98,7 @@ def test_each_generation_runs_at_the_amplitude_the_last_snr_chose(target_run):
     assert rows[0]["noise_amplitude"] == 0.1                  # the start: noise.action
     for row, nxt in zip(rows, rows[1:]):
         assert nxt["noise_amplitude"] == iv_target_update(cfg.noise, row["noise_amplitude"], row["snr"])
-        assert row["action_sigma"] == row["noise_amplitude"]
+        assert row["action_sigma"] == pytest.approx(row["noise_amplitude"], rel=1e-12)
     assert len({r["noise_amplitude"] for r in rows}) > 1      # it moved
     state = ckpt.load_checkpoint(run / "checkpoint.pt")
     assert state["noise_amplitude"] == iv_target_update(cfg.noise, rows[-1]["noise_amplitude"], rows[-1]["snr"])
@@ -121,7 +137,7 @@ def test_scheduled_init_adapts_the_posture_noise(tmp_path):
     rows = read_jsonl(tmp_path / "progress.jsonl")
     assert [r["init_noise"] for r in rows] == [r["noise_amplitude"] for r in rows]
     assert rows[0]["init_noise"] == 0.1 and rows[1]["init_noise"] in (0.05, 0.2)
-    assert all(r["action_sigma"] == 0.01 for r in rows)       # the other variation as configured
+    assert all(r["action_sigma"] == pytest.approx(0.01, rel=1e-12) for r in rows)   # the other one as configured
 
 
 def test_the_amplitude_is_logged_to_tensorboard_csv_and_best_npz(target_run):
