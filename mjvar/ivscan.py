@@ -294,6 +294,7 @@ def plot(result: dict, path: pathlib.Path) -> None:
     positive = a[a > 0]
     if len(positive) and positive.max() / positive.min() >= 20:
         axes[1].set_xscale("symlog", linthresh=float(positive.min()))
+        axes[1].set_xlim(-0.2 * float(positive.min()) if a.min() == 0 else None, None)   # no negative decades
     axes[1].set_xlabel(f"{result['variation']} amplitude ({result['field']})")
     axes[0].set_title(f"{result['task']}/{result['reward']}: population {result['pop_size']}, "
                       f"σ {result['sigma']:g}, {result['repeats']} repeats, others {result['others']}", fontsize=9)
