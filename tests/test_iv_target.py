@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-from mjvar import checkpoint as ckpt
-from mjvar.runlog import CSV_KEYS
-from mjvar.train import Trainer, train
+from mjvar.store import checkpoint as ckpt
+from mjvar.store.runlog import CSV_KEYS
+from mjvar.apps.train import Trainer, train
 from mjvar.variations import NoiseConfig, iv_target_update
 from test_train import make_cfg, read_jsonl, reproducible, run_then_kill
 

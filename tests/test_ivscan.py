@@ -12,7 +12,7 @@ import sys
 import numpy as np
 import pytest
 
-from mjvar import ivscan
+from mjvar.apps import ivscan
 from mjvar.iv import impact_of_variations, snr
 from mjvar.variations import VARIATIONS, NoiseConfig, amplitude, with_amplitude
 
@@ -23,7 +23,7 @@ FAST = ("repeats=2", "workers=1", "figure=false")
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     from test_train import make_cfg
-    from mjvar.train import train
+    from mjvar.apps.train import train
     run = tmp_path_factory.mktemp("ivscan") / "run"
     train(make_cfg("es.max_steps=1000000", "log.tensorboard=false"), run, stop_after=1, run_json=[])
     return run
@@ -69,8 +69,8 @@ def test_iv_is_zero_without_variations_and_rises_with_action_noise(run_dir, tmp_
 def test_the_scan_evaluates_the_es_population_as_training_measures_iv(run_dir, tmp_path):
     """Each point is IV of the ES's own population (mirrored pairs θ ± σε from OpenAIES.ask
     seeded by `seed`) on two independent sets of pair-shared episode seeds."""
-    from mjvar import checkpoint as ckpt
-    from mjvar.parallel import LocalBackend
+    from mjvar.store import checkpoint as ckpt
+    from mjvar.evaluation.parallel import LocalBackend
     c = ckpt.load_controller(run_dir / "best.npz")
     pops = ivscan.populations(c, 8, 0.05, 3, 2)
     assert [p.shape for p in pops] == [(8, c.params.size)] * 2 and not np.array_equal(pops[0], pops[1])
