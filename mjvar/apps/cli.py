@@ -29,15 +29,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import itertools
-import math
-import numbers
 import os
 import pathlib
 import re
 import sys
 import tempfile
 import textwrap
-import typing
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
 from mjvar.settings import (UsageError, check_value, check_values, fields_of, hints_of, is_list, key, keys_help,

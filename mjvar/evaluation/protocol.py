@@ -22,12 +22,12 @@ import json
 import pathlib
 import sys
 import time
-from typing import Iterable, List, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from mjvar.store import checkpoint as ckpt
-from mjvar.settings import UsageError, check_values, key, part_of
+from mjvar.settings import UsageError, check_values, key
 from mjvar.store.fileio import atomic_write
 from mjvar.variations import SEED_HIGH, NoiseConfig
 
