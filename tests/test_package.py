@@ -246,7 +246,7 @@ def test_a_source_build_without_a_compiler_says_what_to_install(tmp_path):
 # top-level modules, tasks/ and kernel/) knows nothing of files, evaluation, rendering,
 # analysis or command lines
 LAYERS = {"store": 1, "evaluation": 2, "render": 3, "gym": 4, "analysis": 4, "apps": 5}
-ENTRY_POINTS = {"train", "evaluate", "report", "bench", "fidelity", "presets", "checkpoint"}
+ENTRY_POINTS = {"train", "evaluate", "report", "bench", "fidelity", "presets", "checkpoint", "ivscan"}
 
 
 def _layer(module: str) -> int:
