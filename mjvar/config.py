@@ -22,7 +22,7 @@ from typing import Any, Mapping, Optional
 from omegaconf import MISSING
 
 from mjvar.es import ESConfig
-from mjvar.variations import NoiseConfig
+from mjvar.variations import VARIATIONS, NoiseConfig
 
 BACKENDS = ("local", "ray")
 POSTEVAL_SEEDS = ("fixed", "fresh")
@@ -226,6 +226,18 @@ class TrainConfig:
     def __post_init__(self):
         from mjvar.rewards import weighted_params
         weighted_params(self.task.name, self.task.spec.rewards, self.reward.name, self.reward.weights)
+        if self.noise.schedule == "iv_target" and not self.iv.enabled:
+            raise ValueError("noise.schedule=iv_target is not allowed with iv.enabled=false: it adapts the "
+                             f"amplitude of noise.scheduled={self.noise.scheduled} from the SNR measured every "
+                             "generation; set "
+                             "iv.enabled=true or choose another schedule (fixed, inc_episode, inc_generation)")
+        if self.noise.schedule == "iv_target":
+            n, field = self.noise, VARIATIONS[self.noise.scheduled].field
+            start = getattr(n, field)
+            if not n.amplitude_min <= start <= n.amplitude_max:
+                raise ValueError(f"noise.schedule=iv_target starts from noise.{field}={start!r}, which is outside "
+                                 f"[noise.amplitude_min, noise.amplitude_max] = [{n.amplitude_min!r}, "
+                                 f"{n.amplitude_max!r}]; allowed: a start amplitude within the bounds")
         self._check_population_fits()
 
     def _check_population_fits(self) -> None:

@@ -13,7 +13,7 @@ from typing import Optional
 import numpy as np
 
 INIT_DISTS = ("uniform", "gaussian")
-SCHEDULES = ("fixed", "inc_episode", "inc_generation")
+SCHEDULES = ("fixed", "inc_episode", "inc_generation", "iv_target")
 EPISODE_STEPS = 1000  # the paper's episode length, in control steps
 # the bound of episode seeds, the largest int32: every draw of one (training, evaluation,
 # the dm_control task's own generator) is in [0, SEED_HIGH), every given one must be in
@@ -37,6 +37,13 @@ class NoiseConfig:
         step 0 to `action_max` at step 1000) or `inc_generation` (max(action,
         action_max * training progress), constant within a generation).
     action_max: the final level of the incremental schedules.
+    scheduled: the variation (a name of VARIATIONS) whose amplitude `iv_target` adapts;
+        its field's value (e.g. `action`) is the amplitude the run starts from.
+    snr_target, amplitude_min, amplitude_max, step_factor: `iv_target`'s rule (see
+        :func:`iv_target_update`): the SNR it steers to, the bounds of the amplitude and
+        the factor of one generation's change.
+    Outside the trainer (evaluation, rendering, the dm_control task, Gymnasium) the
+    `iv_target` schedule is `fixed` at the start amplitude.
     """
 
     init: float = 0.1
@@ -44,6 +51,11 @@ class NoiseConfig:
     action: float = 0.01
     schedule: str = "fixed"
     action_max: Optional[float] = None
+    scheduled: str = "action"
+    snr_target: float = 0.3
+    amplitude_min: float = 0.001
+    amplitude_max: float = 1.0
+    step_factor: float = 1.05
 
     def __post_init__(self):
         validate_noise(self)
@@ -82,8 +94,13 @@ class NoiseConfig:
         return {k: getattr(self, f) for k, f in KEYWORDS.items()}
 
     def with_keywords(self, **keywords) -> "NoiseConfig":
-        """This noise with some fields replaced, given as `load`'s keywords (errors name them)."""
-        return self if not keywords else NoiseConfig.from_keywords(**{**self.keywords(), **keywords})
+        """This noise with some fields replaced, given as `load`'s keywords (errors name them);
+        the fields that are no keyword (the `iv_target` keys) kept as they are."""
+        if not keywords:
+            return self
+        changed = NoiseConfig.from_keywords(**{**self.keywords(), **keywords})
+        return dataclasses.replace(changed, **{f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                                                if f.name not in KEYWORDS.values()})
 
 
 # the keyword arguments of mjvar.tasks.load and the Gymnasium environments -> the fields
@@ -93,6 +110,62 @@ KEYWORDS = {"init_noise": "init", "init_dist": "init_dist", "action_noise": "act
 # a posture offset of more than half a turn is no longer a variation of the posture (and
 # throws the joints far outside their ranges: runaway physics); the paper uses 0.03 and 0.1
 INIT_MAX = float(np.pi)
+
+
+@dataclasses.dataclass(frozen=True)
+class Variation:
+    """A kind of variation as the IV tools see it (`mjvar.ivscan`, the `iv_target`
+    schedule): the NoiseConfig field that carries its amplitude, the largest amplitude
+    allowed and why, and `mjvar.ivscan`'s default grid of amplitudes."""
+    name: str
+    field: str
+    upper: float
+    upper_why: str
+    grid: tuple
+
+
+# a variation's name -> its Variation: a new kind plugs into ivscan and iv_target by an entry here
+VARIATIONS = {
+    "init": Variation("init", "init", INIT_MAX, "a posture offset of at most half a turn",
+                      (0.0, 0.01, 0.03, 0.05, 0.1, 0.2, 0.3, 0.5)),
+    "action": Variation("action", "action", float("inf"), "no upper bound",
+                        (0.0, 0.01, 0.03, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0)),
+}
+
+
+def variation(name: str) -> Variation:
+    """The registered variation `name`; ValueError naming the allowed ones."""
+    if name not in VARIATIONS:
+        raise ValueError(f"variation {name!r} is unknown; allowed: {', '.join(VARIATIONS)}")
+    return VARIATIONS[name]
+
+
+def amplitude(noise: "NoiseConfig", name: str) -> float:
+    """The amplitude of variation `name` in `noise`."""
+    return float(getattr(noise, variation(name).field))
+
+
+def with_amplitude(noise: "NoiseConfig", name: str, value: float) -> "NoiseConfig":
+    """`noise` with variation `name` at amplitude `value`, on the `fixed` schedule (the
+    other variations as they are): what the trainer's `iv_target` generation and each
+    point of `mjvar.ivscan` run with."""
+    return dataclasses.replace(noise, **{variation(name).field: float(value)}, schedule="fixed")
+
+
+def iv_target_update(noise: "NoiseConfig", current: float, measured_snr: float) -> float:
+    """The next generation's amplitude under `noise.schedule=iv_target`:
+
+        a' = clip(a * f**d, amplitude_min, amplitude_max),
+        d = +1 if SNR > snr_target, -1 if SNR < snr_target, 0 if equal,
+
+    f = step_factor: a ranking cleaner than the target takes more variation, a noisier
+    one less; the sign alone moves the amplitude, so one noisy IV measurement moves it by
+    one factor at most."""
+    measured_snr = float(measured_snr)
+    if not np.isfinite(measured_snr):
+        raise ValueError(f"iv_target needs a measured SNR, got {measured_snr!r}")
+    d = np.sign(measured_snr - noise.snr_target)
+    return float(np.clip(current * noise.step_factor ** d, noise.amplitude_min, noise.amplitude_max))
 
 
 def _config_key(field: str) -> str:
@@ -112,7 +185,7 @@ def validate_noise(cfg: NoiseConfig, name=_config_key) -> None:
         raise ValueError(f"{name('init_dist')}={cfg.init_dist!r} is unknown; allowed: {', '.join(INIT_DISTS)}")
     if cfg.schedule not in SCHEDULES:
         raise ValueError(f"{name('schedule')}={cfg.schedule!r} is unknown; allowed: {', '.join(SCHEDULES)}")
-    if cfg.schedule != "fixed":
+    if cfg.schedule in ("inc_episode", "inc_generation"):
         if cfg.action_max is None:
             raise ValueError(
                 f"{name('schedule')}={cfg.schedule!r} needs {name('action_max')} (the final action-noise level), "
@@ -121,6 +194,33 @@ def validate_noise(cfg: NoiseConfig, name=_config_key) -> None:
         v = cfg.action_max
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or not np.isfinite(v) or v < 0:
             raise ValueError(f"{name('action_max')}={v!r} is not allowed: it must be a finite number >= 0")
+    _validate_iv_target(cfg, name)
+
+
+def _finite(v) -> bool:
+    return not isinstance(v, bool) and isinstance(v, numbers.Real) and bool(np.isfinite(v))
+
+
+def _validate_iv_target(cfg: NoiseConfig, name) -> None:
+    """The keys of the `iv_target` schedule (checked whatever the schedule, so a run.json
+    never holds a value the schedule would refuse). That a run starts within the bounds
+    is training's rule (mjvar.config.TrainConfig): an evolved controller's noise may be
+    run at any level (`Controller.environment(action_noise=0.0)`)."""
+    if cfg.scheduled not in VARIATIONS:
+        raise ValueError(f"{name('scheduled')}={cfg.scheduled!r} is unknown; allowed: {', '.join(VARIATIONS)}")
+    kind = VARIATIONS[cfg.scheduled]
+    if not _finite(cfg.snr_target) or not 0 < cfg.snr_target < 1:
+        raise ValueError(f"{name('snr_target')}={cfg.snr_target!r} is not allowed: it must be a number in (0, 1) "
+                         "(SNR is 1 for a ranking variations never change, about 0 at chance)")
+    if not _finite(cfg.amplitude_min) or cfg.amplitude_min <= 0:
+        raise ValueError(f"{name('amplitude_min')}={cfg.amplitude_min!r} is not allowed: it must be a finite "
+                         "number > 0 (a multiplicative update never leaves 0)")
+    if not _finite(cfg.amplitude_max) or not cfg.amplitude_min <= cfg.amplitude_max <= kind.upper:
+        raise ValueError(f"{name('amplitude_max')}={cfg.amplitude_max!r} is not allowed: it must be a number in "
+                         f"[{name('amplitude_min')}={cfg.amplitude_min!r}, {kind.upper:g}] "
+                         f"({kind.upper_why})")
+    if not _finite(cfg.step_factor) or cfg.step_factor <= 1:
+        raise ValueError(f"{name('step_factor')}={cfg.step_factor!r} is not allowed: it must be a finite number > 1")
 
 
 @dataclasses.dataclass
@@ -179,7 +279,7 @@ def action_sigma(cfg: NoiseConfig, step, progress: float = 0.0, steps: int = EPI
     `inc_generation`).
     """
     step = np.asarray(step, dtype=np.float64)
-    if cfg.schedule == "fixed":
+    if cfg.schedule in ("fixed", "iv_target"):   # iv_target: the trainer passes its current level as `fixed`
         return np.full_like(step, cfg.action)
     if cfg.schedule == "inc_episode":
         return cfg.action + (cfg.action_max - cfg.action) * step / steps

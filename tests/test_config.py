@@ -304,8 +304,10 @@ def test_a_run_written_before_the_schema_is_read_through_it_and_resumes_to_a_fre
     assert rows[0] == rows[1] and len(rows[0]) > 3
     saved = ckpt.load_checkpoint(old / "checkpoint.pt")["config"]
     assert saved["format"] == "mjvar-run-2" and TrainConfig.from_dict(saved) == fresh
-    # the noise block is one serialisation: run.json (old and new), checkpoint, controller file
-    blocks = [saved["noise"], json.loads((old / "run.json").read_text())["noise"],
-              json.loads((new / "run.json").read_text())["noise"], ckpt.load_controller(old / "best.npz").noise.to_dict(),
-              ckpt.load_controller(new / "best.npz").noise.to_dict()]
+    # the noise block is one serialisation: run.json (new), checkpoint, controller file; the old
+    # run.json, written before the later noise keys existed, means the same noise (their defaults)
+    blocks = [saved["noise"], json.loads((new / "run.json").read_text())["noise"],
+              ckpt.load_controller(old / "best.npz").noise.to_dict(), ckpt.load_controller(new / "best.npz").noise.to_dict()]
     assert all(b == fresh.noise.to_dict() for b in blocks), blocks
+    from mjvar.variations import NoiseConfig
+    assert NoiseConfig.from_dict(json.loads((old / "run.json").read_text())["noise"]) == fresh.noise

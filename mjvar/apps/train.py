@@ -32,13 +32,16 @@ from mjvar.evaluation.parallel import BackendLost, make_backend
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.resources import resource
 from mjvar.store.runlog import RunLog
-from mjvar.variations import EPISODE_STEPS, SEED_HIGH, action_sigma
+from mjvar.variations import EPISODE_STEPS, SEED_HIGH, action_sigma, amplitude, iv_target_update, with_amplitude
 from mjvar.render.clips import VideoRecorder, VideoUnavailable
 
 # the config keys in TensorBoard's hparams
 HPARAMS = ("task.name", "reward.name", "noise.init", "noise.init_dist", "noise.action", "noise.schedule",
            "noise.action_max", "es.pop_size", "es.sigma", "es.lr", "es.episodes", "es.max_steps", "es.seed",
            "task.hidden")
+# with noise.schedule=iv_target, also these
+IV_TARGET_HPARAMS = ("noise.scheduled", "noise.snr_target", "noise.amplitude_min", "noise.amplitude_max",
+                     "noise.step_factor")
 # the trainer's scalar state, saved in and restored from checkpoints
 _COUNTERS = ("generation", "steps", "iv_steps", "diverged", "best_posteval", "wall_s")
 
@@ -115,6 +118,9 @@ class Trainer:
             self.diverged = 0
             self.best_posteval = -math.inf
             self.wall_s = 0.0
+            # iv_target: the amplitude of noise.scheduled the next generation runs with
+            self.amplitude = (amplitude(cfg.noise, cfg.noise.scheduled) if cfg.noise.schedule == "iv_target"
+                              else None)
             resumed = self._maybe_resume()
             # a finished run (a sweep re-run after a cut) is left as it is: no backend, no
             # new log files, nothing rewritten
@@ -169,12 +175,16 @@ class Trainer:
         # TensorBoard's hparams: these keys of the config, by their command-line names (the
         # two `.name` keys as `task` and `reward`); noise.action_max (null or a number) as text
         keys = flatten(self.cfg.to_dict())
-        return {k.removesuffix(".name"): (str(keys[k]) if k == "noise.action_max" else keys[k]) for k in HPARAMS}
+        names = HPARAMS + (IV_TARGET_HPARAMS if self.amplitude is not None else ())
+        return {k.removesuffix(".name"): (str(keys[k]) if k == "noise.action_max" else keys[k]) for k in names}
 
     def state_dict(self):
-        return {"config": self.cfg.to_dict(), "es": self.es.state_dict(),
-                "normalizer": self.normalizer.state_dict(), "rng": self.rng.bit_generator.state,
-                **{key: getattr(self, key) for key in _COUNTERS}}
+        state = {"config": self.cfg.to_dict(), "es": self.es.state_dict(),
+                 "normalizer": self.normalizer.state_dict(), "rng": self.rng.bit_generator.state,
+                 **{key: getattr(self, key) for key in _COUNTERS}}
+        if self.amplitude is not None:
+            state["noise_amplitude"] = self.amplitude
+        return state
 
     def _maybe_resume(self) -> bool:
         state = ckpt.load_checkpoint(self.dir / "checkpoint.pt")
@@ -191,6 +201,11 @@ class Trainer:
         self.rng.bit_generator.state = state["rng"]
         for key in _COUNTERS:
             setattr(self, key, state[key])
+        if self.amplitude is not None:
+            if "noise_amplitude" not in state:
+                raise ckpt.CheckpointError(f"{self.dir}/checkpoint.pt has no noise_amplitude, which "
+                                           "noise.schedule=iv_target keeps in it; the checkpoint was altered")
+            self.amplitude = float(state["noise_amplitude"])
         return True
 
     def save_checkpoint(self):
@@ -200,10 +215,13 @@ class Trainer:
     def generation_step(self) -> dict:
         cfg, t0 = self.cfg, time.perf_counter()
         progress = self.steps / cfg.step_budget
+        # iv_target: this generation's variations, noise.scheduled at the current amplitude
+        level = self.amplitude
+        noise = None if level is None else with_amplitude(cfg.noise, cfg.noise.scheduled, level)
         population = self.es.ask()
         P, k = cfg.es.pop_size, cfg.es.episodes
         seeds = _pair_seeds(self.rng, P, k)
-        res = self.backend.evaluate(population, self.normalizer, seeds, progress)
+        res = self.backend.evaluate(population, self.normalizer, seeds, progress, noise=noise)
         fitness = res.fitness
         self.steps += res.steps
         self.diverged += int(res.diverged.sum())
@@ -220,7 +238,7 @@ class Trainer:
         post_seeds = posteval_seeds(cfg, self.generation, self.rng)
         iv_rows = iv_seeds(cfg, self.generation) if cfg.iv.enabled else np.zeros((0, k), np.int64)
         params, seeds2, record = iv_and_posteval_batch(population, best, iv_rows, post_seeds, k)
-        both = self.backend.evaluate(params, self.normalizer, seeds2, progress, record_obs=record)
+        both = self.backend.evaluate(params, self.normalizer, seeds2, progress, noise=noise, record_obs=record)
         self.diverged += int(both.diverged.sum())
         post_steps = int(both.lengths[record].sum())
         self.steps += post_steps
@@ -229,6 +247,8 @@ class Trainer:
         if cfg.iv.enabled:
             self.iv_steps += both.steps - post_steps
             iv = impact_of_variations(fitness, both.returns[~record].mean(axis=1))
+            if level is not None:
+                self.amplitude = iv_target_update(cfg.noise, level, snr(iv))
 
         if posteval > self.best_posteval:
             self.best_posteval = posteval
@@ -236,24 +256,28 @@ class Trainer:
                 task=cfg.task.name, reward=cfg.reward.name, hidden=cfg.task.hidden, params=population[best].copy(),
                 normalizer=self.normalizer.copy(), noise=cfg.noise,
                 meta={"posteval": posteval, "generation": self.generation, "steps": self.steps,
-                      "fitness": float(fitness[best]), "seed": cfg.es.seed},
+                      "fitness": float(fitness[best]), "seed": cfg.es.seed,
+                      **({} if level is None else {"noise_amplitude": level})},
                 reward_alive=cfg.reward.alive, reward_stall=cfg.reward.stall))
         self.normalizer.update(both.observations)
 
         self.generation += 1
         dt = time.perf_counter() - t0
         self.wall_s += dt
-        sig = action_sigma(cfg.noise, np.arange(EPISODE_STEPS), progress)
+        ran = cfg.noise if noise is None else noise
+        sig = action_sigma(ran, np.arange(EPISODE_STEPS), progress)
         row = {"generation": self.generation, "steps": self.steps, "iv_steps": self.iv_steps,
                "wall_s": self.wall_s,
                "fitness_best": float(fitness.max()), "fitness_mean": float(fitness.mean()),
                "fitness_median": float(np.median(fitness)), "fitness_worst": float(fitness.min()),
                "posteval": posteval, "best_posteval": self.best_posteval,
                "iv": iv, "snr": snr(iv) if cfg.iv.enabled else float("nan"),
-               "action_sigma": float(sig.mean()), "init_noise": cfg.noise.init,
+               "action_sigma": float(sig.mean()), "init_noise": ran.init,
                "mean_length": float(res.lengths.mean()), "diverged": self.diverged,
                "steps_per_s": (res.steps + both.steps) / dt,
                "grad_norm": float(es_info["grad_norm"]), "update_norm": float(es_info["update_norm"])}
+        if level is not None:
+            row["noise_amplitude"] = level
         self.log.log(row)
         return row
 
@@ -315,6 +339,8 @@ class _ProgressBar:
 
     def show(self, row: dict) -> None:
         iv = "" if math.isnan(row["iv"]) else f" | IV {row['iv']:.3f} SNR {100 * row['snr']:.0f}%"
+        if "noise_amplitude" in row:
+            iv += f" | amplitude {row['noise_amplitude']:.4g}"
         self.bar.set_description_str(f"gen {row['generation']}", refresh=False)
         self.bar.set_postfix_str(f"best {row['fitness_best']:.1f} | post {row['posteval']:.1f} "
                                  f"(best {row['best_posteval']:.1f}){iv}", refresh=False)

@@ -313,6 +313,10 @@ def check_belongs_to_run(controller: Controller, path, run_dir) -> Controller:
             node = node.get(part) if isinstance(node, dict) else None
         return node
     theirs = {k: said(k) for k in mine}
+    try:   # a block written before a key existed holds its default: compare the noise it means
+        theirs["noise"] = NoiseConfig.from_dict(theirs["noise"]).to_dict()
+    except (ValueError, TypeError):
+        pass   # not a noise block: differs as it is
     if mine != theirs:
         diff = {k: (mine[k], theirs[k]) for k in mine if mine[k] != theirs[k]}
         raise ValueError(f"controller file {path} does not belong to its run directory (controller, run.json): "

@@ -32,9 +32,19 @@ TAGS = {
     "grad_norm": "es/grad_norm",
     "update_norm": "es/update_norm",
 }
+# logged only by the runs that have them (a run without them keeps its columns as they were)
+OPTIONAL_TAGS = {
+    "noise_amplitude": "variations/amplitude",   # noise.schedule=iv_target: the generation's amplitude
+}
 # columns that are not plotted (the x-axis and bookkeeping)
 INDEX_KEYS = ("generation", "steps", "iv_steps", "wall_s")
 CSV_KEYS = list(INDEX_KEYS) + list(TAGS)
+
+
+def csv_columns(row) -> list:
+    """The CSV columns of a run whose rows look like `row`: CSV_KEYS, then the optional
+    keys it has."""
+    return CSV_KEYS + [k for k in OPTIONAL_TAGS if k in row]
 TB_SUFFIX = ".train"
 HPARAM_METRIC = "fitness/best_posteval"
 
@@ -89,7 +99,7 @@ class RunLog:
             f.write(json.dumps(row) + "\n")
         new = not self.csv.exists()
         with self.csv.open("a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=CSV_KEYS, extrasaction="ignore")
+            w = csv.DictWriter(f, fieldnames=csv_columns(row), extrasaction="ignore")
             if new:
                 w.writeheader()
             w.writerow(row)
@@ -99,7 +109,7 @@ class RunLog:
 
     def _write_scalars(self, row):
         step = int(row["steps"])
-        for key, tag in TAGS.items():
+        for key, tag in {**TAGS, **OPTIONAL_TAGS}.items():
             v = row.get(key)
             if v is not None and math.isfinite(v):
                 self.writer.add_scalar(tag, v, step)
@@ -131,7 +141,7 @@ class RunLog:
     def _write_csv(self):
         import io
         buf = io.StringIO(newline="")
-        w = csv.DictWriter(buf, fieldnames=CSV_KEYS, extrasaction="ignore")
+        w = csv.DictWriter(buf, fieldnames=csv_columns(self.rows[0] if self.rows else {}), extrasaction="ignore")
         w.writeheader()
         w.writerows(self.rows)
         atomic_write(self.csv, lambda f: f.write(buf.getvalue().encode()))

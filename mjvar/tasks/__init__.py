@@ -34,8 +34,9 @@ def load(name: str, reward: str = "ea", noise: Optional[NoiseConfig] = None, *, 
     defaults); or, instead, its keywords `init_noise` / `init_dist` (initial-posture noise
     on the actuated joints, uniform or gaussian) and `action_noise` / `schedule` /
     `action_max` (per-step Gaussian action noise and its schedule: fixed, inc_episode,
-    inc_generation; the incremental ones need action_max; for inc_generation set
-    `env.task.progress`), errors naming those keywords.
+    inc_generation, iv_target — here the fixed one: only the trainer adapts it; the
+    incremental ones need action_max; for inc_generation set `env.task.progress`),
+    errors naming those keywords.
     seed: seeds the task's generator, from which every episode draws its episode seed.
     reward_alive / reward_stall: the reward set's alive bonus per step (R-RL: when upright)
     and weight of mean(a^2), as training's reward.alive / reward.stall; None keeps the

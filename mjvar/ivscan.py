@@ -1,0 +1,10 @@
+"""`python -m mjvar.ivscan`: the entry point of `mjvar.apps.ivscan`, where the app lives."""
+import os
+import sys
+
+if __name__ == "__main__":
+    # nothing here renders: without a display, letting dm_control probe GLFW (on the imports)
+    # only prints a warning
+    os.environ.setdefault("MUJOCO_GL", "disable")
+    from mjvar.apps.ivscan import main
+    sys.exit(main())
