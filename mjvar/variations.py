@@ -61,8 +61,14 @@ class NoiseConfig:
         validate_noise(self)
 
     def to_dict(self) -> dict:
-        """The noise block of run.json, checkpoints and controller files."""
-        return dataclasses.asdict(self)
+        """The noise block of run.json, checkpoints and controller files. The `iv_target`
+        keys (IV_TARGET_KEYS) are written under that schedule or where not at their defaults, so the
+        files of a run without that schedule are the bytes they were before the keys
+        existed (tests/test_reward_weights.py pins them); :meth:`from_dict` reads a missing
+        key as its default."""
+        defaults = {f.name: f.default for f in dataclasses.fields(self)}
+        return {k: v for k, v in dataclasses.asdict(self).items()
+                if k not in IV_TARGET_KEYS or self.schedule == "iv_target" or v != defaults[k]}
 
     @classmethod
     def from_dict(cls, block) -> "NoiseConfig":
@@ -102,6 +108,9 @@ class NoiseConfig:
         return dataclasses.replace(changed, **{f.name: getattr(self, f.name) for f in dataclasses.fields(self)
                                                 if f.name not in KEYWORDS.values()})
 
+
+# the keys of the iv_target schedule: in a noise block only where not at their defaults
+IV_TARGET_KEYS = ("scheduled", "snr_target", "amplitude_min", "amplitude_max", "step_factor")
 
 # the keyword arguments of mjvar.tasks.load and the Gymnasium environments -> the fields
 KEYWORDS = {"init_noise": "init", "init_dist": "init_dist", "action_noise": "action",
