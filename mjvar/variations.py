@@ -1,4 +1,6 @@
-"""Morphological variations: initial-posture noise and per-step action noise.
+"""Morphological variations: initial-posture noise, per-step action noise, and the body
+and surface variations of an episode (floor friction, link masses, motor strength, limb
+length).
 
 Everything random about an episode is drawn up front from one integer *episode seed*,
 so the dm_control task and the batched evaluator see identical variations for the same
@@ -14,6 +16,16 @@ import numpy as np
 
 INIT_DISTS = ("uniform", "gaussian")
 SCHEDULES = ("fixed", "inc_episode", "inc_generation")
+# the body and surface variations: each a relative amplitude a, its per-episode factor
+# 1 + a*u with u ~ U(-1, 1) (`body_dist: uniform`) or N(0, 1) clipped to [-3, 3]
+# (`gaussian`), one factor per part (`body_scope: part`) or one for all (`global`)
+BODY_KINDS = ("friction", "mass", "strength", "length")
+BODY_DISTS = ("uniform", "gaussian")
+BODY_SCOPES = ("part", "global")
+GAUSSIAN_CLIP = 3.0
+# what `noise.scheduled` may name: the variation whose amplitude the incremental schedule
+# raises (action noise, the paper's; or one body kind, by `inc_generation` only)
+SCHEDULED = ("action",) + BODY_KINDS
 EPISODE_STEPS = 1000  # the paper's episode length, in control steps
 # the bound of episode seeds, the largest int32: every draw of one (training, evaluation,
 # the dm_control task's own generator) is in [0, SEED_HIGH), every given one must be in
@@ -37,6 +49,15 @@ class NoiseConfig:
         step 0 to `action_max` at step 1000) or `inc_generation` (max(action,
         action_max * training progress), constant within a generation).
     action_max: the final level of the incremental schedules.
+    friction, mass, strength, length: relative amplitudes of the body and surface
+        variations (0: off): each episode scales the floor's and the parts' friction,
+        the links' masses with their inertias, each actuator's gear, and the limbs'
+        lengths (mjvar.tasks.bodies) by factors 1 + a*u.
+    body_dist: `uniform` u ~ U(-1, 1), `gaussian` u ~ N(0, 1) clipped to [-3, 3].
+    body_scope: `part` draws one factor per geom / link / actuator / limb, `global` one
+        factor per kind.
+    scheduled: the variation the incremental schedule raises: `action` (the paper's),
+        or a body kind under `inc_generation` (its amplitude max(a, action_max * progress)).
     """
 
     init: float = 0.1
@@ -44,6 +65,13 @@ class NoiseConfig:
     action: float = 0.01
     schedule: str = "fixed"
     action_max: Optional[float] = None
+    friction: float = 0.0
+    mass: float = 0.0
+    strength: float = 0.0
+    length: float = 0.0
+    body_dist: str = "uniform"
+    body_scope: str = "part"
+    scheduled: str = "action"
 
     def __post_init__(self):
         validate_noise(self)
@@ -85,10 +113,35 @@ class NoiseConfig:
         """This noise with some fields replaced, given as `load`'s keywords (errors name them)."""
         return self if not keywords else NoiseConfig.from_keywords(**{**self.keywords(), **keywords})
 
+    @property
+    def body(self) -> bool:
+        """Whether any body or surface variation is on (its amplitude, or its schedule's)."""
+        return any(self.body_amplitude(k, 1.0) > 0 for k in BODY_KINDS)
+
+    def body_amplitude(self, kind: str, progress: float = 0.0) -> float:
+        """The amplitude of body kind `kind` at training progress `progress` (steps done /
+        budget): its own value, or under `inc_generation` of it, max(value, action_max *
+        progress)."""
+        value = float(getattr(self, kind))
+        if self.schedule == "inc_generation" and self.scheduled == kind:
+            return max(value, float(self.action_max) * float(progress))
+        return value
+
+    def at_progress(self, progress: float) -> "NoiseConfig":
+        """This noise with a scheduled body kind's amplitude at `progress`, on no schedule
+        (`fixed`): what the episodes of a generation meet; itself when no body kind is
+        scheduled."""
+        if self.scheduled == "action" or self.schedule != "inc_generation":
+            return self
+        return dataclasses.replace(self, **{self.scheduled: self.body_amplitude(self.scheduled, progress)},
+                                   schedule="fixed", action_max=None, scheduled="action")
+
 
 # the keyword arguments of mjvar.tasks.load and the Gymnasium environments -> the fields
 KEYWORDS = {"init_noise": "init", "init_dist": "init_dist", "action_noise": "action",
-            "schedule": "schedule", "action_max": "action_max"}
+            "schedule": "schedule", "action_max": "action_max", "friction": "friction", "mass": "mass",
+            "strength": "strength", "length": "length", "body_dist": "body_dist",
+            "body_scope": "body_scope", "scheduled": "scheduled"}
 
 # a posture offset of more than half a turn is no longer a variation of the posture (and
 # throws the joints far outside their ranges: runaway physics); the paper uses 0.03 and 0.1
@@ -121,6 +174,42 @@ def validate_noise(cfg: NoiseConfig, name=_config_key) -> None:
         v = cfg.action_max
         if isinstance(v, bool) or not isinstance(v, numbers.Real) or not np.isfinite(v) or v < 0:
             raise ValueError(f"{name('action_max')}={v!r} is not allowed: it must be a finite number >= 0")
+    _validate_body(cfg, name)
+
+
+def body_limit(dist: str) -> float:
+    """The amplitudes a body kind allows are [0, body_limit): every factor 1 + a*u stays > 0
+    (a friction, mass, gear or length of zero or less is no body)."""
+    return 1.0 if dist == "uniform" else 1.0 / GAUSSIAN_CLIP
+
+
+def _validate_body(cfg: NoiseConfig, name) -> None:
+    if cfg.body_dist not in BODY_DISTS:
+        raise ValueError(f"{name('body_dist')}={cfg.body_dist!r} is unknown; allowed: {', '.join(BODY_DISTS)}")
+    if cfg.body_scope not in BODY_SCOPES:
+        raise ValueError(f"{name('body_scope')}={cfg.body_scope!r} is unknown; allowed: {', '.join(BODY_SCOPES)}")
+    if cfg.scheduled not in SCHEDULED:
+        raise ValueError(f"{name('scheduled')}={cfg.scheduled!r} is unknown; allowed: {', '.join(SCHEDULED)}")
+    limit = body_limit(cfg.body_dist)
+    draw = "U(1-a, 1+a)" if cfg.body_dist == "uniform" else f"N(1, a^2) clipped to 1 +- {GAUSSIAN_CLIP:g}a"
+    for key in BODY_KINDS:
+        value = getattr(cfg, key)
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value) or value < 0:
+            raise ValueError(f"{name(key)}={value!r} is not allowed: it must be a finite number >= 0 "
+                             "(a relative amplitude; 0 is off)")
+        if value >= limit:
+            raise ValueError(f"{name(key)}={value!r} is not allowed: with {name('body_dist')}={cfg.body_dist} "
+                             f"(factors {draw}) it must be in [0, {limit:.4g}), so that every {key} factor "
+                             "stays > 0")
+    if cfg.scheduled != "action":
+        if cfg.schedule != "inc_generation":
+            raise ValueError(f"{name('scheduled')}={cfg.scheduled!r} is not allowed with "
+                             f"{name('schedule')}={cfg.schedule!r}: a body kind is raised by inc_generation only "
+                             "(a body does not change within an episode); allowed: noise.scheduled=action, or "
+                             "noise.schedule=inc_generation")
+        if cfg.action_max >= limit:
+            raise ValueError(f"{name('action_max')}={cfg.action_max!r} is not allowed as the final {cfg.scheduled} "
+                             f"amplitude: with {name('body_dist')}={cfg.body_dist} it must be in [0, {limit:.4g})")
 
 
 @dataclasses.dataclass
@@ -179,7 +268,7 @@ def action_sigma(cfg: NoiseConfig, step, progress: float = 0.0, steps: int = EPI
     `inc_generation`).
     """
     step = np.asarray(step, dtype=np.float64)
-    if cfg.schedule == "fixed":
+    if cfg.schedule == "fixed" or cfg.scheduled != "action":   # a body kind's schedule leaves it fixed
         return np.full_like(step, cfg.action)
     if cfg.schedule == "inc_episode":
         return cfg.action + (cfg.action_max - cfg.action) * step / steps
@@ -191,3 +280,37 @@ def action_noise(cfg: NoiseConfig, unit_t: np.ndarray, step, progress: float = 0
     """Noise added to the actions at control step `step`; unit_t is [B, n_act]."""
     sigma = action_sigma(cfg, step, progress)
     return np.asarray(sigma)[..., None] * unit_t if np.ndim(sigma) else sigma * unit_t
+
+
+# an episode's body draws come from its own second generator, default_rng((seed, BODY_STREAM)):
+# its posture and action noise (the first, default_rng(seed)) are the same with body
+# variations on or off, and each kind's draws the same whichever others are on
+BODY_STREAM = 1
+# limb lengths come from a pool of this many compiled bodies per condition (mjvar.tasks.bodies):
+# an episode draws the index of its one
+LENGTH_VARIANTS = 32
+
+
+def body_units(seed: int, counts: dict, dist: str, scope: str, stream: int = BODY_STREAM) -> dict:
+    """An episode's unit draws of every body kind, in BODY_KINDS' order: {kind: [counts[kind]]}
+    (`global`: one draw per kind, repeated over its parts), then "variant": the index of
+    its limb lengths in the pool. `stream` picks the generator default_rng((seed, stream))."""
+    g = np.random.default_rng((int(seed), int(stream)))
+    out = {}
+    for kind in BODY_KINDS:
+        n = counts[kind] if scope == "part" else 1
+        u = g.uniform(-1.0, 1.0, n) if dist == "uniform" else np.clip(g.standard_normal(n), -GAUSSIAN_CLIP,
+                                                                        GAUSSIAN_CLIP)
+        out[kind] = np.repeat(u, counts[kind]) if scope == "global" else u
+    out["variant"] = int(g.integers(LENGTH_VARIANTS))
+    return out
+
+
+def body_factors(cfg: NoiseConfig, units: dict, progress: float = 0.0) -> dict:
+    """The factors 1 + a*u of the kinds that are on: {kind: [n]} (a kind at 0 is left out)."""
+    out = {}
+    for kind in BODY_KINDS:
+        a = cfg.body_amplitude(kind, progress)
+        if a > 0:
+            out[kind] = 1.0 + a * units[kind]
+    return out

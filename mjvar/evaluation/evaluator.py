@@ -25,6 +25,7 @@ applied controls, the time inside MuJoCo's step calls). Training passes none.
 from __future__ import annotations
 
 import concurrent.futures
+import copy
 import ctypes
 import dataclasses
 import heapq
@@ -38,7 +39,7 @@ import numpy as np
 from mjvar.kernel import native as _native
 from mjvar import rewards as R
 from mjvar.policy import MLPPolicy, Normalizer
-from mjvar.tasks import robots
+from mjvar.tasks import bodies, robots
 from mjvar.tasks.robots import RobotSpec
 from mjvar.variations import EPISODE_STEPS, EpisodeDraws, NoiseConfig, action_sigma
 
@@ -93,10 +94,14 @@ class PopulationEvaluator:
         self.layout = robots.RobotLayout(spec, self.model)
         self._lib = _native.lib()
         self._robot = _native.make_robot(spec, self.layout, self.model, self.reward, self.weights)
+        self.bodies = bodies.BodyVariation(self.model, spec.xml_path)
         # simulation slots (an MjData and the kernel's view of it), reused by one episode
-        # after another and across calls; `_free` lists the idle ones
+        # after another and across calls; `_free` lists the idle ones. An episode with body
+        # variations runs on its slot's own copy of the model (`_models`, made on first
+        # need), which it sets up from the nominal values; the others on the nominal model
         self._datas: list = []
         self._sims: list = []
+        self._models: list = []
         self._free: list = []
         self._slot_lock = threading.Lock()
         self._pool: Optional[concurrent.futures.ThreadPoolExecutor] = None
@@ -109,7 +114,16 @@ class PopulationEvaluator:
             d = mujoco.MjData(self.model)
             self._datas.append(d)
             self._sims.append(_native.make_sim(d))
+            self._models.append(None)
             return len(self._datas) - 1
+
+    def _varied_model(self, slot: int, factors: dict) -> mujoco.MjModel:
+        """Slot `slot`'s own model, set up for an episode with body `factors`."""
+        if self._models[slot] is None:
+            self._models[slot] = copy.copy(self.model)
+        model = self._models[slot]
+        self.bodies.apply(model, self._datas[slot], factors)
+        return model
 
     def _release_slot(self, slot: int):
         with self._slot_lock:
@@ -119,7 +133,7 @@ class PopulationEvaluator:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
-        self._datas, self._sims, self._free = [], [], []
+        self._datas, self._sims, self._free, self._models = [], [], [], []
 
     def evaluate(self, params: np.ndarray, normalizer: Normalizer, seeds: np.ndarray,
                  progress: float = 0.0, noise: Optional[NoiseConfig] = None,
@@ -186,7 +200,7 @@ class _Run:
     def __init__(self, ev: PopulationEvaluator, params, owner, episode_seeds, noise, progress, normalizer,
                  record_sims, recorder):
         n, T, model = len(owner), ev.max_steps, ev.model
-        self.ev, self.T, self.noise = ev, T, noise
+        self.ev, self.T, self.noise, self.progress = ev, T, noise, progress
         self.owner, self.seeds = owner, episode_seeds
         o, h, a = ev.policy.obs_size, ev.policy.hidden, ev.policy.act_size
         self.nu = a
@@ -209,6 +223,7 @@ class _Run:
         self.recorder = recorder
         self.episodes = [_native.Episode() for _ in range(n)]   # a negative seed's stays empty
         self.draws = [None] * n
+        self.ctxs = [self.ctx] * n   # an episode with body variations: its slot model's own
 
     def _begin(self, i: int):
         ev, e, lay = self.ev, self.episodes[i], self.ev.layout
@@ -219,9 +234,15 @@ class _Run:
             e.obs_log = self.obs_log[self.rec_slot[i]].ctypes.data
         qpos = lay.initial_qpos(self.noise, d.init_unit)
         s = self.slot[i] = ev._take_slot()
-        ev._lib.mjv_episode_begin(_ref(ev._robot), _ref(self.ctx), _ref(ev._sims[s]), _ref(e), qpos.ctypes.data)
+        model = ev.model
+        factors = ev.bodies.factors(self.noise, int(self.seeds[i]), self.progress)
+        if factors:
+            model = ev._varied_model(s, factors)
+            ctx = self.ctxs[i] = _native.Ctx.from_buffer_copy(self.ctx)
+            ctx.model = model._address
+        ev._lib.mjv_episode_begin(_ref(ev._robot), _ref(self.ctxs[i]), _ref(ev._sims[s]), _ref(e), qpos.ctypes.data)
         if self.recorder is not None:
-            rec = self.recorder.begin(i, ev.model, ev._datas[s])
+            rec = self.recorder.begin(i, model, ev._datas[s])
             e.rec = None if rec is None else ctypes.addressof(rec)
 
     def _block(self, i: int, scratch) -> bool:
@@ -231,7 +252,7 @@ class _Run:
         ev, e = self.ev, self.episodes[i]
         t_end = min(e.t + _BLOCK, self.T)
         unit = self.draws[i].action(t_end - e.t)
-        done = ev._lib.mjv_episode_steps(_ref(ev._robot), _ref(self.ctx), _ref(ev._sims[self.slot[i]]), _ref(e),
+        done = ev._lib.mjv_episode_steps(_ref(ev._robot), _ref(self.ctxs[i]), _ref(ev._sims[self.slot[i]]), _ref(e),
                                          t_end, unit.ctypes.data, scratch.ctypes.data)
         if done or e.t >= self.T:
             ev._release_slot(self.slot[i])

@@ -4,6 +4,7 @@ from __future__ import annotations
 import collections
 from typing import Optional
 
+import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.rl import control
@@ -12,7 +13,7 @@ from dm_env import specs
 
 from mjvar.kernel import native as _native
 from mjvar import rewards as R
-from mjvar.tasks import robots
+from mjvar.tasks import bodies, robots
 from mjvar.variations import EPISODE_STEPS, SEED_HIGH, NoiseConfig, action_noise, draw_episode_noise
 
 
@@ -101,6 +102,7 @@ class LocomotionTask(base.Task):
         else:
             self.episode_seed = int(self.random.randint(0, SEED_HIGH))
         self._noise = draw_episode_noise([self.episode_seed], self.spec.act_size, self.noise.init_dist)
+        self._vary_body(physics)
         physics.data.qpos[:] = lay.initial_qpos(self.noise, self._noise.init_unit[0])
         physics.data.qvel[:] = 0.0
         physics.forward()  # reset_context forwards again afterwards; mj_forward is idempotent
@@ -113,6 +115,22 @@ class LocomotionTask(base.Task):
         self._terminated = False
         self._reward = 0.0
         self.reward_terms = {}
+
+    def _vary_body(self, physics: RobotPhysics):
+        """The episode's body and surface variations (mjvar.tasks.bodies), applied to the
+        Physics' model as the evaluator applies them to its slot's; the nominal model back
+        when an episode has none after one that had."""
+        model, data = physics.model.ptr, physics.data.ptr
+        if getattr(self, "_bodies", None) is None or self._bodies[0] is not model:
+            self._bodies = (model, bodies.BodyVariation(model, self.spec.xml_path), False)
+        _, variation, varied = self._bodies
+        factors = variation.factors(self.noise, self.episode_seed, self.progress)
+        if factors:
+            variation.apply(model, data, factors)
+            mujoco.mj_resetData(model, data)   # mj_setConst used the data as scratch
+        elif varied:
+            variation.restore(model)
+        self._bodies = (model, variation, bool(factors))
 
     def action_spec(self, physics):
         n = self.spec.act_size

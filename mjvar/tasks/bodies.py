@@ -1,0 +1,233 @@
+"""Body and surface variations of an episode, applied to a compiled MjModel in place.
+
+An episode's factors (mjvar.variations.body_units / body_factors, from its seed) change
+a model as follows, always starting from the robot's nominal model:
+
+- friction: every robot geom's friction (sliding, torsional, rolling) times its factor,
+  the floor's times the smallest factor. MuJoCo's contact takes the larger of the two
+  geoms' coefficients, and the floor's and the parts' nominal coefficients are equal
+  (every robot's file), so a part's contact with the floor has exactly its own factor;
+  with `body_scope: global` the one factor scales the surface.
+- mass: every link's mass and its inertia times the link's factor (its density scaled),
+  then `mj_setConst` recomputes what the masses decide at qpos0 (subtree masses, the
+  constraint solver's inverse weights, dof_M0, ...).
+- strength: every actuator's gear times its factor (its torque per unit of action).
+- length: every limb (each link but the root) has the positions in its frame (its
+  geoms' ends, its sites, its joints, its children, its centre of mass) times its factor;
+  radii are kept, its mass follows its geoms' volume (density kept) and its inertia the
+  grown box of its geoms along its principal axes; the root is raised or lowered so that
+  the robot's lowest point at the home posture stays where it was. A length change needs
+  MuJoCo's compiler (`mujoco.MjSpec`): a compile costs tens of milliseconds, more than a
+  whole short episode, so each condition (amplitude, draw, scope) has a pool of
+  LENGTH_VARIANTS bodies compiled once per process and each episode draws one of them
+  (README "Body and surface variations" has the measured costs).
+
+Every model array a variation changes is in FIELDS; `apply` first writes back their
+nominal values, so nothing leaks from one episode into the next, and `restore` leaves
+the model bit-identical to a fresh compile.
+"""
+from __future__ import annotations
+
+import threading
+
+import mujoco
+import numpy as np
+
+from mjvar.variations import LENGTH_VARIANTS, NoiseConfig, body_factors, body_units
+
+# the arrays the kinds change directly
+PRIMARY = ("geom_friction", "body_mass", "body_inertia", "actuator_gear")
+# what mj_setConst recomputes from the masses (tests/test_bodies.py checks the list is whole)
+SETCONST = ("body_subtreemass", "body_invweight0", "dof_invweight0", "dof_M0", "actuator_acc0",
+            "cam_poscom0", "light_poscom0")
+# what a compile of changed limb lengths changes besides those
+GEOMETRY = ("body_pos", "body_ipos", "geom_pos", "geom_size", "geom_aabb", "geom_rbound", "bvh_aabb",
+            "site_pos", "jnt_pos", "dof_length", "body_iquat", "geom_quat")
+FIELDS = PRIMARY + SETCONST + GEOMETRY
+# the generator of the length pool's variants: default_rng((variant, LENGTH_STREAM))
+LENGTH_STREAM = 2
+__all__ = ["BodyVariation", "FIELDS", "LENGTH_VARIANTS", "length_variant"]
+
+
+class BodyVariation:
+    """The body and surface variations of one robot's model: its parts, the nominal
+    values of FIELDS, and how an episode's factors change a model of it."""
+
+    def __init__(self, model: mujoco.MjModel, xml_path):
+        self.xml_path = str(xml_path)
+        self.nominal = {f: getattr(model, f).copy() for f in FIELDS}
+        self.robot_geoms = np.flatnonzero(model.geom_bodyid > 0)
+        self.floor_geoms = np.flatnonzero(model.geom_bodyid == 0)
+        # the limbs: every body but the world and the root(s)
+        self.limbs = np.flatnonzero(model.body_parentid > 0)
+        self.counts = {"friction": len(self.robot_geoms), "mass": model.nbody - 1, "strength": model.nu,
+                       "length": len(self.limbs)}
+
+    def factors(self, noise: NoiseConfig, seed: int, progress: float = 0.0) -> dict:
+        """Episode `seed`'s factors of the kinds that are on ({} when none is): the length
+        kind's entry is the index of its variant in the pool."""
+        if not noise.body:
+            return {}
+        units = body_units(seed, self.counts, noise.body_dist, noise.body_scope)
+        out = body_factors(noise, units, progress)
+        if "length" in out:
+            out["length"] = (noise.body_amplitude("length", progress), noise.body_dist, noise.body_scope,
+                             units["variant"])
+        return out
+
+    def restore(self, model: mujoco.MjModel) -> None:
+        """The nominal values of every array a variation changes."""
+        for f, v in self.nominal.items():
+            getattr(model, f)[...] = v
+
+    def apply(self, model: mujoco.MjModel, data: mujoco.MjData, factors: dict) -> None:
+        """`model` (a copy of this robot's) as an episode with `factors` meets it; `data`
+        is scratch for mj_setConst (reset it before the episode)."""
+        self.restore(model)
+        if "length" in factors:
+            for f, v in length_variant(self, *factors["length"]).items():
+                getattr(model, f)[...] = v
+        if "friction" in factors:
+            f = factors["friction"]
+            model.geom_friction[self.robot_geoms] *= f[:, None]
+            model.geom_friction[self.floor_geoms] *= f.min()
+        if "strength" in factors:
+            model.actuator_gear[:, 0] *= factors["strength"]
+        if "mass" in factors:
+            f = factors["mass"]
+            model.body_mass[1:] *= f
+            model.body_inertia[1:] *= f[:, None]
+        if "mass" in factors or "length" in factors:
+            mujoco.mj_setConst(model, data)
+
+
+# ---- limb length: a pool of compiled variants per condition ---------------------------
+
+_pool: dict = {}
+_pool_lock = threading.Lock()
+
+
+def length_variant(bodies: BodyVariation, amplitude: float, dist: str, scope: str, variant: int) -> dict:
+    """The FIELDS of the pool's `variant` for this condition (compiled on first use, once
+    per process)."""
+    key = (bodies.xml_path, float(amplitude), dist, scope, int(variant))
+    with _pool_lock:
+        if key not in _pool:
+            units = body_units(int(variant), bodies.counts, dist, scope, stream=LENGTH_STREAM)["length"]
+            _pool[key] = compile_lengths(bodies, 1.0 + amplitude * units)
+        return _pool[key]
+
+
+def _volume(g) -> float:
+    """A spec geom's volume (capsule, cylinder, sphere, box, ellipsoid; others count 0)."""
+    r = g.size[0]
+    if g.type == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return np.pi * r * r * 2 * _half_length(g) + 4.0 / 3.0 * np.pi * r ** 3
+    if g.type == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        return np.pi * r * r * 2 * _half_length(g)
+    if g.type == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return 4.0 / 3.0 * np.pi * r ** 3
+    if g.type == mujoco.mjtGeom.mjGEOM_BOX:
+        return 8.0 * float(np.prod(g.size))
+    if g.type == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+        return 4.0 / 3.0 * np.pi * float(np.prod(g.size))
+    return 0.0
+
+
+def _has_fromto(g) -> bool:
+    return bool(np.all(np.isfinite(g.fromto)))
+
+
+def _half_length(g) -> float:
+    if _has_fromto(g):
+        return 0.5 * float(np.linalg.norm(g.fromto[3:] - g.fromto[:3]))
+    return float(g.size[1])
+
+
+def _extent(body, axes: np.ndarray) -> np.ndarray:
+    """The extent of a spec body's geoms along the three `axes` (rows, body frame)."""
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for g in body.geoms:
+        r = g.size[0]
+        pts = (g.fromto.reshape(2, 3) if _has_fromto(g) else np.array([g.pos]))
+        p = pts @ axes.T
+        lo, hi = np.minimum(lo, p.min(0) - r), np.maximum(hi, p.max(0) + r)
+    return np.where(np.isfinite(hi - lo), hi - lo, 0.0)
+
+
+def _scale_limb(body, f: float) -> None:
+    """A spec limb with the positions in its frame times f (radii kept), its mass after
+    its geoms' volume and its inertia after their grown box."""
+    volume0 = sum(_volume(g) for g in body.geoms)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, np.asarray(body.iquat, dtype=float))
+    axes = rot.reshape(3, 3).T   # the principal axes, as rows in the body frame
+    extent0 = _extent(body, axes)
+    for g in body.geoms:
+        if _has_fromto(g):
+            g.fromto = g.fromto * f
+        else:
+            g.pos = g.pos * f
+    for s in body.sites:
+        s.pos = s.pos * f
+    for j in body.joints:
+        j.pos = j.pos * f
+    for c in body.bodies:
+        c.pos = c.pos * f
+    body.ipos = body.ipos * f
+    mass0 = body.mass
+    if volume0 > 0 and mass0 > 0:
+        mass = mass0 * sum(_volume(g) for g in body.geoms) / volume0
+        I = np.asarray(body.inertia, dtype=float)
+        # the box of the same mass and inertia: I_k = m/12 (d_i^2 + d_j^2)
+        d2 = 6.0 / mass0 * np.array([I[1] + I[2] - I[0], I[0] + I[2] - I[1], I[0] + I[1] - I[2]])
+        d = np.sqrt(np.maximum(d2, 0.0)) + (_extent(body, axes) - extent0)
+        d2 = d * d
+        body.mass = mass
+        body.inertia = mass / 12.0 * np.array([d2[1] + d2[2], d2[0] + d2[2], d2[0] + d2[1]])
+
+
+def _lowest_point(model: mujoco.MjModel) -> float:
+    """The lowest point of the robot's geoms at the home posture (qpos0)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    low = np.inf
+    for g in np.flatnonzero(model.geom_bodyid > 0):
+        r = model.geom_size[g, 0]
+        if model.geom_type[g] in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+            axis = data.geom_xmat[g].reshape(3, 3)[:, 2] * model.geom_size[g, 1]
+            z = data.geom_xpos[g, 2] - abs(axis[2]) - r
+        else:
+            z = data.geom_xpos[g, 2] - r
+        low = min(low, z)
+    return low
+
+
+def _physics_spec(path: str) -> mujoco.MjSpec:
+    """The robot's spec without its textures (they cost most of a compile and no physics)."""
+    spec = mujoco.MjSpec.from_file(path)
+    for t in list(spec.textures):
+        spec.delete(t)
+    for mt in spec.materials:
+        mt.textures = [""] * len(mt.textures)
+    return spec
+
+
+def compile_lengths(bodies: BodyVariation, factors: np.ndarray) -> dict:
+    """FIELDS of the robot compiled with limb i's positions times factors[i] (the limbs in
+    body order), the root moved so the lowest point at home stays put."""
+    spec = _physics_spec(bodies.xml_path)
+    nominal_low = _lowest_point(spec.compile())
+    spec_bodies = {b.name: b for b in spec.bodies}
+    model_names = []
+    base = mujoco.MjModel.from_xml_path(bodies.xml_path)
+    for i in bodies.limbs:
+        model_names.append(mujoco.mj_id2name(base, mujoco.mjtObj.mjOBJ_BODY, int(i)))
+    for name, f in zip(model_names, factors):
+        _scale_limb(spec_bodies[name], float(f))
+    shift = nominal_low - _lowest_point(spec.compile())
+    for i in np.flatnonzero(base.body_parentid == 0)[1:]:   # the roots: raised or lowered
+        root = spec_bodies[mujoco.mj_id2name(base, mujoco.mjtObj.mjOBJ_BODY, int(i))]
+        root.pos = root.pos + np.array([0.0, 0.0, shift])
+    model = spec.compile()
+    return {f: getattr(model, f).copy() for f in FIELDS}
