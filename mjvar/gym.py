@@ -48,6 +48,8 @@ class LocomotionEnv(gymnasium.Env):
     reward: "ea" (the paper's evolution reward) or "rl" (PyBullet's, used for PPO).
     init_noise, init_dist, action_noise, schedule, action_max: the variations, as in
         `mjvar.tasks.load` (the task adds the action noise to every action it is given).
+    friction, mass, strength, length, body_dist, body_scope, scheduled: the body and
+        surface variations (training's noise.<same name>; 0 = off), drawn per episode.
     reward_alive, reward_stall: the reward set's alive bonus and stall weight, as in
         `mjvar.tasks.load` (training's reward.alive / reward.stall; None: the robot's own).
     render_mode: None or "rgb_array" (off-screen, the robots' "track" camera, as
@@ -72,7 +74,9 @@ class LocomotionEnv(gymnasium.Env):
                  init_dist: str = "uniform", action_noise: float = 0.01, schedule: str = "fixed",
                  action_max: Optional[float] = None, render_mode: Optional[str] = None,
                  width: int = 640, height: int = 480, reward_alive: Optional[float] = None,
-                 reward_stall: Optional[float] = None, **unknown):
+                 reward_stall: Optional[float] = None, friction: float = 0.0, mass: float = 0.0,
+                 strength: float = 0.0, length: float = 0.0, body_dist: str = "uniform",
+                 body_scope: str = "part", scheduled: str = "action", **unknown):
         if unknown:
             allowed = ("reward", *KEYWORDS, "reward_alive", "reward_stall", "render_mode", "width", "height")
             raise TypeError(f"unknown keyword {', '.join(map(repr, unknown))} for {robot!r}; "
@@ -83,7 +87,9 @@ class LocomotionEnv(gymnasium.Env):
                              f"{', '.join(map(repr, self.metadata['render_modes']))}")
         # the same rules as training's, its errors named by these keywords
         noise = NoiseConfig.from_keywords(init_noise=init_noise, init_dist=init_dist, action_noise=action_noise,
-                                          schedule=schedule, action_max=action_max)
+                                          schedule=schedule, action_max=action_max, friction=friction,
+                                          mass=mass, strength=strength, length=length, body_dist=body_dist,
+                                          body_scope=body_scope, scheduled=scheduled)
         self.render_mode, self.width, self.height = render_mode, width, height
         if render_mode is not None:
             from mjvar.render import camera as render

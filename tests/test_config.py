@@ -46,6 +46,16 @@ CASES = {
     # the schema types it as text: a number arrives as "3" and is held to the address forms
     "parallel.address=3": ["parallel.address", "'3'", "null, auto or host:port"],
     "log.video_every=-1": ["log.video_every", "-1", "integer >= 0"],
+    # the body and surface variations: every factor 1 + a*u must stay > 0
+    "noise.mass=-0.1": ["noise.mass", "-0.1", ">= 0"],
+    "noise.friction=1.0": ["noise.friction", "1.0", "[0, 1)", "factor", "> 0"],
+    "noise.length=0.4 noise.body_dist=gaussian": ["noise.length", "0.4", "gaussian", "[0, 0.3333)"],
+    "noise.body_dist=foo": ["noise.body_dist", "'foo'", "uniform", "gaussian"],
+    "noise.body_scope=foo": ["noise.body_scope", "'foo'", "part", "global"],
+    "noise.scheduled=foo": ["noise.scheduled", "'foo'", "action", "friction", "mass", "strength", "length"],
+    "noise.scheduled=mass": ["noise.scheduled", "'mass'", "inc_generation"],
+    "noise.schedule=inc_generation noise.action_max=1.5 noise.scheduled=strength":
+        ["noise.action_max", "1.5", "strength", "[0, 1)"],
 }
 # values not of the key's type, as Hydra's grammar reads them: refused by the preflight
 # before composing (Hydra passes `no` through as a string, which the schema's bool would
@@ -59,7 +69,10 @@ TYPE_CASES = {
     "task.hidden=true": ["task.hidden", "True", "integer >= 1"],
 }
 # through the CLI too (a subprocess each, so not the extra cases above)
-CLI_CASES = [o for o in CASES if o not in ("noise.init_dist=foo", "es.max_steps=0")] + \
+BODY_CASES = ("noise.mass=-0.1", "noise.length=0.4 noise.body_dist=gaussian", "noise.body_dist=foo",
+              "noise.body_scope=foo", "noise.scheduled=foo", "noise.scheduled=mass",
+              "noise.schedule=inc_generation noise.action_max=1.5 noise.scheduled=strength")
+CLI_CASES = [o for o in CASES if o not in ("noise.init_dist=foo", "es.max_steps=0") + BODY_CASES] + \
     [o for o in TYPE_CASES if o not in ("es.sigma=abc", "task.hidden=true")]
 ALL_CASES = {**CASES, **TYPE_CASES}
 # config-group options that do not exist: rejected before Hydra composes, listing the options

@@ -27,6 +27,17 @@ prints the config.
     python -m mjvar.bench task=hopper curves=true   # cost vs population size and episodes
     python -m mjvar.bench task=hopper controller=outputs/runs/.../best.npz   # around an evolved controller
     python -m mjvar.bench task=humanoid ray=127.0.0.1:6390   # Ray cluster vs local backend, one generation
+    python -m mjvar.bench task=hopper variations=true   # each body/surface variation's cost, as a ratio to off
+
+With `variations=true`, per robot: one training generation (as in a) timed `repeats`
+times with every body and surface variation off and with each one on alone at
+`amplitude` (noise.friction, .mass, .strength, .length), the kinds alternating within
+each repeat; `<kind>_to_off` is the median steps/s with the kind on over the median with
+all off. Also `length_compile_ms` (one recompile of the robot with new limb lengths via
+`mujoco.MjSpec`, median of 3), `length_apply_ms` (setting a slot's model to a compiled
+variant of the pool, median), `episode_ms` (the mean wall time of one episode per thread,
+variations off) and `length_pool_s` (the first generation's extra wall time with the
+length pool compiling).
 """
 from __future__ import annotations
 
@@ -66,7 +77,10 @@ class BenchConfig:
     controller: Optional[str] = key(None, "a controller file: measure the population the ES draws around it")
     ray: Optional[str] = key(None, "instead: the cost of going wide: one generation on the Ray cluster at this "
                                    "address (one actor per CPU) against the local backend on as many workers")
-    repeats: int = key(5, "ray=: generations timed on each backend, alternating (medians reported)", ge=1)
+    repeats: int = key(5, "ray= / variations=: generations timed per backend or kind, alternating (medians "
+                          "reported)", ge=1)
+    variations: bool = key(False, "instead: throughput with each body/surface variation on, as a ratio to off")
+    amplitude: float = key(0.1, "variations=: the amplitude of the kind that is on", ge=0, le=0.99)
 
 
 ABOUT = about_of("mjvar.bench", __doc__)
@@ -243,6 +257,66 @@ def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int
     }
 
 
+def variation_costs(task: str, workers: int = 0, seed: int = 0, reward: str = "ea", iv: bool = True,
+                    repeats: int = 5, amplitude: float = 0.1, controller=None) -> dict:
+    """Steps/s of one training generation with each body/surface variation on, against all
+    off, alternating within each repeat (medians); and the limb-length costs that chose
+    the compiled pool over recompiling per episode."""
+    import copy
+    import mujoco
+    from mjvar.evaluation.evaluator import PopulationEvaluator
+    from mjvar.tasks import bodies
+    from mjvar.variations import BODY_KINDS, NoiseConfig
+    spec, policy, params, norm = _population(task, seed, controller)
+    nthread = workers or os.cpu_count() or 1
+    off = NoiseConfig(init=0.1, action=0.01)
+    noises = {"off": off, **{k: dataclasses.replace(off, **{k: float(amplitude)}) for k in BODY_KINDS}}
+    rng = np.random.default_rng([seed, 7])
+    calls = _generation_calls(rng, params, iv)
+    ev = PopulationEvaluator(spec, reward, off, policy, workers=nthread)
+
+    def timed(noise):
+        steps, t0 = 0, time.perf_counter()
+        for p, sd in calls:
+            steps += ev.evaluate(p, norm, sd, noise=noise).steps
+        return steps, time.perf_counter() - t0
+
+    first = {k: timed(n)[1] for k, n in noises.items()}   # warm-up; the length pool compiles here
+    rates = {k: [] for k in noises}
+    episodes = sum(int((sd >= 0).sum()) for _, sd in calls)
+    per_episode = []
+    for _ in range(repeats):
+        for k, n in noises.items():
+            steps, t = timed(n)
+            rates[k].append(steps / t)
+            if k == "off":
+                per_episode.append(t * nthread / episodes)
+    med = {k: float(np.median(v)) for k, v in rates.items()}
+    # limb length: a recompile per episode against a pool variant's apply
+    bv = ev.bodies
+    units = np.ones(len(bv.limbs)) * (1 + amplitude)
+    compile_s = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        bodies.compile_lengths(bv, units)
+        compile_s.append(time.perf_counter() - t0)
+    model = copy.copy(ev.model)
+    data = mujoco.MjData(model)
+    factors = bv.factors(noises["length"], 1)
+    apply_s = []
+    for _ in range(20):
+        t0 = time.perf_counter()
+        bv.apply(model, data, factors)
+        apply_s.append(time.perf_counter() - t0)
+    return {"task": task, "pop_size": len(params), "threads": nthread, "iv": iv, "repeats": repeats,
+            "amplitude": amplitude, "steps_per_s": med,
+            **{f"{k}_to_off": med[k] / med["off"] for k in BODY_KINDS},
+            "steps_per_s_all": rates, "episode_ms": 1e3 * float(np.median(per_episode)),
+            "length_compile_ms": 1e3 * float(np.median(compile_s)),
+            "length_apply_ms": 1e3 * float(np.median(apply_s)),
+            "length_pool_s": first["length"] - first["off"]}
+
+
 def cost_curves(task: str, workers: int = 0, seed: int = 0, reward: str = "ea") -> dict:
     """Wall time of one generation's evaluation vs population size and vs episodes."""
     from mjvar.evaluation.evaluator import PopulationEvaluator
@@ -352,13 +426,25 @@ def bench(opts: BenchConfig) -> int:
                       repeats=opts.repeats)
         elif opts.curves:
             kw = dict(task=task, workers=opts.workers, seed=opts.seed, reward=opts.reward, curves=True)
+        elif opts.variations:
+            kw = dict(task=task, workers=opts.workers, seed=opts.seed, reward=opts.reward, iv=opts.iv,
+                      repeats=opts.repeats, amplitude=opts.amplitude, controller=opts.controller,
+                      curves="variations")
         out = subprocess.run([sys.executable, "-m", "mjvar.bench", "--one", json.dumps(kw)],
                              capture_output=True, text=True)
         if out.returncode != 0:
             print(out.stderr[-3000:], file=sys.stderr)
             return out.returncode
         res = json.loads(out.stdout.strip().splitlines()[-1])
-        if opts.ray:
+        if opts.variations:
+            curves[task] = res
+            print(f"{task:12s} pop {res['pop_size']:4d}, amplitude {res['amplitude']:g}, medians of "
+                  f"{res['repeats']}: steps/s off {res['steps_per_s']['off']:.0f}; on/off " + ", ".join(
+                      f"{k} {res[k + '_to_off']:.3f}" for k in ("friction", "mass", "strength", "length"))
+                  + f"; length: recompile {res['length_compile_ms']:.1f} ms, pool apply "
+                  f"{res['length_apply_ms']:.3f} ms, episode {res['episode_ms']:.2f} ms, pool build "
+                  f"{res['length_pool_s']:.2f} s", flush=True)
+        elif opts.ray:
             curves[task] = res
             print(f"{task:12s} pop {res['pop_size']:4d}: Ray {res['actors']} actors "
                   f"{res['ray_s_per_generation']:.3f} s/generation, local {res['local_workers']} workers "
@@ -380,7 +466,8 @@ def bench(opts: BenchConfig) -> int:
         print(_table(results))
     if opts.out:
         with open(opts.out, "w") as f:
-            json.dump(curves if opts.curves or opts.ray else {r["task"]: r for r in results}, f, indent=2)
+            json.dump(curves if opts.curves or opts.ray or opts.variations else {r["task"]: r for r in results},
+                      f, indent=2)
         print(f"wrote {opts.out}")
     return 0
 
@@ -391,7 +478,8 @@ def main(argv=None) -> int:
         from mjvar.apps.cli import run_guarded
         kw = json.loads(argv[1])
         mode = kw.pop("curves")
-        fn = ray_wide if mode == "ray" else cost_curves if mode else bench_one
+        fn = (ray_wide if mode == "ray" else variation_costs if mode == "variations" else cost_curves if mode
+              else bench_one)
 
         def one():
             print(json.dumps(fn(**kw)))

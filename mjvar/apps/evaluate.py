@@ -5,7 +5,10 @@ Two tests of a run's best controller (`<run>/best.npz`), as in the paper:
 * **Standard post-evaluation**: `episodes` (10) episodes with action noise
   `action_noise` (0.01) and the run's own initial-posture noise (`init_noise` overrides it).
 * **Robustness test**: 10 sets of 10 episodes with initial-posture noise 0.1, set i at
-  action noise `ROBUSTNESS_ACTION_NOISE[i]` = 0.01, 0.07, ..., 0.55.
+  action noise `ROBUSTNESS_ACTION_NOISE[i]` = 0.01, 0.07, ..., 0.55. With
+  `robustness=<kind>` (friction, mass, strength or length) the sets vary that body or
+  surface kind instead: set i at amplitude `ROBUSTNESS_BODY_LEVELS[i]` = 0, 0.05, ...,
+  0.45 (the run's noise.body_dist and noise.body_scope), action noise 0.01.
 
 Action noise is always on the `fixed` schedule here, whatever schedule the controller was
 evolved under; the posture-noise distribution (uniform or Gaussian) is the run's. Episode
@@ -28,19 +31,22 @@ Writes, per run:
 * `<run>/evaluation.json`: `{"run", "task", "reward", "controller": {meta of best.npz},
   "seed", "post_evaluation": {"init_noise", "action_noise", "episodes", "returns",
   "lengths", "seeds", "mean", "std"}, "robustness": {"init_noise", "episodes_per_level",
-  "action_noise_levels", "returns" [10 levels][10 episodes], "lengths", "seeds", "mean"
+  "action_noise_levels", with robustness=<kind> also "variation" (the kind) and "levels"
+  (its amplitude per set), "returns" [10 levels][10 episodes], "lengths", "seeds", "mean"
   [per level], "std" [per level], "overall_mean"}, "wall_s"}`. `std` is over episodes
   (ddof 0); returns are episode fitness under the run's reward set (with the run's
   `reward.alive` / `reward.stall`, which then appear as `reward_alive` / `reward_stall`).
 * `<run>/evaluation.csv`: one row per episode: `test` (`post_evaluation` | `robustness`),
   `init_noise`, `action_noise`, `episode` (index within its set), `seed`, `return`,
-  `length`, `diverged`.
+  `length`, `diverged`; with robustness=<kind> a last column `<kind>` (the set's amplitude).
 * TensorBoard scalars in `<run>/tb` (an events file with suffix `.eval`):
   `eval/posteval_mean`, `eval/posteval_std`, `eval/robustness_mean` (mean of all 100
   robustness episodes) and `eval/robustness/sigma_<level>` (mean of one set, e.g.
   `eval/robustness/sigma_0.07`), all at step = the run's environment steps (its last
   generation); and `eval/robustness_curve`, the per-set means at step = level index 0..9
-  (the x axis of that one tag is the index into ROBUSTNESS_ACTION_NOISE).
+  (the x axis of that one tag is the index into ROBUSTNESS_ACTION_NOISE); with
+  robustness=<kind>, `eval/robustness/<kind>_<level>` (e.g. `eval/robustness/mass_0.20`)
+  in place of the sigma tags.
 
 Bad input (a run without best.npz, an unreadable controller, a sweep without runs, an
 unknown key) is reported in one line naming the path, before any episode runs, with exit

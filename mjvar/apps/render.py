@@ -30,7 +30,7 @@ import numpy as np
 
 from mjvar.settings import UsageError, key, part_of
 from mjvar.apps.cli import about_of, check_overrides, check_writable_dir, check_writable_file, hydra_app
-from mjvar.render.camera import RenderBackendError, RenderSettings, import_gl, record_episode
+from mjvar.render.camera import RenderBackendError, RenderSettings, import_gl, noise_overrides, record_episode
 from mjvar.render.video import GifEncoder, Mp4Writer, VideoWriteError, add_video_to_tensorboard, check_fps
 
 TB_TAG = "videos/best_seed{seed}"
@@ -120,6 +120,9 @@ def run(cfg: RenderConfig) -> Dict:
         controller = load_controller(path)
         if cfg.run is not None:
             check_belongs_to_run(controller, path, _path(cfg.run))
+        # the variation levels against the controller's noise (a body amplitude's bound
+        # depends on its body_dist): refused here, before any frame
+        controller.noise.with_keywords(**noise_overrides(cfg))
     except (ValueError, FileNotFoundError) as e:
         raise UsageError(str(e)) from None
     out = default_out(cfg, controller.task)

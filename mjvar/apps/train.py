@@ -32,7 +32,7 @@ from mjvar.evaluation.parallel import BackendLost, make_backend
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.resources import resource
 from mjvar.store.runlog import RunLog
-from mjvar.variations import EPISODE_STEPS, SEED_HIGH, action_sigma
+from mjvar.variations import BODY_KINDS, EPISODE_STEPS, SEED_HIGH, action_sigma
 from mjvar.render.clips import VideoRecorder, VideoUnavailable
 
 # the config keys in TensorBoard's hparams
@@ -254,6 +254,8 @@ class Trainer:
                "mean_length": float(res.lengths.mean()), "diverged": self.diverged,
                "steps_per_s": (res.steps + both.steps) / dt,
                "grad_norm": float(es_info["grad_norm"]), "update_norm": float(es_info["update_norm"])}
+        if cfg.noise.body:   # the body and surface variations' amplitudes of this generation
+            row.update({k: cfg.noise.body_amplitude(k, progress) for k in BODY_KINDS})
         self.log.log(row)
         return row
 

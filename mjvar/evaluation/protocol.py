@@ -7,7 +7,10 @@ over it, with the files' full description, is `python -m mjvar.evaluate`
 * Standard post-evaluation: `episodes` (10) episodes with action noise `action_noise`
   (0.01) and the run's own initial-posture noise (`init_noise` overrides it).
 * Robustness test: 10 sets of 10 episodes with initial-posture noise 0.1, set i at action
-  noise `ROBUSTNESS_ACTION_NOISE[i]` = 0.01, 0.07, ..., 0.55.
+  noise `ROBUSTNESS_ACTION_NOISE[i]` = 0.01, 0.07, ..., 0.55. With `robustness=<kind>`
+  (friction, mass, strength or length) the sets vary that body or surface kind instead:
+  set i at amplitude `ROBUSTNESS_BODY_LEVELS[i]` = 0, 0.05, ..., 0.45 (the run's
+  noise.body_dist and noise.body_scope), action noise 0.01.
 
 Action noise is always on the `fixed` schedule here; episode seeds come from `seed` only
 (common random numbers across the runs of a sweep), so an evaluation is reproducible bit
@@ -29,12 +32,15 @@ import numpy as np
 from mjvar.store import checkpoint as ckpt
 from mjvar.settings import UsageError, check_values, key, part_of
 from mjvar.store.fileio import atomic_write
-from mjvar.variations import SEED_HIGH, NoiseConfig
+from mjvar.variations import BODY_KINDS, SEED_HIGH, NoiseConfig
 
 # the paper's robustness test: 10 sets of 10 episodes, posture noise 0.1, these action noises
 ROBUSTNESS_ACTION_NOISE = np.round(0.01 + 0.06 * np.arange(10), 2)
 ROBUSTNESS_INIT_NOISE = 0.1
 ROBUSTNESS_EPISODES = 10
+# robustness=<body kind>: the kind's amplitude per set (action noise POSTEVAL_ACTION_NOISE)
+ROBUSTNESS_BODY_LEVELS = np.round(0.05 * np.arange(10), 2)
+ROBUSTNESS_KINDS = ("action",) + BODY_KINDS
 POSTEVAL_EPISODES = 10
 POSTEVAL_ACTION_NOISE = 0.01
 CSV_COLUMNS = ("test", "init_noise", "action_noise", "episode", "seed", "return", "length", "diverged")
@@ -56,6 +62,8 @@ class EvalSettings:
     seed: int = key(0, "episode seeds (the same for every run: common random numbers)", ge=0)
     workers: int = key(0, "physics threads (0 = all cores)", ge=0)
     tensorboard: bool = key(True, "write eval/* scalars into <run>/tb")
+    robustness: str = key("action", "the robustness test's variation: action (the paper's: sigma 0.01..0.55) "
+                          "or a body kind (amplitude 0..0.45, sigma 0.01)", choices=ROBUSTNESS_KINDS)
 
     def __post_init__(self):
         check_values(self, EvaluationError)
@@ -130,16 +138,30 @@ def post_evaluate(backend, controller: ckpt.Controller, noise: NoiseConfig, seed
     return res.returns[0], res.lengths[0], res.diverged[0]
 
 
-def robustness_test(backend, controller: ckpt.Controller, seeds: np.ndarray):
-    """Returns, lengths and divergences [levels, episodes]: set i at ROBUSTNESS_ACTION_NOISE[i]."""
-    out = [post_evaluate(backend, controller, _test_noise(controller, ROBUSTNESS_INIT_NOISE, sigma), s)
-           for sigma, s in zip(ROBUSTNESS_ACTION_NOISE, seeds)]
+def robustness_noises(controller: ckpt.Controller, kind: str = "action") -> list:
+    """The variations of the robustness test's sets: ROBUSTNESS_ACTION_NOISE, or with a
+    body `kind` ROBUSTNESS_BODY_LEVELS of it at action noise POSTEVAL_ACTION_NOISE."""
+    if kind == "action":
+        return [_test_noise(controller, ROBUSTNESS_INIT_NOISE, sigma) for sigma in ROBUSTNESS_ACTION_NOISE]
+    return [_test_noise(controller, ROBUSTNESS_INIT_NOISE, POSTEVAL_ACTION_NOISE, **{kind: float(level)})
+            for level in ROBUSTNESS_BODY_LEVELS]
+
+
+def robustness_test(backend, controller: ckpt.Controller, seeds: np.ndarray, kind: str = "action"):
+    """Returns, lengths and divergences [levels, episodes]: set i at ROBUSTNESS_ACTION_NOISE[i]
+    (or, with a body `kind`, at its amplitude ROBUSTNESS_BODY_LEVELS[i])."""
+    out = [post_evaluate(backend, controller, noise, s)
+           for noise, s in zip(robustness_noises(controller, kind), seeds)]
     return tuple(np.stack(a) for a in zip(*out))
 
 
-def _test_noise(controller: ckpt.Controller, init: float, action: float) -> NoiseConfig:
+def _test_noise(controller: ckpt.Controller, init: float, action: float, **body) -> NoiseConfig:
+    if not body:
+        return NoiseConfig(init=float(init), init_dist=controller.noise.init_dist, action=float(action),
+                           schedule="fixed", action_max=None)
     return NoiseConfig(init=float(init), init_dist=controller.noise.init_dist, action=float(action),
-                       schedule="fixed", action_max=None)
+                       schedule="fixed", action_max=None, body_dist=controller.noise.body_dist,
+                       body_scope=controller.noise.body_scope, **body)
 
 
 def gait(controller: ckpt.Controller, seed: int = 0, **overrides) -> dict:
@@ -175,7 +197,8 @@ def evaluate_run(run_dir, settings: EvalSettings = EvalSettings(), controller=No
     init = controller.noise.init if settings.init_noise is None else settings.init_noise
     post_noise = _test_noise(controller, init, settings.action_noise)
     p_ret, p_len, p_div = post_evaluate(backend, controller, post_noise, post_seeds)
-    r_ret, r_len, r_div = robustness_test(backend, controller, robust_seeds)
+    r_ret, r_len, r_div = robustness_test(backend, controller, robust_seeds, settings.robustness)
+    r_noises = robustness_noises(controller, settings.robustness)
     result = {
         "run": str(run_dir),
         "task": controller.task,
@@ -192,7 +215,9 @@ def evaluate_run(run_dir, settings: EvalSettings = EvalSettings(), controller=No
         "robustness": {
             "init_noise": ROBUSTNESS_INIT_NOISE, "init_dist": post_noise.init_dist,
             "episodes_per_level": ROBUSTNESS_EPISODES,
-            "action_noise_levels": ROBUSTNESS_ACTION_NOISE.tolist(),
+            "action_noise_levels": [n.action for n in r_noises],
+            **({} if settings.robustness == "action" else
+               {"variation": settings.robustness, "levels": ROBUSTNESS_BODY_LEVELS.tolist()}),
             "returns": r_ret.tolist(), "lengths": r_len.tolist(), "seeds": robust_seeds.tolist(),
             "diverged": int(r_div.sum()),
             "mean": r_ret.mean(axis=1).tolist(), "std": r_ret.std(axis=1).tolist(),
@@ -215,15 +240,18 @@ def _write_json(path: pathlib.Path, result: dict):
 def _write_csv(path: pathlib.Path, result: dict, post_div: np.ndarray, robust_div: np.ndarray):
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_COLUMNS)
+    rb = result["robustness"]
+    kind = rb.get("variation")   # robustness=<body kind>: its amplitude in a last column
+    w.writerow(CSV_COLUMNS + ((kind,) if kind else ()))
     p = result["post_evaluation"]
     for i, (s, r, n, d) in enumerate(zip(p["seeds"], p["returns"], p["lengths"], post_div)):
-        w.writerow(["post_evaluation", p["init_noise"], p["action_noise"], i, s, repr(r), n, int(d)])
-    rb = result["robustness"]
-    for level, seeds, rets, lens, divs in zip(rb["action_noise_levels"], rb["seeds"], rb["returns"],
-                                              rb["lengths"], robust_div):
+        w.writerow(["post_evaluation", p["init_noise"], p["action_noise"], i, s, repr(r), n, int(d)]
+                   + ([0.0] if kind else []))
+    body_levels = rb.get("levels", [None] * len(rb["seeds"]))
+    for level, amp, seeds, rets, lens, divs in zip(rb["action_noise_levels"], body_levels, rb["seeds"],
+                                                   rb["returns"], rb["lengths"], robust_div):
         for i, (s, r, n, d) in enumerate(zip(seeds, rets, lens, divs)):
-            w.writerow(["robustness", rb["init_noise"], level, i, s, repr(r), n, int(d)])
+            w.writerow(["robustness", rb["init_noise"], level, i, s, repr(r), n, int(d)] + ([amp] if kind else []))
     data = buf.getvalue().encode()
     atomic_write(path, lambda f: f.write(data))
 
@@ -250,8 +278,10 @@ def _write_tensorboard(run_dir: pathlib.Path, result: dict):
         writer.add_scalar("eval/posteval_mean", result["post_evaluation"]["mean"], step)
         writer.add_scalar("eval/posteval_std", result["post_evaluation"]["std"], step)
         writer.add_scalar("eval/robustness_mean", rb["overall_mean"], step)
-        for i, (level, mean) in enumerate(zip(rb["action_noise_levels"], rb["mean"])):
-            writer.add_scalar(f"eval/robustness/sigma_{level:.2f}", mean, step)
+        kind = rb.get("variation")
+        levels = rb["levels"] if kind else rb["action_noise_levels"]
+        for i, (level, mean) in enumerate(zip(levels, rb["mean"])):
+            writer.add_scalar(f"eval/robustness/{kind or 'sigma'}_{level:.2f}", mean, step)
             writer.add_scalar("eval/robustness_curve", mean, i)
     finally:
         writer.close()
@@ -259,8 +289,10 @@ def _write_tensorboard(run_dir: pathlib.Path, result: dict):
 
 def summary_line(result: dict) -> str:
     p, rb = result["post_evaluation"], result["robustness"]
+    name = rb.get("variation", "σ")
+    levels = rb["levels"] if "variation" in rb else rb["action_noise_levels"]
     return (f"{result['run']}: {result['task']}/{result['reward']} | post-evaluation "
             f"{p['mean']:.1f} ± {p['std']:.1f} ({p['episodes']} episodes, posture {p['init_noise']:g} rad, "
             f"action σ {p['action_noise']:g}) | robustness {rb['overall_mean']:.1f} "
-            f"(σ {rb['action_noise_levels'][0]:g}: {rb['mean'][0]:.1f} … σ {rb['action_noise_levels'][-1]:g}: "
+            f"({name} {levels[0]:g}: {rb['mean'][0]:.1f} … {name} {levels[-1]:g}: "
             f"{rb['mean'][-1]:.1f}) | {result['wall_s']:.1f} s")

@@ -206,10 +206,22 @@ class RenderSettings:
     steps: int = key(EPISODE_STEPS, "at most this many control steps", ge=1, le=EPISODE_STEPS)
     init_noise: Optional[float] = key(None, "initial-posture noise (null: the controller's)", ge=0)
     action_noise: Optional[float] = key(None, "action noise (null: the controller's)", ge=0)
+    friction: Optional[float] = key(None, "floor-friction amplitude (null: the controller's noise.friction)", ge=0)
+    mass: Optional[float] = key(None, "link-mass amplitude (null: the controller's noise.mass)", ge=0)
+    strength: Optional[float] = key(None, "motor-strength amplitude (null: the controller's noise.strength)", ge=0)
+    length: Optional[float] = key(None, "limb-length amplitude (null: the controller's noise.length)", ge=0)
     shadows: bool = key(False, "draw shadows (false: invisible in these models, and slow on software GL)")
 
     def __post_init__(self):
         check_values(self)
+
+
+def noise_overrides(s: RenderSettings) -> Dict[str, float]:
+    """The settings' variation levels that replace the controller's (as `load`'s keywords)."""
+    return {k: float(getattr(s, f)) for k, f in (("init_noise", "init_noise"), ("action_noise", "action_noise"),
+                                                 ("friction", "friction"), ("mass", "mass"),
+                                                 ("strength", "strength"), ("length", "length"))
+            if getattr(s, f) is not None}
 
 
 def record_episode(controller, on_frame: Callable[[np.ndarray], None], **settings) -> Dict:
@@ -224,9 +236,7 @@ def record_episode(controller, on_frame: Callable[[np.ndarray], None], **setting
     from mjvar.evaluation.rollout import rollout
     from mjvar.tasks.robots import CONTROL_DT
 
-    overrides = {k: float(v) for k, v in (("init_noise", s.init_noise),
-                                          ("action_noise", s.action_noise)) if v is not None}
-    env = controller.environment(**overrides)
+    env = controller.environment(**noise_overrides(s))
     clock = dict(render_s=0.0, frames=0)
 
     def shoot(step, ts):
@@ -260,8 +270,8 @@ def render_episode(controller, **settings):
     Keywords (:class:`RenderSettings`): width, height; seed: the episode seed (all of the
     episode's variations come from it); every: keep the reset frame and every `every`-th
     control step's, T = length // every + 1; steps: stop after this many control steps
-    (episodes end at 1000 anyway, or on a fall); init_noise / action_noise: override the
-    controller's variation levels (None: its own); shadows: draw MuJoCo's shadows. Off by
+    (episodes end at 1000 anyway, or on a fall); init_noise / action_noise / friction /
+    mass / strength / length: override the controller's variation levels (None: its own); shadows: draw MuJoCo's shadows. Off by
     default: the shadow map spans the model's extent, which the 2000 m floor makes 400 m,
     so the robots' shadows come out invisible, while the 4096^2 shadow pass makes a frame
     2-3.5x slower on llvmpipe.

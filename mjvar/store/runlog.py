@@ -32,6 +32,10 @@ TAGS = {
     "grad_norm": "es/grad_norm",
     "update_norm": "es/update_norm",
 }
+# the body and surface variations' amplitudes, in the JSONL (and TensorBoard) of a run that
+# has one on (its generation's amplitude: the scheduled one rises): not CSV columns, so the
+# CSV of a run without them keeps its layout
+BODY_TAGS = {k: f"variations/{k}" for k in ("friction", "mass", "strength", "length")}
 # columns that are not plotted (the x-axis and bookkeeping)
 INDEX_KEYS = ("generation", "steps", "iv_steps", "wall_s")
 CSV_KEYS = list(INDEX_KEYS) + list(TAGS)
@@ -99,7 +103,7 @@ class RunLog:
 
     def _write_scalars(self, row):
         step = int(row["steps"])
-        for key, tag in TAGS.items():
+        for key, tag in {**TAGS, **BODY_TAGS}.items():
             v = row.get(key)
             if v is not None and math.isfinite(v):
                 self.writer.add_scalar(tag, v, step)
