@@ -218,23 +218,28 @@ class EpisodeNoise:
 
     init_unit: np.ndarray    # [B, n_act], U(-1, 1) or N(0, 1)
     action_unit: np.ndarray  # [B, T, n_act], N(0, 1)
+    body_units: Optional[list] = None   # per episode, draw_body_units' dict (None: no body draws)
 
 
-def draw_episode_noise(seeds, n_act: int, init_dist: str, steps: int = EPISODE_STEPS) -> EpisodeNoise:
-    """One generator per episode seed: the draws of an episode do not depend on the batch."""
+def draw_episode_noise(seeds, n_act: int, init_dist: str, steps: int = EPISODE_STEPS,
+                       body=None) -> EpisodeNoise:
+    """One generator per episode seed: the draws of an episode do not depend on the batch.
+    `body`: (counts, dist, scope) of the body kinds' draws (EpisodeDraws), or None."""
     seeds = np.atleast_1d(np.asarray(seeds, dtype=np.int64))
     init = np.zeros((len(seeds), n_act))
     action = np.zeros((len(seeds), steps, n_act))
+    units = [None] * len(seeds)
     for i, s in enumerate(seeds):
         if s >= 0:   # a negative seed marks a slot without an episode: it draws nothing
-            d = EpisodeDraws(int(s), n_act, init_dist)
-            init[i], action[i] = d.init_unit, d.action(steps)
-    return EpisodeNoise(init, action)
+            d = EpisodeDraws(int(s), n_act, init_dist, body)
+            init[i], action[i], units[i] = d.init_unit, d.action(steps), d.body_units
+    return EpisodeNoise(init, action, units)
 
 
 class EpisodeDraws:
-    """The random draws of one episode, from its seed: first the posture noise, then the
-    action noise step after step.
+    """The random draws of one episode, from its seed: first the posture noise, then (with
+    body variations on: `body` = (counts, dist, scope)) the body kinds' unit draws, then
+    the action noise step after step.
 
     A numpy Generator fills a (steps, n) array with the same numbers however the steps
     are split across calls, so the evaluator draws an episode's action noise a block of
@@ -243,13 +248,14 @@ class EpisodeDraws:
     (136 MB for a Humanoid population with IV).
     """
 
-    __slots__ = ("generator", "n_act", "init_unit")
+    __slots__ = ("generator", "n_act", "init_unit", "body_units")
 
-    def __init__(self, seed: int, n_act: int, init_dist: str):
+    def __init__(self, seed: int, n_act: int, init_dist: str, body=None):
         self.generator = np.random.default_rng(int(seed))
         self.n_act = n_act
         self.init_unit = (self.generator.uniform(-1.0, 1.0, n_act) if init_dist == "uniform"
                           else self.generator.standard_normal(n_act))
+        self.body_units = None if body is None else draw_body_units(self.generator, *body)
 
     def action(self, steps: int) -> np.ndarray:
         """The next `steps` steps of N(0, 1) action noise: [steps, n_act]."""
@@ -282,28 +288,34 @@ def action_noise(cfg: NoiseConfig, unit_t: np.ndarray, step, progress: float = 0
     return np.asarray(sigma)[..., None] * unit_t if np.ndim(sigma) else sigma * unit_t
 
 
-# an episode's body draws come from its own second generator, default_rng((seed, BODY_STREAM)):
-# its posture and action noise (the first, default_rng(seed)) are the same with body
-# variations on or off, and each kind's draws the same whichever others are on
-BODY_STREAM = 1
 # limb lengths come from a pool of this many compiled bodies per condition (mjvar.tasks.bodies):
 # an episode draws the index of its one
 LENGTH_VARIANTS = 32
 
 
-def body_units(seed: int, counts: dict, dist: str, scope: str, stream: int = BODY_STREAM) -> dict:
-    """An episode's unit draws of every body kind, in BODY_KINDS' order: {kind: [counts[kind]]}
-    (`global`: one draw per kind, repeated over its parts), then "variant": the index of
-    its limb lengths in the pool. `stream` picks the generator default_rng((seed, stream))."""
-    g = np.random.default_rng((int(seed), int(stream)))
-    out = {}
-    for kind in BODY_KINDS:
-        n = counts[kind] if scope == "part" else 1
-        u = g.uniform(-1.0, 1.0, n) if dist == "uniform" else np.clip(g.standard_normal(n), -GAUSSIAN_CLIP,
-                                                                        GAUSSIAN_CLIP)
-        out[kind] = np.repeat(u, counts[kind]) if scope == "global" else u
-    out["variant"] = int(g.integers(LENGTH_VARIANTS))
+def draw_body_units(generator: np.random.Generator, counts: dict, dist: str, scope: str) -> dict:
+    """Unit draws of every body kind, in BODY_KINDS' order, from `generator`: {kind:
+    [counts[kind]]} (`global`: one draw per kind, repeated over its parts), then "variant":
+    the index of the limb lengths in the pool. An episode draws them from its own
+    generator right after its posture noise (EpisodeDraws), in one call."""
+    sizes = [counts[k] if scope == "part" else 1 for k in BODY_KINDS]
+    n = sum(sizes)
+    r = generator.random(n + 1)
+    u = 2.0 * r[:n] - 1.0 if dist == "uniform" else np.clip(generator.standard_normal(n), -GAUSSIAN_CLIP,
+                                                              GAUSSIAN_CLIP)
+    out, at = {}, 0
+    for kind, size in zip(BODY_KINDS, sizes):
+        part = u[at:at + size]
+        out[kind] = np.repeat(part, counts[kind]) if scope == "global" else part
+        at += size
+    out["variant"] = min(int(r[n] * LENGTH_VARIANTS), LENGTH_VARIANTS - 1)
     return out
+
+
+def body_units(seed, counts: dict, dist: str, scope: str) -> dict:
+    """:func:`draw_body_units` from a generator of its own, default_rng(seed) (the limb
+    pool's variants: seed = (variant, stream))."""
+    return draw_body_units(np.random.default_rng(seed), counts, dist, scope)
 
 
 def body_factors(cfg: NoiseConfig, units: dict, progress: float = 0.0) -> dict:

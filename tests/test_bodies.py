@@ -12,7 +12,7 @@ import pytest
 import mjvar.tasks as T
 from mjvar.evaluator import PopulationEvaluator
 from mjvar.tasks import bodies
-from mjvar.variations import BODY_KINDS, NoiseConfig, body_units, draw_episode_noise
+from mjvar.variations import BODY_KINDS, EpisodeDraws, NoiseConfig, body_units, draw_episode_noise
 from tests.test_evaluator import MAX_STEPS, controllers, env_episode
 
 BASE = NoiseConfig(init=0.1, action=0.05)
@@ -79,14 +79,13 @@ def test_a_scheduled_body_kind_follows_the_training_progress_like_the_environmen
     seeds = np.arange(200, 204)
     out = {}
     for progress in (0.0, 0.8):
-        res, _ = evaluate("hopper", noise, seeds, progress=progress)
+        res, ev = evaluate("hopper", noise, seeds, progress=progress)
         ret, length, _ = env_returns("hopper", noise, seeds, progress=progress)
         np.testing.assert_array_equal(res.lengths[:, 0], length)
         np.testing.assert_allclose(res.returns[:, 0], ret, rtol=1e-6, atol=1e-9)
         out[progress] = res.returns
-    # at progress 0 the mass amplitude is 0 (the nominal bodies), at 0.8 it is 0.48
-    plain, _ = evaluate("hopper", BASE, seeds)
-    np.testing.assert_array_equal(out[0.0], plain.returns)
+        # at progress 0 the mass amplitude is 0: the nominal bodies; at 0.8 it is 0.48
+        assert all(m is None for m in ev._models) == (progress == 0.0)
     assert np.all(out[0.8] != out[0.0])
 
 
@@ -136,7 +135,7 @@ def test_restore_covers_everything_mj_setconst_and_the_kinds_change():
     bv = bodies.BodyVariation(nominal, spec.xml_path)
     model = copy.copy(nominal)
     data = mujoco.MjData(model)
-    bv.apply(model, data, bv.factors(ALL, 5))
+    bv.apply(model, data, factors_of(bv, ALL, 5))
     before = model_arrays(nominal)
     changed = [k for k, v in model_arrays(model).items() if not np.array_equal(v, before[k], equal_nan=True)]
     assert set(changed) <= set(bodies.FIELDS)
@@ -147,12 +146,18 @@ def test_restore_covers_everything_mj_setconst_and_the_kinds_change():
 
 # ---- what each kind does to the model ----------------------------------------------------------
 
+def factors_of(bv, noise, seed, progress=0.0):
+    """An episode's factors, drawn as the task and the evaluator draw them."""
+    units = EpisodeDraws(seed, len(bv.nominal["actuator_gear"]), noise.init_dist, bv.plan(noise)).body_units
+    return bv.factors(noise, units, progress)
+
+
 def applied(name, noise, seed=3):
     spec = T.get_spec(name)
     nominal = mujoco.MjModel.from_xml_path(str(spec.xml_path))
     bv = bodies.BodyVariation(nominal, spec.xml_path)
     model = copy.copy(nominal)
-    factors = bv.factors(noise, seed)
+    factors = factors_of(bv, noise, seed)
     bv.apply(model, mujoco.MjData(model), factors)
     return nominal, model, bv, factors
 
@@ -199,7 +204,7 @@ def test_factors_follow_the_documented_distribution(dist):
 
 def test_length_scales_limbs_keeps_the_lowest_point_and_follows_with_mass():
     nominal, model, bv, f = applied("hopper", varied(length=0.3))
-    units = body_units(f["length"][3], bv.counts, "uniform", "part", stream=bodies.LENGTH_STREAM)["length"]
+    units = body_units((f["length"][3], bodies.LENGTH_STREAM), bv.counts, "uniform", "part")["length"]
     factors = 1 + 0.3 * units
     limb_geoms = [np.flatnonzero(nominal.geom_bodyid == b)[0] for b in bv.limbs]
     # capsule half-lengths and the children's positions follow each limb's factor, radii stay
@@ -211,18 +216,31 @@ def test_length_scales_limbs_keeps_the_lowest_point_and_follows_with_mass():
     assert abs(low[0] - low[1]) < 1e-9
 
 
-def test_body_variations_leave_posture_and_action_noise_draws_unchanged():
-    a = draw_episode_noise([7, 8], 3, "uniform")
-    # the body kinds draw from their own generator (seed, BODY_STREAM): the posture and
-    # action noise of a seed are the same with them on
-    res_on, _ = evaluate("hopper", varied(strength=1e-12), np.array([7, 8, 9, 10]))
-    res_off, _ = evaluate("hopper", BASE, np.array([7, 8, 9, 10]))
-    np.testing.assert_allclose(res_on.returns, res_off.returns, rtol=1e-6)
-    b = draw_episode_noise([7, 8], 3, "uniform")
-    np.testing.assert_array_equal(a.action_unit, b.action_unit)
+def test_body_draws_come_after_the_posture_noise_and_are_the_same_whichever_kinds_are_on():
+    off = draw_episode_noise([7, 8], 3, "uniform")
+    counts = {"friction": 4, "mass": 4, "strength": 3, "length": 3}
+    on = draw_episode_noise([7, 8], 3, "uniform", body=(counts, "uniform", "part"))
+    np.testing.assert_array_equal(off.init_unit, on.init_unit)   # the posture noise comes first
+    assert off.body_units is None or off.body_units == [None, None]
+    spec = T.get_spec("hopper")
+    bv = bodies.BodyVariation(mujoco.MjModel.from_xml_path(str(spec.xml_path)), spec.xml_path)
+    a, b = factors_of(bv, varied(mass=0.3), 7), factors_of(bv, varied(mass=0.3, strength=0.2), 7)
+    np.testing.assert_array_equal(a["mass"], b["mass"])
+    assert bv.factors(BASE, None) == {}
+
+
+def test_an_episodes_setup_restores_only_what_the_previous_one_changed_and_equals_a_full_restore():
+    nominal, model, bv, f = applied("hopper", ALL)
+    changed = bv.apply(model, mujoco.MjData(model), f)
+    assert set(changed) == set(bodies.FIELDS)
+    other = copy.copy(nominal)
+    g = factors_of(bv, varied(strength=0.3), 9)
+    bv.apply(model, mujoco.MjData(model), g, changed)
+    bv.apply(other, mujoco.MjData(other), g)
+    assert_models_equal(model, other)
 
 
 def test_variations_off_use_the_nominal_model_untouched():
     res, ev = evaluate("hopper", BASE, np.arange(4))
     assert all(m is None for m in ev._models)
-    assert ev.bodies.factors(BASE, 1) == {}
+    assert ev.bodies.plan(BASE) is None

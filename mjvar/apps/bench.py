@@ -33,7 +33,8 @@ With `variations=true`, per robot: one training generation (as in a) timed `repe
 times with every body and surface variation off and with each one on alone at
 `amplitude` (noise.friction, .mass, .strength, .length), the kinds alternating within
 each repeat; `<kind>_to_off` is the median steps/s with the kind on over the median with
-all off. Also `length_compile_ms` (one recompile of the robot with new limb lengths via
+all off, `<kind>_cpu_to_off` the same per CPU second of the process (steadier on a
+shared machine). Also `length_compile_ms` (one recompile of the robot with new limb lengths via
 `mujoco.MjSpec`, median of 3), `length_apply_ms` (setting a slot's model to a compiled
 variant of the pool, median), `episode_ms` (the mean wall time of one episode per thread,
 variations off) and `length_pool_s` (the first generation's extra wall time with the
@@ -275,23 +276,27 @@ def variation_costs(task: str, workers: int = 0, seed: int = 0, reward: str = "e
     calls = _generation_calls(rng, params, iv)
     ev = PopulationEvaluator(spec, reward, off, policy, workers=nthread)
 
-    def timed(noise):
-        steps, t0 = 0, time.perf_counter()
+    def timed(noise, cpu=None):
+        steps, t0, c0 = 0, time.perf_counter(), time.process_time()
         for p, sd in calls:
             steps += ev.evaluate(p, norm, sd, noise=noise).steps
+        if cpu is not None:
+            cpu.append(steps / (time.process_time() - c0))
         return steps, time.perf_counter() - t0
 
     first = {k: timed(n)[1] for k, n in noises.items()}   # warm-up; the length pool compiles here
     rates = {k: [] for k in noises}
+    cpu_rates = {k: [] for k in noises}
     episodes = sum(int((sd >= 0).sum()) for _, sd in calls)
     per_episode = []
     for _ in range(repeats):
         for k, n in noises.items():
-            steps, t = timed(n)
+            steps, t = timed(n, cpu_rates[k])
             rates[k].append(steps / t)
             if k == "off":
                 per_episode.append(t * nthread / episodes)
     med = {k: float(np.median(v)) for k, v in rates.items()}
+    cpu = {k: float(np.median(v)) for k, v in cpu_rates.items()}
     # limb length: a recompile per episode against a pool variant's apply
     bv = ev.bodies
     units = np.ones(len(bv.limbs)) * (1 + amplitude)
@@ -302,7 +307,8 @@ def variation_costs(task: str, workers: int = 0, seed: int = 0, reward: str = "e
         compile_s.append(time.perf_counter() - t0)
     model = copy.copy(ev.model)
     data = mujoco.MjData(model)
-    factors = bv.factors(noises["length"], 1)
+    from mjvar.variations import EpisodeDraws
+    factors = bv.factors(noises["length"], EpisodeDraws(1, spec.act_size, "uniform", bv.plan(noises["length"])).body_units)
     apply_s = []
     for _ in range(20):
         t0 = time.perf_counter()
@@ -311,7 +317,8 @@ def variation_costs(task: str, workers: int = 0, seed: int = 0, reward: str = "e
     return {"task": task, "pop_size": len(params), "threads": nthread, "iv": iv, "repeats": repeats,
             "amplitude": amplitude, "steps_per_s": med,
             **{f"{k}_to_off": med[k] / med["off"] for k in BODY_KINDS},
-            "steps_per_s_all": rates, "episode_ms": 1e3 * float(np.median(per_episode)),
+            "steps_per_cpu_s": cpu, **{f"{k}_cpu_to_off": cpu[k] / cpu["off"] for k in BODY_KINDS},
+            "steps_per_s_all": rates, "steps_per_cpu_s_all": cpu_rates, "episode_ms": 1e3 * float(np.median(per_episode)),
             "length_compile_ms": 1e3 * float(np.median(compile_s)),
             "length_apply_ms": 1e3 * float(np.median(apply_s)),
             "length_pool_s": first["length"] - first["off"]}
@@ -441,7 +448,9 @@ def bench(opts: BenchConfig) -> int:
             print(f"{task:12s} pop {res['pop_size']:4d}, amplitude {res['amplitude']:g}, medians of "
                   f"{res['repeats']}: steps/s off {res['steps_per_s']['off']:.0f}; on/off " + ", ".join(
                       f"{k} {res[k + '_to_off']:.3f}" for k in ("friction", "mass", "strength", "length"))
-                  + f"; length: recompile {res['length_compile_ms']:.1f} ms, pool apply "
+                  + " (per CPU second: " + ", ".join(f"{k} {res[k + '_cpu_to_off']:.3f}" for k in
+                                                    ("friction", "mass", "strength", "length"))
+                  + f"); length: recompile {res['length_compile_ms']:.1f} ms, pool apply "
                   f"{res['length_apply_ms']:.3f} ms, episode {res['episode_ms']:.2f} ms, pool build "
                   f"{res['length_pool_s']:.2f} s", flush=True)
         elif opts.ray:

@@ -102,6 +102,7 @@ class PopulationEvaluator:
         self._datas: list = []
         self._sims: list = []
         self._models: list = []
+        self._changed: list = []   # per slot model: the arrays its last episode changed
         self._free: list = []
         self._slot_lock = threading.Lock()
         self._pool: Optional[concurrent.futures.ThreadPoolExecutor] = None
@@ -115,6 +116,7 @@ class PopulationEvaluator:
             self._datas.append(d)
             self._sims.append(_native.make_sim(d))
             self._models.append(None)
+            self._changed.append(())
             return len(self._datas) - 1
 
     def _varied_model(self, slot: int, factors: dict) -> mujoco.MjModel:
@@ -122,7 +124,7 @@ class PopulationEvaluator:
         if self._models[slot] is None:
             self._models[slot] = copy.copy(self.model)
         model = self._models[slot]
-        self.bodies.apply(model, self._datas[slot], factors)
+        self._changed[slot] = self.bodies.apply(model, self._datas[slot], factors, self._changed[slot])
         return model
 
     def _release_slot(self, slot: int):
@@ -133,7 +135,7 @@ class PopulationEvaluator:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
-        self._datas, self._sims, self._free, self._models = [], [], [], []
+        self._datas, self._sims, self._free, self._models, self._changed = [], [], [], [], []
 
     def evaluate(self, params: np.ndarray, normalizer: Normalizer, seeds: np.ndarray,
                  progress: float = 0.0, noise: Optional[NoiseConfig] = None,
@@ -224,10 +226,11 @@ class _Run:
         self.episodes = [_native.Episode() for _ in range(n)]   # a negative seed's stays empty
         self.draws = [None] * n
         self.ctxs = [self.ctx] * n   # an episode with body variations: its slot model's own
+        self.body_plan = ev.bodies.plan(noise)
 
     def _begin(self, i: int):
         ev, e, lay = self.ev, self.episodes[i], self.ev.layout
-        d = self.draws[i] = EpisodeDraws(int(self.seeds[i]), self.nu, self.noise.init_dist)
+        d = self.draws[i] = EpisodeDraws(int(self.seeds[i]), self.nu, self.noise.init_dist, self.body_plan)
         p = self.params.ctypes.data + int(self.owner[i]) * self.row_bytes
         e.W1, e.b1, e.W2, e.b2 = (p + off for off in self.offsets)
         if i in self.rec_slot:
@@ -235,7 +238,7 @@ class _Run:
         qpos = lay.initial_qpos(self.noise, d.init_unit)
         s = self.slot[i] = ev._take_slot()
         model = ev.model
-        factors = ev.bodies.factors(self.noise, int(self.seeds[i]), self.progress)
+        factors = ev.bodies.factors(self.noise, d.body_units, self.progress)
         if factors:
             model = ev._varied_model(s, factors)
             ctx = self.ctxs[i] = _native.Ctx.from_buffer_copy(self.ctx)

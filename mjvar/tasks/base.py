@@ -101,8 +101,10 @@ class LocomotionTask(base.Task):
             self.episode_seed, self.next_episode_seed = int(self.next_episode_seed), None
         else:
             self.episode_seed = int(self.random.randint(0, SEED_HIGH))
-        self._noise = draw_episode_noise([self.episode_seed], self.spec.act_size, self.noise.init_dist)
-        self._vary_body(physics)
+        variation = self._body_variation(physics)
+        self._noise = draw_episode_noise([self.episode_seed], self.spec.act_size, self.noise.init_dist,
+                                         body=variation.plan(self.noise))
+        self._vary_body(physics, variation, self._noise.body_units[0])
         physics.data.qpos[:] = lay.initial_qpos(self.noise, self._noise.init_unit[0])
         physics.data.qvel[:] = 0.0
         physics.forward()  # reset_context forwards again afterwards; mj_forward is idempotent
@@ -116,21 +118,27 @@ class LocomotionTask(base.Task):
         self._reward = 0.0
         self.reward_terms = {}
 
-    def _vary_body(self, physics: RobotPhysics):
+    def _body_variation(self, physics: RobotPhysics) -> bodies.BodyVariation:
+        """The body and surface variations of this Physics' model (made on first use, from
+        the nominal model)."""
+        model = physics.model.ptr
+        if getattr(self, "_bodies", None) is None or self._bodies[0] is not model:
+            self._bodies = (model, bodies.BodyVariation(model, self.spec.xml_path), ())
+        return self._bodies[1]
+
+    def _vary_body(self, physics: RobotPhysics, variation: bodies.BodyVariation, units):
         """The episode's body and surface variations (mjvar.tasks.bodies), applied to the
         Physics' model as the evaluator applies them to its slot's; the nominal model back
         when an episode has none after one that had."""
-        model, data = physics.model.ptr, physics.data.ptr
-        if getattr(self, "_bodies", None) is None or self._bodies[0] is not model:
-            self._bodies = (model, bodies.BodyVariation(model, self.spec.xml_path), False)
-        _, variation, varied = self._bodies
-        factors = variation.factors(self.noise, self.episode_seed, self.progress)
+        model, data, changed = physics.model.ptr, physics.data.ptr, self._bodies[2]
+        factors = variation.factors(self.noise, units, self.progress)
         if factors:
-            variation.apply(model, data, factors)
+            changed = variation.apply(model, data, factors, changed)
             mujoco.mj_resetData(model, data)   # mj_setConst used the data as scratch
-        elif varied:
-            variation.restore(model)
-        self._bodies = (model, variation, bool(factors))
+        elif changed:
+            variation.restore(model, changed)
+            changed = ()
+        self._bodies = (model, variation, changed)
 
     def action_spec(self, physics):
         n = self.spec.act_size

@@ -1,7 +1,7 @@
 """Body and surface variations of an episode, applied to a compiled MjModel in place.
 
-An episode's factors (mjvar.variations.body_units / body_factors, from its seed) change
-a model as follows, always starting from the robot's nominal model:
+An episode's factors (mjvar.variations.draw_body_units / body_factors: drawn from the
+episode's generator after its posture noise) change a model as follows, always starting from the robot's nominal model:
 
 - friction: every robot geom's friction (sliding, torsional, rolling) times its factor,
   the floor's times the smallest factor. MuJoCo's contact takes the larger of the two
@@ -33,7 +33,7 @@ import threading
 import mujoco
 import numpy as np
 
-from mjvar.variations import LENGTH_VARIANTS, NoiseConfig, body_factors, body_units
+from mjvar.variations import NoiseConfig, body_factors, body_units
 
 # the arrays the kinds change directly
 PRIMARY = ("geom_friction", "body_mass", "body_inertia", "actuator_gear")
@@ -46,7 +46,9 @@ GEOMETRY = ("body_pos", "body_ipos", "geom_pos", "geom_size", "geom_aabb", "geom
 FIELDS = PRIMARY + SETCONST + GEOMETRY
 # the generator of the length pool's variants: default_rng((variant, LENGTH_STREAM))
 LENGTH_STREAM = 2
-__all__ = ["BodyVariation", "FIELDS", "LENGTH_VARIANTS", "length_variant"]
+# what each kind writes: an episode's setup restores what the slot's previous one changed
+KIND_FIELDS = {"friction": ("geom_friction",), "strength": ("actuator_gear",),
+               "mass": ("body_mass", "body_inertia") + SETCONST, "length": FIELDS}
 
 
 class BodyVariation:
@@ -63,27 +65,33 @@ class BodyVariation:
         self.counts = {"friction": len(self.robot_geoms), "mass": model.nbody - 1, "strength": model.nu,
                        "length": len(self.limbs)}
 
-    def factors(self, noise: NoiseConfig, seed: int, progress: float = 0.0) -> dict:
-        """Episode `seed`'s factors of the kinds that are on ({} when none is): the length
-        kind's entry is the index of its variant in the pool."""
-        if not noise.body:
+    def plan(self, noise: NoiseConfig):
+        """What an episode under `noise` draws (EpisodeDraws' `body`): (counts, dist,
+        scope), or None when no body kind is on."""
+        return (self.counts, noise.body_dist, noise.body_scope) if noise.body else None
+
+    def factors(self, noise: NoiseConfig, units, progress: float = 0.0) -> dict:
+        """The factors of an episode's unit draws `units` (None: none) for the kinds that
+        are on ({} when none is): the length kind's entry names its pool variant."""
+        if units is None:
             return {}
-        units = body_units(seed, self.counts, noise.body_dist, noise.body_scope)
         out = body_factors(noise, units, progress)
         if "length" in out:
             out["length"] = (noise.body_amplitude("length", progress), noise.body_dist, noise.body_scope,
                              units["variant"])
         return out
 
-    def restore(self, model: mujoco.MjModel) -> None:
-        """The nominal values of every array a variation changes."""
-        for f, v in self.nominal.items():
-            getattr(model, f)[...] = v
+    def restore(self, model: mujoco.MjModel, fields=FIELDS) -> None:
+        """The nominal values of `fields` (default: every array a variation changes)."""
+        for f in fields:
+            getattr(model, f)[...] = self.nominal[f]
 
-    def apply(self, model: mujoco.MjModel, data: mujoco.MjData, factors: dict) -> None:
-        """`model` (a copy of this robot's) as an episode with `factors` meets it; `data`
-        is scratch for mj_setConst (reset it before the episode)."""
-        self.restore(model)
+    def apply(self, model: mujoco.MjModel, data: mujoco.MjData, factors: dict, changed=FIELDS) -> tuple:
+        """`model` (a copy of this robot's, its arrays `changed` away from the nominal
+        values, all of FIELDS by default) as an episode with `factors` meets it; `data` is
+        scratch for mj_setConst (reset it before the episode). Returns the arrays it
+        changed (the next episode's `changed`)."""
+        self.restore(model, changed)
         if "length" in factors:
             for f, v in length_variant(self, *factors["length"]).items():
                 getattr(model, f)[...] = v
@@ -99,6 +107,7 @@ class BodyVariation:
             model.body_inertia[1:] *= f[:, None]
         if "mass" in factors or "length" in factors:
             mujoco.mj_setConst(model, data)
+        return tuple(dict.fromkeys(f for kind in factors for f in KIND_FIELDS[kind]))
 
 
 # ---- limb length: a pool of compiled variants per condition ---------------------------
@@ -113,7 +122,7 @@ def length_variant(bodies: BodyVariation, amplitude: float, dist: str, scope: st
     key = (bodies.xml_path, float(amplitude), dist, scope, int(variant))
     with _pool_lock:
         if key not in _pool:
-            units = body_units(int(variant), bodies.counts, dist, scope, stream=LENGTH_STREAM)["length"]
+            units = body_units((int(variant), LENGTH_STREAM), bodies.counts, dist, scope)["length"]
             _pool[key] = compile_lengths(bodies, 1.0 + amplitude * units)
         return _pool[key]
 
