@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import mjvar.tasks as T
-from mjvar.evaluator import PopulationEvaluator
+from mjvar.evaluation.evaluator import PopulationEvaluator
 from mjvar.tasks import bodies
 from mjvar.variations import BODY_KINDS, EpisodeDraws, NoiseConfig, body_units, draw_episode_noise
 from tests.test_evaluator import MAX_STEPS, controllers, env_episode

@@ -8,9 +8,10 @@ import pathlib
 import numpy as np
 import pytest
 
-from mjvar import evaluate as E
-from mjvar.checkpoint import load_controller
-from mjvar.parallel import LocalBackend
+from mjvar.apps import evaluate as E
+from mjvar.evaluation import protocol as P
+from mjvar.store.checkpoint import load_controller
+from mjvar.evaluation.parallel import LocalBackend
 from mjvar.variations import NoiseConfig
 from tests.test_evaluate import OVERRIDES, make_run, read_csv
 
@@ -50,7 +51,7 @@ def test_robustness_kind_tests_the_controller_under_that_variation(body_run, tmp
     assert E.main([f"run={run}", f"robustness={kind}"]) == 0
     res = json.loads((run / "evaluation.json").read_text())
     rb = res["robustness"]
-    assert rb["variation"] == kind and rb["levels"] == E.ROBUSTNESS_BODY_LEVELS.tolist()
+    assert rb["variation"] == kind and rb["levels"] == P.ROBUSTNESS_BODY_LEVELS.tolist()
     assert rb["action_noise_levels"] == [0.01] * 10
     ctrl = load_controller(run / "best.npz")
     backend = LocalBackend(ctrl.task, ctrl.reward, ctrl.noise, ctrl.hidden, workers=1)
@@ -119,7 +120,7 @@ def test_the_gymnasium_keywords_reach_the_task_and_replay_its_episodes():
 
 RENDER = """
 import numpy as np
-from mjvar.rendering import render_episode
+from mjvar.render.camera import render_episode
 from tests.test_render import make_controller
 c = make_controller()
 kw = dict(width=64, height=48, steps=2, seed=1)
@@ -146,7 +147,7 @@ def test_rendering_meets_the_overridden_body():
 
 
 def test_a_bad_render_amplitude_is_refused_in_one_line(tmp_path):
-    from mjvar.checkpoint import save_controller
+    from mjvar.store.checkpoint import save_controller
     from tests.test_render import cli, make_controller
     save_controller(tmp_path / "best.npz", make_controller())
     proc = cli(f"controller={tmp_path / 'best.npz'}", "mass=1.5", "width=64", "height=48", "steps=2")
