@@ -244,3 +244,18 @@ def test_variations_off_use_the_nominal_model_untouched():
     res, ev = evaluate("hopper", BASE, np.arange(4))
     assert all(m is None for m in ev._models)
     assert ev.bodies.plan(BASE) is None
+
+
+def test_a_copied_environment_restores_the_nominal_body_from_the_file_not_from_its_model():
+    """A copy made mid-episode holds a varied model: its next nominal episode is still the
+    nominal body's (the nominal values come from a fresh compile of the robot's file)."""
+    _, _, env = env_returns("hopper", ALL, np.arange(10, 14))
+    twin = copy.deepcopy(env)
+    nominal = mujoco.MjModel.from_xml_path(str(T.get_spec("hopper").xml_path))
+    assert not np.array_equal(twin.physics.model.ptr.body_mass, nominal.body_mass)   # the copy is varied
+    twin.task.noise = BASE
+    seeds = np.arange(300, 304)
+    ret, _, _ = env_returns("hopper", BASE, seeds, env=twin)
+    fresh_ret, _, fresh = env_returns("hopper", BASE, seeds)
+    np.testing.assert_array_equal(ret, fresh_ret)
+    assert_models_equal(twin.physics.model.ptr, fresh.physics.model.ptr)

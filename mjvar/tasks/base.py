@@ -93,6 +93,7 @@ class LocomotionTask(base.Task):
         self.episode_seed: Optional[int] = None
         self.reward_terms: dict = {}
         self.step_count = 0
+        self._body_changed: tuple = ()   # the model arrays the last episode's body variations changed
 
     # -- episode -------------------------------------------------------------------------
     def initialize_episode(self, physics: RobotPhysics):
@@ -101,10 +102,12 @@ class LocomotionTask(base.Task):
             self.episode_seed, self.next_episode_seed = int(self.next_episode_seed), None
         else:
             self.episode_seed = int(self.random.randint(0, SEED_HIGH))
-        variation = self._body_variation(physics)
+        # the body and surface variations: only when on, or to undo an earlier episode's
+        variation = bodies.of_robot(self.spec.xml_path) if self.noise.body or self._body_changed else None
         self._noise = draw_episode_noise([self.episode_seed], self.spec.act_size, self.noise.init_dist,
-                                         body=variation.plan(self.noise))
-        self._vary_body(physics, variation, self._noise.body_units[0])
+                                         body=variation and variation.plan(self.noise))
+        if variation is not None:
+            self._vary_body(physics, variation, self._noise.body_units[0])
         physics.data.qpos[:] = lay.initial_qpos(self.noise, self._noise.init_unit[0])
         physics.data.qvel[:] = 0.0
         physics.forward()  # reset_context forwards again afterwards; mj_forward is idempotent
@@ -118,19 +121,12 @@ class LocomotionTask(base.Task):
         self._reward = 0.0
         self.reward_terms = {}
 
-    def _body_variation(self, physics: RobotPhysics) -> bodies.BodyVariation:
-        """The body and surface variations of this Physics' model (made on first use, from
-        the nominal model)."""
-        model = physics.model.ptr
-        if getattr(self, "_bodies", None) is None or self._bodies[0] is not model:
-            self._bodies = (model, bodies.BodyVariation(model, self.spec.xml_path), ())
-        return self._bodies[1]
-
     def _vary_body(self, physics: RobotPhysics, variation: bodies.BodyVariation, units):
         """The episode's body and surface variations (mjvar.tasks.bodies), applied to the
         Physics' model as the evaluator applies them to its slot's; the nominal model back
-        when an episode has none after one that had."""
-        model, data, changed = physics.model.ptr, physics.data.ptr, self._bodies[2]
+        when an episode has none after one that had (`_body_changed`: what the last
+        episode changed; it goes along when the task is copied with its Physics)."""
+        model, data, changed = physics.model.ptr, physics.data.ptr, self._body_changed
         factors = variation.factors(self.noise, units, self.progress)
         if factors:
             changed = variation.apply(model, data, factors, changed)
@@ -138,7 +134,7 @@ class LocomotionTask(base.Task):
         elif changed:
             variation.restore(model, changed)
             changed = ()
-        self._bodies = (model, variation, changed)
+        self._body_changed = changed
 
     def action_spec(self, physics):
         n = self.spec.act_size

@@ -110,6 +110,20 @@ class BodyVariation:
         return tuple(dict.fromkeys(f for kind in factors for f in KIND_FIELDS[kind]))
 
 
+_robots: dict = {}
+
+
+def of_robot(xml_path) -> BodyVariation:
+    """The variations of the robot in `xml_path`, its nominal values from a fresh compile
+    of the file (once per process): a task's Physics may hold a varied model, even a copied
+    one, so its nominal values are never read from it."""
+    key = str(xml_path)
+    with _pool_lock:
+        if key not in _robots:
+            _robots[key] = BodyVariation(mujoco.MjModel.from_xml_path(key), key)
+        return _robots[key]
+
+
 # ---- limb length: a pool of compiled variants per condition ---------------------------
 
 _pool: dict = {}
