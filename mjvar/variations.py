@@ -127,15 +127,6 @@ class NoiseConfig:
             return max(value, float(self.action_max) * float(progress))
         return value
 
-    def at_progress(self, progress: float) -> "NoiseConfig":
-        """This noise with a scheduled body kind's amplitude at `progress`, on no schedule
-        (`fixed`): what the episodes of a generation meet; itself when no body kind is
-        scheduled."""
-        if self.scheduled == "action" or self.schedule != "inc_generation":
-            return self
-        return dataclasses.replace(self, **{self.scheduled: self.body_amplitude(self.scheduled, progress)},
-                                   schedule="fixed", action_max=None, scheduled="action")
-
 
 # the keyword arguments of mjvar.tasks.load and the Gymnasium environments -> the fields
 KEYWORDS = {"init_noise": "init", "init_dist": "init_dist", "action_noise": "action",

@@ -64,6 +64,10 @@ class BodyVariation:
         self.limbs = np.flatnonzero(model.body_parentid > 0)
         self.counts = {"friction": len(self.robot_geoms), "mass": model.nbody - 1, "strength": model.nu,
                        "length": len(self.limbs)}
+        name = lambda i: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(i))  # noqa: E731
+        self.limb_names = [name(i) for i in self.limbs]
+        self.root_names = [name(i) for i in np.flatnonzero(model.body_parentid == 0)[1:]]
+        self.lowest_point = _lowest_point(model)
 
     def plan(self, noise: NoiseConfig):
         """What an episode under `noise` draws (EpisodeDraws' `body`): (counts, dist,
@@ -240,17 +244,12 @@ def compile_lengths(bodies: BodyVariation, factors: np.ndarray) -> dict:
     """FIELDS of the robot compiled with limb i's positions times factors[i] (the limbs in
     body order), the root moved so the lowest point at home stays put."""
     spec = _physics_spec(bodies.xml_path)
-    nominal_low = _lowest_point(spec.compile())
     spec_bodies = {b.name: b for b in spec.bodies}
-    model_names = []
-    base = mujoco.MjModel.from_xml_path(bodies.xml_path)
-    for i in bodies.limbs:
-        model_names.append(mujoco.mj_id2name(base, mujoco.mjtObj.mjOBJ_BODY, int(i)))
-    for name, f in zip(model_names, factors):
+    for name, f in zip(bodies.limb_names, factors):
         _scale_limb(spec_bodies[name], float(f))
-    shift = nominal_low - _lowest_point(spec.compile())
-    for i in np.flatnonzero(base.body_parentid == 0)[1:]:   # the roots: raised or lowered
-        root = spec_bodies[mujoco.mj_id2name(base, mujoco.mjtObj.mjOBJ_BODY, int(i))]
+    shift = bodies.lowest_point - _lowest_point(spec.compile())
+    for name in bodies.root_names:   # the roots: raised or lowered
+        root = spec_bodies[name]
         root.pos = root.pos + np.array([0.0, 0.0, shift])
     model = spec.compile()
     return {f: getattr(model, f).copy() for f in FIELDS}
