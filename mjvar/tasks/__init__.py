@@ -35,7 +35,9 @@ def load(name: str, reward: str = "ea", noise: Optional[NoiseConfig] = None, *, 
     on the actuated joints, uniform or gaussian) and `action_noise` / `schedule` /
     `action_max` (per-step Gaussian action noise and its schedule: fixed, inc_episode,
     inc_generation; the incremental ones need action_max; for inc_generation set
-    `env.task.progress`), errors naming those keywords.
+    `env.task.progress`), and the body and surface variations `friction` / `mass` /
+    `strength` / `length` / `body_dist` / `body_scope` / `scheduled` (mjvar.tasks.bodies),
+    errors naming those keywords.
     seed: seeds the task's generator, from which every episode draws its episode seed.
     reward_alive / reward_stall: the reward set's alive bonus per step (R-RL: when upright)
     and weight of mean(a^2), as training's reward.alive / reward.stall; None keeps the
