@@ -259,3 +259,15 @@ def test_a_copied_environment_restores_the_nominal_body_from_the_file_not_from_i
     fresh_ret, _, fresh = env_returns("hopper", BASE, seeds)
     np.testing.assert_array_equal(ret, fresh_ret)
     assert_models_equal(twin.physics.model.ptr, fresh.physics.model.ptr)
+
+
+def test_varied_results_do_not_depend_on_the_threads_or_the_batch():
+    seeds = np.arange(40, 48)
+    one, _ = evaluate("walker2d", ALL, seeds, pop=8, workers=1)
+    two, _ = evaluate("walker2d", ALL, seeds, pop=8, workers=2)
+    np.testing.assert_array_equal(one.returns, two.returns)
+    # each episode alone (a fresh evaluator, one row) is the same episode as in the batch
+    spec, policy, params, normalizer = controllers("walker2d", 8, seed=1)
+    ev = PopulationEvaluator(spec, "ea", ALL, policy, workers=1, max_steps=MAX_STEPS)
+    alone = [ev.evaluate(params[i:i + 1], normalizer, seeds[i:i + 1]).returns[0, 0] for i in (0, 5)]
+    np.testing.assert_array_equal(alone, one.returns[[0, 5], 0])
