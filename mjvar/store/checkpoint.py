@@ -313,8 +313,6 @@ def check_belongs_to_run(controller: Controller, path, run_dir) -> Controller:
             node = node.get(part) if isinstance(node, dict) else None
         return node
     theirs = {k: said(k) for k in mine}
-    if isinstance(theirs["noise"], dict):   # a run.json from before a noise key existed holds its default
-        theirs["noise"] = {**NoiseConfig().to_dict(), **theirs["noise"]}
     if mine != theirs:
         diff = {k: (mine[k], theirs[k]) for k in mine if mine[k] != theirs[k]}
         raise ValueError(f"controller file {path} does not belong to its run directory (controller, run.json): "
