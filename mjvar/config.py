@@ -248,7 +248,7 @@ class TrainConfig:
     def to_dict(self) -> dict:
         """The configuration in conf/config.yaml's layout, marked with its format (run.json,
         checkpoints); the noise block is :meth:`NoiseConfig.to_dict`."""
-        return {"format": RUN_FORMAT, **dataclasses.asdict(self)}
+        return {"format": RUN_FORMAT, **dataclasses.asdict(self), "noise": self.noise.to_dict()}
 
     def differences(self, other: "TrainConfig") -> list:
         """The keys (dotted) that decide the results and differ between the two configs.

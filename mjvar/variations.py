@@ -77,8 +77,13 @@ class NoiseConfig:
         validate_noise(self)
 
     def to_dict(self) -> dict:
-        """The noise block of run.json, checkpoints and controller files."""
-        return dataclasses.asdict(self)
+        """The noise block of run.json, checkpoints and controller files: the paper's five
+        keys, and of the body variations' keys (BODY_KEYS) those not at their defaults, so
+        a condition without body variations writes the very block it wrote before they
+        existed (from_dict gives the missing ones their defaults)."""
+        d = dataclasses.asdict(self)
+        defaults = {f.name: f.default for f in dataclasses.fields(self)}
+        return {k: v for k, v in d.items() if k not in BODY_KEYS or v != defaults[k]}
 
     @classmethod
     def from_dict(cls, block) -> "NoiseConfig":
@@ -127,6 +132,9 @@ class NoiseConfig:
             return max(value, float(self.action_max) * float(progress))
         return value
 
+
+# the body variations' keys: written in a noise block only when not at their defaults
+BODY_KEYS = BODY_KINDS + ("body_dist", "body_scope", "scheduled")
 
 # the keyword arguments of mjvar.tasks.load and the Gymnasium environments -> the fields
 KEYWORDS = {"init_noise": "init", "init_dist": "init_dist", "action_noise": "action",
