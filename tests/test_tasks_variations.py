@@ -207,11 +207,15 @@ def test_reward_costs_use_the_noisy_unclipped_action():
 
 def test_the_noise_value_object_is_validated_when_made_naming_the_key_of_the_way_it_was_given():
     import dataclasses
-    from mjvar.variations import NoiseConfig
+    from mjvar.variations import BODY_KEYS, NoiseConfig
     n = NoiseConfig(init=0.03, init_dist="gaussian", action=0.01, schedule="inc_episode", action_max=0.55)
     with pytest.raises(dataclasses.FrozenInstanceError):
         n.action = 0.3
-    assert NoiseConfig.from_dict(n.to_dict()) == n and set(n.to_dict()) == {f.name for f in dataclasses.fields(n)}
+    assert NoiseConfig.from_dict(n.to_dict()) == n and set(n.to_dict()) == {f.name for f in dataclasses.fields(n)
+                                                                             if f.name not in BODY_KEYS}
+    # the body variations' keys are written where they are not at their defaults
+    m = dataclasses.replace(n, mass=0.2, body_scope="global")
+    assert NoiseConfig.from_dict(m.to_dict()) == m and set(m.to_dict()) - set(n.to_dict()) == {"mass", "body_scope"}
     with pytest.raises(ValueError, match=r"noise block with \['evil'\]; allowed keys: init, init_dist"):
         NoiseConfig.from_dict({**n.to_dict(), "evil": 1})
     with pytest.raises(ValueError, match=r"noise.action=-1 is not allowed"):
