@@ -43,7 +43,44 @@ BAD_NOISE = [
     (dict(scheduled="init", init=0.1, amplitude_max=4.0), "noise.amplitude_max=4.0 is not allowed: it must be a "
                                                           "number in [noise.amplitude_min=0.001, 3.14159]"),
     (dict(step_factor=1.0), "noise.step_factor=1.0 is not allowed: it must be a finite number > 1"),
+    # a body kind's bound is open (every factor 1 + a*u > 0) and follows body_dist
+    (dict(scheduled="mass", mass=0.2), "noise.amplitude_max=1.0 is not allowed: it must be a number in "
+                                       "[noise.amplitude_min=0.001, 1) (every factor 1 + a*u stays > 0"),
+    (dict(scheduled="length", length=0.1, body_dist="gaussian", amplitude_max=0.4),
+     "noise.amplitude_max=0.4 is not allowed: it must be a number in [noise.amplitude_min=0.001, 0.333333)"),
 ]
+
+
+# one `noise.scheduled` for every schedule that moves an amplitude
+BAD_SCHEDULED = [
+    (dict(scheduled="mass"), "noise.scheduled='mass' is not allowed with noise.schedule='fixed' (the fixed "
+                             "schedule moves nothing); allowed there: action"),
+    (dict(scheduled="friction", schedule="inc_episode", action_max=0.3),
+     "noise.scheduled='friction' is not allowed with noise.schedule='inc_episode' (a body or the posture does "
+     "not change within an episode); allowed there: action"),
+    (dict(scheduled="init", schedule="inc_generation", action_max=0.3),
+     "noise.scheduled='init' is not allowed with noise.schedule='inc_generation' (inc_generation raises action "
+     "noise or a body kind); allowed there: action, friction, mass, strength, length"),
+    (dict(scheduled="mass", schedule="inc_generation", action_max=1.0),
+     "noise.action_max=1.0 is not allowed as the final mass amplitude: with noise.body_dist=uniform it must be "
+     "in [0, 1)"),
+]
+
+
+@pytest.mark.parametrize("fields,message", BAD_SCHEDULED)
+def test_scheduled_names_what_its_schedule_can_move(fields, message):
+    with pytest.raises(ValueError) as e:
+        NoiseConfig(**fields)
+    assert message in str(e.value)
+
+
+def test_every_schedule_accepts_what_it_moves():
+    from mjvar.variations import BODY_KINDS, VARIATIONS
+    for kind in ("action",) + BODY_KINDS:
+        NoiseConfig(scheduled=kind, schedule="inc_generation", action_max=0.5)
+    for kind in VARIATIONS:
+        NoiseConfig(scheduled=kind, schedule="iv_target", amplitude_max=0.5)
+    NoiseConfig(scheduled="action", schedule="inc_episode", action_max=0.5)
 
 
 @pytest.mark.parametrize("fields,message", BAD_NOISE)
@@ -138,6 +175,19 @@ def test_scheduled_init_adapts_the_posture_noise(tmp_path):
     assert [r["init_noise"] for r in rows] == [r["noise_amplitude"] for r in rows]
     assert rows[0]["init_noise"] == 0.1 and rows[1]["init_noise"] in (0.05, 0.2)
     assert all(r["action_sigma"] == pytest.approx(0.01, rel=1e-12) for r in rows)   # the other one as configured
+
+
+def test_scheduled_body_kind_adapts_its_amplitude(tmp_path):
+    """iv_target moves a body kind as it moves the action noise: each generation's mass
+    amplitude is the one the last SNR chose, logged as both `mass` and `noise_amplitude`."""
+    train(make_cfg("noise.schedule=iv_target", "noise.scheduled=mass", "noise.mass=0.2", "noise.step_factor=2",
+                   "noise.amplitude_max=0.9", "es.max_steps=1000000", "log.tensorboard=false"),
+          tmp_path, stop_after=3)
+    rows = read_jsonl(tmp_path / "progress.jsonl")
+    assert [r["mass"] for r in rows] == [r["noise_amplitude"] for r in rows]
+    assert rows[0]["mass"] == 0.2 and rows[1]["mass"] in (0.1, 0.4) and rows[2]["mass"] != rows[1]["mass"]
+    assert all(r["action_sigma"] == pytest.approx(0.01, rel=1e-12) for r in rows)
+    assert all(r["friction"] == r["strength"] == r["length"] == 0.0 for r in rows)
 
 
 def test_the_amplitude_is_logged_to_tensorboard_csv_and_best_npz(target_run):

@@ -122,6 +122,18 @@ def test_every_registered_variation_has_a_default_grid_its_noise_allows():
             assert amplitude(with_amplitude(base, name, a), name) == a
 
 
+def test_a_body_kind_scans_like_the_others_and_its_grid_follows_body_dist(run_dir, tmp_path):
+    """Friction off: IV exactly 0 (the same episodes twice); on, the ranking moves. The
+    default grid of a body kind holds only the amplitudes its body_dist allows."""
+    out = tmp_path / "friction.json"
+    assert ivscan.main([f"run={run_dir}", "variation=friction", "grid=[0,0.9]", "others=off", "repeats=2",
+                        "pop_size=16", "workers=1", "figure=false", f"out={out}"]) == 0
+    r = json.loads(out.read_text())
+    assert r["variation"] == "friction" and r["iv"][0] == [0.0, 0.0] and min(r["iv"][1]) > 0
+    kind = VARIATIONS["length"]
+    assert max(kind.default_grid("gaussian")) < 1 / 3 < max(kind.default_grid("uniform")) < 1
+
+
 # -- bad input ------------------------------------------------------------------------------------------
 BAD = [
     ([], "give exactly one of run=DIR"),
@@ -132,6 +144,8 @@ BAD = [
     (["run=RUN", "variation=wind"], "variation='wind' is not allowed: it must be one of init, action"),
     (["run=RUN", "grid=[-0.1,0.2]"], "grid=[-0.1,0.2] holds -0.1: amplitudes of action must be numbers in [0, inf]"),
     (["run=RUN", "variation=init", "grid=[0,4]"], "grid=[0,4] holds 4: amplitudes of init must be numbers in [0, 3.14159]"),
+    (["run=RUN", "variation=mass", "grid=[0,1]"], "grid=[0,1] holds 1: amplitudes of mass must be numbers in [0, 1) "
+                                                  "(every factor 1 + a*u stays > 0 with body_dist=uniform)"),
     (["run=RUN", "grid=[0.2]"], "grid=[0.2] is not allowed: it must hold at least 2 distinct amplitudes"),
     (["run=RUN", "grid=[0.2,0.2]"], "at least 2 distinct amplitudes"),
     (["run=RUN", "pop_size=5"], "pop_size=5 is not allowed: it must be an integer >= 2, even or null (mirrored pairs)"),

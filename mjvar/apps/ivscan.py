@@ -134,12 +134,12 @@ def _load(cfg: IvscanConfig):
 
 def _grid(cfg: IvscanConfig, base: NoiseConfig) -> List[float]:
     kind = variation(cfg.variation)
-    grid = [float(a) for a in (cfg.grid or kind.grid)]
+    grid = [float(a) for a in (cfg.grid or kind.default_grid(base.body_dist))]
     shown = "[" + ",".join(f"{a:g}" for a in grid) + "]"
     for a in grid:
-        if not math.isfinite(a) or a < 0 or a > kind.upper:
+        if not math.isfinite(a) or not kind.allows(a, base.body_dist):
             raise UsageError(f"grid={shown} holds {a:g}: amplitudes of {cfg.variation} must be numbers in "
-                             f"[0, {kind.upper:g}] ({kind.upper_why})")
+                             f"{kind.interval(base.body_dist)} ({kind.why(base.body_dist)})")
         try:
             with_amplitude(base, cfg.variation, a)
         except ValueError as e:

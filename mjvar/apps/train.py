@@ -32,7 +32,8 @@ from mjvar.evaluation.parallel import BackendLost, make_backend
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.resources import resource
 from mjvar.store.runlog import RunLog
-from mjvar.variations import EPISODE_STEPS, SEED_HIGH, action_sigma, amplitude, iv_target_update, with_amplitude
+from mjvar.variations import (BODY_KINDS, EPISODE_STEPS, SEED_HIGH, action_sigma, amplitude, iv_target_update,
+                              with_amplitude)
 from mjvar.render.clips import VideoRecorder, VideoUnavailable
 
 # the config keys in TensorBoard's hparams
@@ -278,6 +279,8 @@ class Trainer:
                "grad_norm": float(es_info["grad_norm"]), "update_norm": float(es_info["update_norm"])}
         if level is not None:
             row["noise_amplitude"] = level
+        if ran.body:   # the body and surface variations' amplitudes of this generation
+            row.update({k: ran.body_amplitude(k, progress) for k in BODY_KINDS})
         self.log.log(row)
         return row
 

@@ -32,9 +32,12 @@ TAGS = {
     "grad_norm": "es/grad_norm",
     "update_norm": "es/update_norm",
 }
-# logged only by the runs that have them (a run without them keeps its columns as they were)
+# logged only by the runs that have them (JSONL, TensorBoard, and CSV columns after CSV_KEYS
+# in those runs only: the CSV of a run without them keeps its layout)
 OPTIONAL_TAGS = {
     "noise_amplitude": "variations/amplitude",   # noise.schedule=iv_target: the generation's amplitude
+    # the body and surface variations' amplitudes of a run that has one on (the scheduled one moves)
+    **{k: f"variations/{k}" for k in ("friction", "mass", "strength", "length")},
 }
 # columns that are not plotted (the x-axis and bookkeeping)
 INDEX_KEYS = ("generation", "steps", "iv_steps", "wall_s")
@@ -45,6 +48,8 @@ def csv_columns(row) -> list:
     """The CSV columns of a run whose rows look like `row`: CSV_KEYS, then the optional
     keys it has."""
     return CSV_KEYS + [k for k in OPTIONAL_TAGS if k in row]
+
+
 TB_SUFFIX = ".train"
 HPARAM_METRIC = "fitness/best_posteval"
 

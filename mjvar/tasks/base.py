@@ -4,6 +4,7 @@ from __future__ import annotations
 import collections
 from typing import Optional
 
+import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.rl import control
@@ -12,7 +13,7 @@ from dm_env import specs
 
 from mjvar.kernel import native as _native
 from mjvar import rewards as R
-from mjvar.tasks import robots
+from mjvar.tasks import bodies, robots
 from mjvar.variations import EPISODE_STEPS, SEED_HIGH, NoiseConfig, action_noise, draw_episode_noise
 
 
@@ -92,6 +93,7 @@ class LocomotionTask(base.Task):
         self.episode_seed: Optional[int] = None
         self.reward_terms: dict = {}
         self.step_count = 0
+        self._body_changed: tuple = ()   # the model arrays the last episode's body variations changed
 
     # -- episode -------------------------------------------------------------------------
     def initialize_episode(self, physics: RobotPhysics):
@@ -100,7 +102,12 @@ class LocomotionTask(base.Task):
             self.episode_seed, self.next_episode_seed = int(self.next_episode_seed), None
         else:
             self.episode_seed = int(self.random.randint(0, SEED_HIGH))
-        self._noise = draw_episode_noise([self.episode_seed], self.spec.act_size, self.noise.init_dist)
+        # the body and surface variations: only when on, or to undo an earlier episode's
+        variation = bodies.of_robot(self.spec.xml_path) if self.noise.body or self._body_changed else None
+        self._noise = draw_episode_noise([self.episode_seed], self.spec.act_size, self.noise.init_dist,
+                                         body=variation and variation.plan(self.noise))
+        if variation is not None:
+            self._vary_body(physics, variation, self._noise.body_units[0])
         physics.data.qpos[:] = lay.initial_qpos(self.noise, self._noise.init_unit[0])
         physics.data.qvel[:] = 0.0
         physics.forward()  # reset_context forwards again afterwards; mj_forward is idempotent
@@ -113,6 +120,21 @@ class LocomotionTask(base.Task):
         self._terminated = False
         self._reward = 0.0
         self.reward_terms = {}
+
+    def _vary_body(self, physics: RobotPhysics, variation: bodies.BodyVariation, units):
+        """The episode's body and surface variations (mjvar.tasks.bodies), applied to the
+        Physics' model as the evaluator applies them to its slot's; the nominal model back
+        when an episode has none after one that had (`_body_changed`: what the last
+        episode changed; it goes along when the task is copied with its Physics)."""
+        model, data, changed = physics.model.ptr, physics.data.ptr, self._body_changed
+        factors = variation.factors(self.noise, units, self.progress)
+        if factors:
+            changed = variation.apply(model, data, factors, changed)
+            mujoco.mj_resetData(model, data)   # mj_setConst used the data as scratch
+        elif changed:
+            variation.restore(model, changed)
+            changed = ()
+        self._body_changed = changed
 
     def action_spec(self, physics):
         n = self.spec.act_size
