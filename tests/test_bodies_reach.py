@@ -52,8 +52,11 @@ def test_robustness_kind_tests_the_controller_under_that_variation(body_run, tmp
     run = tmp_path / "run"
     import shutil
     shutil.copytree(body_run, run)
+    assert E.main([f"run={run}", "robustness=action"]) == 0
+    paper = (run / "evaluation.json").read_bytes()
     assert E.main([f"run={run}", f"robustness={kind}"]) == 0
-    res = json.loads((run / "evaluation.json").read_text())
+    assert (run / "evaluation.json").read_bytes() == paper     # the paper's test is left as it was
+    res = json.loads((run / f"evaluation_{kind}.json").read_text())
     rb = res["robustness"]
     assert rb["variation"] == kind and rb["levels"] == P.ROBUSTNESS_BODY_LEVELS.tolist()
     assert rb["action_noise_levels"] == [0.01] * 10
@@ -64,14 +67,15 @@ def test_robustness_kind_tests_the_controller_under_that_variation(body_run, tmp
                               noise=NoiseConfig(init=0.1, action=0.01, **{kind: rb["levels"][level]}))
     assert direct.returns[0].tolist() == rb["returns"][level]
     assert rb["returns"][0] != rb["returns"][level]     # the amplitude acts
-    rows = read_csv(run / "evaluation.csv")
+    rows = read_csv(run / f"evaluation_{kind}.csv")
     assert [float(r[kind]) for r in rows if r["test"] == "robustness"][::10] == rb["levels"]
     tags = {p.name for p in (run / "tb").glob("*.eval")}
     assert tags
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
     acc = EventAccumulator(str(run / "tb"))
     acc.Reload()
-    assert f"eval/robustness/{kind}_0.20" in acc.Tags()["scalars"]
+    assert {f"eval/robustness/{kind}_0.20", f"eval/robustness_{kind}_mean", f"eval/robustness_{kind}_curve",
+            "eval/robustness_mean", "eval/posteval_mean"} <= set(acc.Tags()["scalars"])
 
 
 def test_an_unknown_robustness_kind_is_a_one_line_error(capsys):

@@ -31,8 +31,12 @@ STATE = pathlib.Path(os.environ.get("MJVAR_CLUSTER_DIR", REPO / ".cluster"))
 SLURM_CONF = STATE / "slurm" / "slurm.conf"
 RAY_STATE = STATE / "ray"
 # experiment 1's preset at a tiny scale: hopper, R-EA, both posture-noise conditions, one seed
+# the tiny preset's budget: about 12 s of an idle core per run, long enough that a job seen
+# at its second generation is still running when `scancel` reaches it (20 000 steps, 2.5 s,
+# finished before the cancel on an idle machine)
+PRESET_STEPS = 100000
 PRESET = ["+experiment=posture", "scale=small", "task=hopper", "reward=ea", "es.seed=0", "es.pop_size=20",
-          "task.hidden=8", "es.max_steps=20000", "parallel.workers=1", "log.console=true", "log.tensorboard=false"]
+          "task.hidden=8", f"es.max_steps={PRESET_STEPS}", "parallel.workers=1", "log.console=true", "log.tensorboard=false"]
 RUNS = ["hopper_ea_init0.1_seed0", "hopper_ea_init0.03_seed0"]
 SLURM = ["hydra/launcher=submitit_slurm", "hydra.launcher.cpus_per_task=1", "hydra.launcher.timeout_min=10"]
 
@@ -175,7 +179,7 @@ def test_a_cancelled_job_is_one_line_and_the_same_command_resumes_it(tmp_path, p
     resume = shlex.split(lines[0].split("resume the sweep with: ", 1)[1])
     assert resume[:3] == ["python", "-m", "mjvar.train"] and resume[3:] == command
     state = load_checkpoint(second)          # written on the cancel's SIGTERM
-    assert 2 <= state["generation"] and state["steps"] < 20000      # the cut left it unfinished
+    assert 2 <= state["generation"] and state["steps"] < PRESET_STEPS      # the cut left it unfinished
     finished = {f: f.stat().st_mtime_ns for f in (sweep / RUNS[0]).rglob("*")
                 if f.is_file() and ".hydra" not in f.parts and f.suffix != ".log" and f.name != ".mjvar.lock"}
 

@@ -366,12 +366,12 @@ def ray_wide(task: str, address: str, repeats: int = 5, seed: int = 0, reward: s
         for i in range(repeats + 1):          # the first round warms both up
             calls = _generation_calls(rng, params, iv=True)
             for name, backend in (("local", local), ("ray", wide)):
-                t0, n = time.perf_counter(), 0
+                t0, done = time.perf_counter(), 0
                 for p, sd in calls:
-                    n += backend.evaluate(p, norm, sd).steps
+                    done += backend.evaluate(p, norm, sd).steps
                 if i:
                     times[name].append(time.perf_counter() - t0)
-                    steps[name] += n
+                    steps[name] += done
     finally:
         wide.close()
         local.close()

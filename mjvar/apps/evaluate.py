@@ -44,9 +44,11 @@ Writes, per run:
   robustness episodes) and `eval/robustness/sigma_<level>` (mean of one set, e.g.
   `eval/robustness/sigma_0.07`), all at step = the run's environment steps (its last
   generation); and `eval/robustness_curve`, the per-set means at step = level index 0..9
-  (the x axis of that one tag is the index into ROBUSTNESS_ACTION_NOISE); with
-  robustness=<kind>, `eval/robustness/<kind>_<level>` (e.g. `eval/robustness/mass_0.20`)
-  in place of the sigma tags.
+  (the x axis of that one tag is the index into ROBUSTNESS_ACTION_NOISE).
+* With robustness=<kind>, the same in `<run>/evaluation_<kind>.json` and `.csv` (the
+  paper test's files are left as they are), and the tags `eval/robustness_<kind>_mean`,
+  `eval/robustness_<kind>_curve` and `eval/robustness/<kind>_<level>` (e.g.
+  `eval/robustness/mass_0.20`).
 
 Bad input (a run without best.npz, an unreadable controller, a sweep without runs, an
 unknown key) is reported in one line naming the path, before any episode runs, with exit
@@ -60,7 +62,8 @@ import time
 from typing import Iterable, List, Optional, Sequence
 
 from mjvar.apps.cli import about_of, hydra_app
-from mjvar.evaluation.protocol import EvalSettings, EvaluationError, check_run, evaluate_run, find_runs, summary_line
+from mjvar.evaluation.protocol import (EvalSettings, EvaluationError, check_run, evaluate_run, evaluation_stem,
+                                       find_runs, summary_line)
 from mjvar.settings import key, part_of
 
 
@@ -118,7 +121,7 @@ def evaluate_all(cfg: EvaluateConfig) -> int:
         for b in backends.values():
             b.close()
     print(f"evaluated {len(runs)} run{'s' if len(runs) != 1 else ''} in {time.perf_counter() - t0:.1f} s "
-          f"(seed {settings.seed}); results in <run>/evaluation.json and evaluation.csv")
+          f"(seed {settings.seed}); results in <run>/{evaluation_stem(settings.robustness)}.json and .csv")
     return 0
 
 

@@ -225,11 +225,19 @@ def evaluate_run(run_dir, settings: EvalSettings = EvalSettings(), controller=No
         },
     }
     result["wall_s"] = time.perf_counter() - t0
-    _write_json(run_dir / "evaluation.json", result)
-    _write_csv(run_dir / "evaluation.csv", result, p_div, r_div)
+    stem = evaluation_stem(settings.robustness)
+    _write_json(run_dir / f"{stem}.json", result)
+    _write_csv(run_dir / f"{stem}.csv", result, p_div, r_div)
     if settings.tensorboard:
         _write_tensorboard(run_dir, result)
     return result
+
+
+def evaluation_stem(robustness: str = "action") -> str:
+    """The name of a run's evaluation files: `evaluation` for the paper's test (what
+    mjvar.report and the sweeps read), `evaluation_<kind>` for robustness=<kind>, so a
+    test under another kind never replaces the paper's."""
+    return "evaluation" if robustness == "action" else f"evaluation_{robustness}"
 
 
 def _write_json(path: pathlib.Path, result: dict):
@@ -275,14 +283,17 @@ def _write_tensorboard(run_dir: pathlib.Path, result: dict):
     rb = result["robustness"]
     writer = SummaryWriter(log_dir=str(run_dir / "tb"), filename_suffix=".eval")
     try:
-        writer.add_scalar("eval/posteval_mean", result["post_evaluation"]["mean"], step)
-        writer.add_scalar("eval/posteval_std", result["post_evaluation"]["std"], step)
-        writer.add_scalar("eval/robustness_mean", rb["overall_mean"], step)
         kind = rb.get("variation")
+        # robustness=<kind>: its own tags (the post-evaluation is the paper test's, not repeated)
+        suffix = f"_{kind}" if kind else ""
+        if not kind:
+            writer.add_scalar("eval/posteval_mean", result["post_evaluation"]["mean"], step)
+            writer.add_scalar("eval/posteval_std", result["post_evaluation"]["std"], step)
+        writer.add_scalar(f"eval/robustness{suffix}_mean", rb["overall_mean"], step)
         levels = rb["levels"] if kind else rb["action_noise_levels"]
         for i, (level, mean) in enumerate(zip(levels, rb["mean"])):
             writer.add_scalar(f"eval/robustness/{kind or 'sigma'}_{level:.2f}", mean, step)
-            writer.add_scalar("eval/robustness_curve", mean, i)
+            writer.add_scalar(f"eval/robustness{suffix}_curve", mean, i)
     finally:
         writer.close()
 

@@ -66,6 +66,7 @@ start() {
   for _ in $(seq 20); do nodes_up "$n" && break; sleep 0.5; done
   nodes_up "$n" || { say "the cluster did not reach $n nodes; see $state/node*/log"; exit 1; }
   echo "$address" > "$state/address"
+  echo "$n" > "$state/nodes"   # how many nodes this cluster has (a test restarts the ones it killed)
   say "up: $n nodes x $cpus CPU at $address"
   say "use it with: export RAY_AUTH_TOKEN_PATH=$RAY_AUTH_TOKEN_PATH; python -m mjvar.train parallel.backend=ray parallel.address=$address"
 }
@@ -90,7 +91,7 @@ stop_node() {
 stop() {
   local d
   for d in $(ls -d "$state"/node* 2>/dev/null | sort -r); do stop_node "${d##*/node}"; done
-  rm -f "$state/address"
+  rm -f "$state/address" "$state/nodes"
   say "stopped"
 }
 

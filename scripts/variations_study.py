@@ -1,0 +1,212 @@
+"""Issue 20's study: do body and surface variations behave as action noise does at equal IV?
+
+Stages (each resumable; each writes compact results under docs/variations/):
+
+    python scripts/variations_study.py scan       # IV against amplitude, every kind, around the reference
+    python scripts/variations_study.py match      # the amplitudes of equal IV (docs/variations/matched.json)
+    python scripts/variations_study.py train      # 5 seeds per kind at the matched amplitude, and the
+                                                  # action-noise arms .01 / .3 re-run (their controllers)
+    python scripts/variations_study.py evaluate   # each run: the paper's test and robustness=<every kind>
+    python scripts/variations_study.py collect    # runs.csv, the verdicts (verdicts.json, STUDY.md tables)
+
+The rules are fixed in docs/variations/RULES.md before any of the study's data: this file
+only applies them. Hopper, R-EA, posture 0.03, action noise 0.01, 5 M steps, IV off, seeds
+0-4 (the reproduction's small scale). The reference controller is a committed evolved
+Hopper (R-EA, posture 0.03, action 0.01, 5 M steps, seed 5: docs/variations/reference/).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+DOCS = REPO / "docs" / "variations"
+REFERENCE = DOCS / "reference" / "hopper_ea_a001_seed5.npz"
+OUT = REPO / "outputs" / "variations"
+KINDS = ("friction", "mass", "strength", "length")
+# the action-noise levels whose IV the body kinds are matched to (0.01 is the base of every
+# condition: its IV is a body kind's at amplitude 0)
+ACTION_LEVELS = (0.01, 0.3, 0.6)
+MATCHED_LEVEL = 0.3          # the level trained at this scale (0.6: the next stage)
+SEEDS = range(5)
+REPEATS = 5
+PY = os.environ.get("PY", str(REPO / ".venv" / "bin" / "python"))
+BASE = ["task=hopper", "reward=ea", "noise=a001", "es.max_steps=5000000", "iv.enabled=false",
+        "log.console=false", "log.tensorboard=true", "hydra/launcher=joblib",
+        f"hydra.launcher.n_jobs={os.environ.get('JOBS', '2')}", "parallel.workers=1"]
+
+
+def _run(args, **kw):
+    print("+", " ".join(str(a) for a in args), flush=True)
+    subprocess.run([str(a) for a in args], check=True, cwd=REPO, **kw)
+
+
+# -- scan and match ---------------------------------------------------------------------------
+def scan():
+    (DOCS / "scan").mkdir(parents=True, exist_ok=True)
+    for kind in ("action",) + KINDS:
+        out = DOCS / "scan" / f"{kind}.json"
+        if out.exists():
+            continue
+        grid = ["grid=[" + ",".join(f"{a:g}" for a in ACTION_LEVELS) + "]"] if kind == "action" else []
+        _run([PY, "-m", "mjvar.ivscan", f"controller={REFERENCE}", f"variation={kind}", *grid,
+              f"repeats={REPEATS}", "others=own", f"out={out}"])
+
+
+def amplitude_of_iv(amplitudes, iv_mean, target):
+    """The amplitude where the scan's mean IV first reaches `target`, linear between grid
+    points (RULES.md); None when the grid never reaches it."""
+    a, v = np.asarray(amplitudes, float), np.asarray(iv_mean, float)
+    for i in range(1, len(a)):
+        if v[i] >= target:
+            if v[i] == v[i - 1]:
+                return float(a[i])
+            return float(a[i - 1] + (target - v[i - 1]) * (a[i] - a[i - 1]) / (v[i] - v[i - 1]))
+    return None
+
+
+def match():
+    action = json.loads((DOCS / "scan" / "action.json").read_text())
+    targets = dict(zip(ACTION_LEVELS, action["iv_mean"]))
+    out = {"reference": str(REFERENCE.relative_to(REPO)), "action_iv": {f"{k:g}": v for k, v in targets.items()},
+           "chance_iv": action["chance_iv"], "kinds": {}}
+    for kind in KINDS:
+        s = json.loads((DOCS / "scan" / f"{kind}.json").read_text())
+        out["kinds"][kind] = {f"{lvl:g}": amplitude_of_iv(s["amplitudes"], s["iv_mean"], targets[lvl])
+                              for lvl in ACTION_LEVELS[1:]}
+        out["kinds"][kind]["max_iv"] = max(s["iv_mean"])
+    (DOCS / "matched.json").write_text(json.dumps(out, indent=1) + "\n")
+    print(json.dumps(out, indent=1))
+
+
+# -- training and evaluation ------------------------------------------------------------------
+def _matched():
+    m = json.loads((DOCS / "matched.json").read_text())
+    return {k: v[f"{MATCHED_LEVEL:g}"] for k, v in m["kinds"].items()}
+
+
+def arms():
+    """{arm name: (sweep dir, extra overrides)}: the action-noise arms, then every kind at its
+    amplitude of equal IV (rounded to 3 decimals; a kind that never reaches it is left out)."""
+    out = {"action0.01": (OUT / "action0.01", []), "action0.3": (OUT / "action0.3", ["noise.action=0.3"])}
+    for kind, amp in _matched().items():
+        if amp is not None:
+            out[f"{kind}{round(amp, 3):g}"] = (OUT / f"{kind}{round(amp, 3):g}", [f"noise.{kind}={round(amp, 3):g}"])
+    return out
+
+
+def train():
+    for name, (sweep, extra) in arms().items():
+        _run([PY, "-m", "mjvar.train", "-m", *BASE, *extra, "es.seed=" + ",".join(map(str, SEEDS)),
+              f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=seed${es.seed}"])
+
+
+def evaluate():
+    for name, (sweep, _) in arms().items():
+        for kind in ("action",) + KINDS:
+            runs = [sweep / f"seed{s}" for s in SEEDS]
+            from mjvar.evaluation.protocol import evaluation_stem
+            todo = [r for r in runs if not (r / f"{evaluation_stem(kind)}.json").exists()]
+            if todo:
+                _run([PY, "-m", "mjvar.evaluate", *[f"run={r}" for r in todo], f"robustness={kind}",
+                      "tensorboard=false"])
+
+
+# -- collect ------------------------------------------------------------------------------------
+def collect():
+    from mjvar.evaluation.protocol import evaluation_stem
+    rows = []
+    for name, (sweep, _) in arms().items():
+        for s in SEEDS:
+            run = sweep / f"seed{s}"
+            cfg = json.loads((run / "run.json").read_text())
+            noise = cfg["config"]["noise"] if "config" in cfg else cfg["noise"]
+            kind = next((k for k in KINDS if noise.get(k, 0)), "action")
+            paper = json.loads((run / "evaluation.json").read_text())
+            row = {"arm": name, "kind": kind,
+                   "amplitude": noise.get(kind, 0.0) if kind != "action" else noise["action"], "seed": s,
+                   "best_posteval": paper["controller"]["posteval"],
+                   "posteval_mean": paper["post_evaluation"]["mean"]}
+            for test in ("action",) + KINDS:
+                r = json.loads((run / f"{evaluation_stem(test)}.json").read_text())
+                row[f"robust_{test}"] = r["robustness"]["overall_mean"]
+            rows.append(row)
+    dest = DOCS / "equal_iv"
+    dest.mkdir(parents=True, exist_ok=True)
+    with open(dest / "runs.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()} for r in rows)
+    print(f"wrote {dest / 'runs.csv'} ({len(rows)} runs)")
+    verdicts(rows)
+
+
+def verdicts(rows):
+    """RULES.md's comparisons, by mjvar.analysis.rules."""
+    from mjvar.analysis import rules
+    by = {}
+    for r in rows:
+        by.setdefault(r["arm"], []).append(r)
+    low, high = by["action0.01"], by["action0.3"]
+    col = lambda arm, c: [float(r[c]) for r in arm]   # noqa: E731
+    out = {"rules": "docs/variations/RULES.md", "arms": {a: len(v) for a, v in by.items()}, "kinds": {}}
+    # the action-noise picture in the study's own runs (the paper's experiment 3 at this scale)
+    a_perf = rules.compare(col(low, "posteval_mean"), col(high, "posteval_mean"),
+                           rules.margin(col(low, "posteval_mean")))
+    a_rob = rules.compare(col(low, "robust_action"), col(high, "robust_action"),
+                          rules.margin(col(low, "robust_action")))
+    out["action0.3"] = {"performance_vs_action0.01": {**a_perf, "category": rules.null([a_perf])},
+                        "own_robustness_vs_action0.01": {**a_rob, "category": rules.directional(a_rob)}}
+    for arm, runs in by.items():
+        if arm.startswith("action"):
+            continue
+        kind = runs[0]["kind"]
+        m = rules.margin(col(low, "posteval_mean"))
+        # rules.compare(A, B, m): B against A (delta = HL shift of B - A)
+        perf_vs_low = rules.compare(col(low, "posteval_mean"), col(runs, "posteval_mean"), m)
+        own_vs_low = rules.compare(col(low, f"robust_{kind}"), col(runs, f"robust_{kind}"),
+                                   rules.margin(col(low, f"robust_{kind}")))
+        act_vs_low = rules.compare(col(low, "robust_action"), col(runs, "robust_action"),
+                                   rules.margin(col(low, "robust_action")))
+        perf_vs_action = rules.compare(col(high, "posteval_mean"), col(runs, "posteval_mean"),
+                                       rules.margin(col(high, "posteval_mean")))
+        action_own = rules.compare(col(low, f"robust_{kind}"), col(high, f"robust_{kind}"),
+                                   rules.margin(col(low, f"robust_{kind}")))
+        adj = rules.adjust([own_vs_low, act_vs_low, action_own])
+        out["kinds"][kind] = {
+            "arm": arm,
+            "performance_vs_action0.01": {**perf_vs_low, "category": rules.null([perf_vs_low])},
+            "performance_vs_action0.3": {**perf_vs_action, "category": rules.null([perf_vs_action])},
+            "own_robustness_vs_action0.01": {**adj[0], "category": rules.directional(adj[0])},
+            "action_robustness_vs_action0.01": {**adj[1], "category": rules.directional(adj[1])},
+            "action0.3_robustness_to_it_vs_action0.01": {**adj[2], "category": rules.directional(adj[2])},
+        }
+        k = out["kinds"][kind]
+        same = [k["performance_vs_action0.01"]["category"] == out["action0.3"]["performance_vs_action0.01"]["category"],
+                k["own_robustness_vs_action0.01"]["category"]
+                == out["action0.3"]["own_robustness_vs_action0.01"]["category"]]
+        weak = rules.TOO_WEAK in (k["performance_vs_action0.01"]["category"],
+                                  k["own_robustness_vs_action0.01"]["category"],
+                                  out["action0.3"]["performance_vs_action0.01"]["category"],
+                                  out["action0.3"]["own_robustness_vs_action0.01"]["category"])
+        k["same_picture_as_action_noise"] = "too weak" if weak else ("same" if all(same) else "different")
+    (DOCS / "equal_iv" / "verdicts.json").write_text(json.dumps(out, indent=1, default=float) + "\n")
+    print(json.dumps(out, indent=1, default=float))
+
+
+if __name__ == "__main__":
+    stages = {"scan": scan, "match": match, "train": train, "evaluate": evaluate, "collect": collect}
+    todo = sys.argv[1:] or list(stages)
+    bad = [s for s in todo if s not in stages]
+    if bad:
+        sys.exit(f"variations_study.py: unknown stage {bad[0]!r}; stages: {', '.join(stages)}")
+    for s in todo:
+        stages[s]()
