@@ -105,7 +105,7 @@ def slurm():
 
 
 def _script(*args):
-    subprocess.run(["bash", str(REPO / "scripts" / "cluster" / args[0]), *args[1:]], check=True, timeout=120,
+    subprocess.run(["bash", str(REPO / "scripts" / "cluster" / args[0]), *args[1:]], check=True, timeout=240,
                    capture_output=True)
 
 

@@ -41,12 +41,21 @@ start_node() {   # start_node I [ray start options...]
   echo $! > "$dir/pid"
 }
 
-nodes_up() {   # nodes_up N: the cluster reports N alive nodes
-  timeout 60 "$here/.venv/bin/python" - "$address" "$1" <<'EOF' >/dev/null 2>&1
-import sys, ray
+nodes_up() {   # nodes_up N: wait (up to 90 s) until the alive nodes are exactly 0..N-1, once each
+  # (a node killed and started again is alive twice until Ray's health check, some 30 s,
+  # marks the lost one dead: a test that counts nodes must not see it)
+  timeout 120 "$here/.venv/bin/python" - "$address" "$1" <<'EOF' >/dev/null 2>&1
+import sys, time, ray
 ray.init(address=sys.argv[1], log_to_driver=False, logging_level="ERROR")
-alive = sum(1 for n in ray.nodes() if n["Alive"])
-sys.exit(0 if alive == int(sys.argv[2]) else 1)
+want, deadline = list(range(int(sys.argv[2]))), time.time() + 90
+while True:
+    alive = sorted(int(k.rsplit("_", 1)[1]) for n in ray.nodes() if n["Alive"]
+                   for k in n["Resources"] if k.startswith("mjvar_node_"))
+    if alive == want:
+        sys.exit(0)
+    if time.time() > deadline:
+        sys.exit(1)
+    time.sleep(0.5)
 EOF
 }
 
@@ -63,8 +72,7 @@ start() {
     alive "$state/node0/pid" || { say "the head failed: $state/node0/log"; exit 1; }; sleep 0.2; done
   grep -q "Ray runtime started" "$state/node0/log" || { say "the head did not start in 120 s: $state/node0/log"; exit 1; }
   for i in $(seq 1 $((n - 1))); do start_node "$i" --address="$address"; done
-  for _ in $(seq 20); do nodes_up "$n" && break; sleep 0.5; done
-  nodes_up "$n" || { say "the cluster did not reach $n nodes; see $state/node*/log"; exit 1; }
+  nodes_up "$n" || { say "the cluster did not reach nodes 0..$((n - 1)) alive, once each, in 90 s; see $state/node*/log"; exit 1; }
   echo "$address" > "$state/address"
   echo "$n" > "$state/nodes"   # how many nodes this cluster has (a test restarts the ones it killed)
   say "up: $n nodes x $cpus CPU at $address"
