@@ -199,7 +199,53 @@ def verdicts(rows):
                                   out["action0.3"]["own_robustness_vs_action0.01"]["category"])
         k["same_picture_as_action_noise"] = "too weak" if weak else ("same" if all(same) else "different")
     (DOCS / "equal_iv" / "verdicts.json").write_text(json.dumps(out, indent=1, default=float) + "\n")
-    print(json.dumps(out, indent=1, default=float))
+    report(rows, out)
+
+
+def _cmp(c: dict) -> str:
+    if c.get("delta") is None:
+        return f"{c['category']} (n {c['n'][0]}/{c['n'][1]})"
+    return (f"{c['category']}: Δ {c['delta']:+.0f} [{c['low']:+.0f}, {c['high']:+.0f}], "
+            f"p {c['p']:.3g} (Holm {c['p_holm']:.3g}), m {c['margin']:.0f}")
+
+
+def report(rows, verdict):
+    """docs/variations/STUDY.md: the matched amplitudes, the verdicts, the cross-kind matrix."""
+    m = json.loads((DOCS / "matched.json").read_text())
+    lines = ["# The variations study (issue 20): body and surface variations at equal IV", "",
+             "Rules: [RULES.md](RULES.md), fixed before the data. Regenerate: `python scripts/variations_study.py` "
+             "(stages scan, match, train, evaluate, collect; this file is collect's).", "",
+             "## Equal IV (`mjvar.ivscan` around the reference controller, population 40, σ 0.02, 5 repeats)", "",
+             "Action noise: IV " + ", ".join(f"{v:.3f} at σ {k}" for k, v in m["action_iv"].items())
+             + f"; chance IV {m['chance_iv']:.3f}.", "",
+             "| kind | amplitude of equal IV to σ 0.3 | to σ 0.6 | largest mean IV on its grid |", "|---|---|---|---|"]
+    for kind, v in m["kinds"].items():
+        f = lambda a: "unreachable" if a is None else f"{a:.3f}"   # noqa: E731
+        lines.append(f"| {kind} | {f(v['0.3'])} | {f(v['0.6'])} | {v['max_iv']:.3f} |")
+    lines += ["", "Figures: `scan/<kind>.png`.", "", "## Verdicts (5 seeds an arm; reference arm: action σ 0.01)", "",
+              "| arm | tolerated (post-evaluation vs σ .01) | robustness to its own kind vs σ .01 | "
+              "robustness to action noise vs σ .01 | σ .3 arm's robustness to this kind vs σ .01 | same picture |",
+              "|---|---|---|---|---|---|"]
+    a = verdict["action0.3"]
+    lines.append(f"| action σ 0.3 | {_cmp(a['performance_vs_action0.01'])} | {_cmp(a['own_robustness_vs_action0.01'])} "
+                 "| (same) | | |")
+    for kind, k in verdict["kinds"].items():
+        lines.append(f"| {k['arm']} | {_cmp(k['performance_vs_action0.01'])} | "
+                     f"{_cmp(k['own_robustness_vs_action0.01'])} | {_cmp(k['action_robustness_vs_action0.01'])} | "
+                     f"{_cmp(k['action0.3_robustness_to_it_vs_action0.01'])} | {k['same_picture_as_action_noise']} |")
+    tests = ("action",) + KINDS
+    lines += ["", "## Every arm under every test (medians over seeds; robustness: mean of 100 episodes)", "",
+              "| arm | n | post-evaluation | " + " | ".join(f"robustness: {t}" for t in tests) + " |",
+              "|---|---|---|" + "---|" * len(tests)]
+    by = {}
+    for r in rows:
+        by.setdefault(r["arm"], []).append(r)
+    for arm, runs in by.items():
+        med = lambda c: float(np.median([float(r[c]) for r in runs]))   # noqa: E731
+        lines.append(f"| {arm} | {len(runs)} | {med('posteval_mean'):.0f} | "
+                     + " | ".join(f"{med('robust_' + t):.0f}" for t in tests) + " |")
+    (DOCS / "STUDY.md").write_text("\n".join(lines) + "\n")
+    print(f"wrote {DOCS / 'STUDY.md'}")
 
 
 if __name__ == "__main__":
