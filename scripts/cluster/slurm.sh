@@ -48,18 +48,30 @@ install_missing() {
 
 alive() { [ -f "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
 
+# MUNGE's folder (its socket, PID, log and seed): munged runs as the munge user, which must
+# reach it. Under the checkout when it can; when a parent folder is closed to other users
+# (a clone inside `mktemp -d`'s 0700 folder, a private home), a folder of its own in /tmp
+# named after this cluster's state folder, so start and stop find the same one.
+pick_munge_dir() {
+  munge_dir=$state/munge
+  mkdir -p "$state"
+  if id munge >/dev/null 2>&1 && ! runuser -u munge -- test -x "$state" 2>/dev/null; then
+    munge_dir=/tmp/mjvar-munge-$(printf %s "$state" | cksum | cut -d' ' -f1)
+  fi
+}
+
 write_config() {
   local host cpus mem
   host=$(hostname -s)
   cpus=$(nproc)
   mem=$(( $(awk '/MemTotal/ {print $2}' /proc/meminfo) / 1024 - 512 ))
-  mkdir -p "$state"/{ctld,spool,munge,log}
+  mkdir -p "$state"/{ctld,spool,log} "$munge_dir"
   local acct="AccountingStorageType=accounting_storage/none"
   if [ "$accounting" = 1 ]; then
     acct="AccountingStorageType=accounting_storage/slurmdbd
 AccountingStorageHost=localhost
 AccountingStoragePort=$((port + 2))
-AccountingStoragePass=$state/munge/munge.socket.2"
+AccountingStoragePass=$munge_dir/munge.socket.2"
   fi
   cat > "$conf" <<EOF
 # written by scripts/cluster/slurm.sh: a one-node cluster, everything under $state
@@ -71,7 +83,7 @@ SlurmdPort=$((port + 1))
 AuthType=auth/munge
 CredType=cred/munge
 # a requeued job (a time limit reached, submitit's checkpoint) may start again after 10 s
-AuthInfo=socket=$state/munge/munge.socket.2,cred_expire=10
+AuthInfo=socket=$munge_dir/munge.socket.2,cred_expire=10
 StateSaveLocation=$state/ctld
 SlurmdSpoolDir=$state/spool
 SlurmctldPidFile=$state/slurmctld.pid
@@ -99,7 +111,7 @@ EOF
   if [ "$accounting" = 1 ]; then
     cat > "$state/slurmdbd.conf" <<EOF
 AuthType=auth/munge
-AuthInfo=socket=$state/munge/munge.socket.2
+AuthInfo=socket=$munge_dir/munge.socket.2
 DbdHost=localhost
 DbdPort=$((port + 2))
 SlurmUser=root
@@ -123,11 +135,11 @@ wait_for() {   # wait_for SECONDS WHAT COMMAND...
 }
 
 start_munge() {
-  alive "$state/munge/munged.pid" && return
-  chown munge:munge "$state/munge"
-  runuser -u munge -- munged --socket="$state/munge/munge.socket.2" --pid-file="$state/munge/munged.pid" \
-    --log-file="$state/munge/munged.log" --seed-file="$state/munge/munged.seed"
-  wait_for 10 munged munge -S "$state/munge/munge.socket.2" -n
+  alive "$munge_dir/munged.pid" && return
+  chown munge:munge "$munge_dir"
+  runuser -u munge -- munged --socket="$munge_dir/munge.socket.2" --pid-file="$munge_dir/munged.pid" \
+    --log-file="$munge_dir/munged.log" --seed-file="$munge_dir/munged.seed"
+  wait_for 10 munged munge -S "$munge_dir/munge.socket.2" -n
 }
 
 start_mariadb() {
@@ -159,6 +171,7 @@ nodes_idle() { SLURM_CONF=$conf sinfo -h -o %T | grep -qx idle; }
 
 start() {
   install_missing
+  pick_munge_dir
   write_config
   start_munge
   if [ "$accounting" = 1 ]; then
@@ -177,8 +190,9 @@ start() {
   say "use it with: export SLURM_CONF=$conf"
 }
 
-stop_one() {   # stop_one NAME: SIGTERM by PID file, then wait for the process to go
+stop_one() {   # stop_one NAME|/PID/FILE: SIGTERM by PID file, then wait for the process to go
   local pidfile=$state/$1.pid pid
+  case "$1" in /*) pidfile=$1 ;; esac
   [ -f "$pidfile" ] || return 0
   pid=$(cat "$pidfile")
   if kill -0 "$pid" 2>/dev/null; then
@@ -194,7 +208,8 @@ stop() {
   if alive "$state/slurmctld.pid"; then
     SLURM_CONF=$conf scancel --full --quiet --user="$(id -un)" 2>/dev/null || true
   fi
-  for d in slurmd slurmctld slurmdbd mariadb munge/munged; do stop_one $d; done
+  pick_munge_dir
+  for d in slurmd slurmctld slurmdbd mariadb "$munge_dir/munged.pid"; do stop_one "$d"; done
   say "stopped"
 }
 
