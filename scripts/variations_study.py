@@ -215,6 +215,9 @@ def report(rows, verdict):
     lines = ["# The variations study (issue 20): body and surface variations at equal IV", "",
              "Rules: [RULES.md](RULES.md), fixed before the data. Regenerate: `python scripts/variations_study.py` "
              "(stages scan, match, train, evaluate, collect; this file is collect's).", "",
+             "**Scope of this part:** Hopper only, R-EA, the amplitudes of equal IV to action σ 0.3 only, "
+             "5 seeds, 5 M steps. Not yet run: HalfCheetah, the σ 0.6 level, and the `iv_target` "
+             "comparison (issue 20, item 4).", "",
              "## Equal IV (`mjvar.ivscan` around the reference controller, population 40, σ 0.02, 5 repeats)", "",
              "Action noise: IV " + ", ".join(f"{v:.3f} at σ {k}" for k, v in m["action_iv"].items())
              + f"; chance IV {m['chance_iv']:.3f}.", "",
