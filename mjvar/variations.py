@@ -264,7 +264,7 @@ def validate_noise(cfg: NoiseConfig, name=_config_key) -> None:
     """ValueError naming the first bad field as `name(field)` (training's noise.<field>)."""
     for key in ("init", "action"):
         value = getattr(cfg, key)
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(value) or value < 0:
+        if not _finite(value) or value < 0:
             raise ValueError(f"{name(key)}={value!r} is not allowed: it must be a finite number >= 0")
     if cfg.init > INIT_MAX:
         raise ValueError(f"{name('init')}={cfg.init!r} is not allowed: it must be in [0, {INIT_MAX:.4f}] rad "
@@ -280,7 +280,7 @@ def validate_noise(cfg: NoiseConfig, name=_config_key) -> None:
                 "which is missing; give a number >= 0 (paper: 0.36 or 0.55)")
     if cfg.action_max is not None:
         v = cfg.action_max
-        if isinstance(v, bool) or not isinstance(v, numbers.Real) or not np.isfinite(v) or v < 0:
+        if not _finite(v) or v < 0:
             raise ValueError(f"{name('action_max')}={v!r} is not allowed: it must be a finite number >= 0")
     _validate_body(cfg, name)
     _validate_scheduled(cfg, name)
