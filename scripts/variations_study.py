@@ -99,7 +99,8 @@ def arms():
     out = {"action0.01": (OUT / "action0.01", []), "action0.3": (OUT / "action0.3", ["noise.action=0.3"])}
     for kind, amp in _matched().items():
         if amp is not None:
-            out[f"{kind}{round(amp, 3):g}"] = (OUT / f"{kind}{round(amp, 3):g}", [f"noise.{kind}={round(amp, 3):g}"])
+            a = f"{round(amp, 3):g}"
+            out[kind + a] = (OUT / (kind + a), [f"noise.{kind}={a}"])
     return out
 
 
@@ -110,10 +111,10 @@ def train():
 
 
 def evaluate():
+    from mjvar.evaluation.protocol import evaluation_stem
     for name, (sweep, _) in arms().items():
         for kind in ("action",) + KINDS:
             runs = [sweep / f"seed{s}" for s in SEEDS]
-            from mjvar.evaluation.protocol import evaluation_stem
             todo = [r for r in runs if not (r / f"{evaluation_stem(kind)}.json").exists()]
             if todo:
                 _run([PY, "-m", "mjvar.evaluate", *[f"run={r}" for r in todo], f"robustness={kind}",
@@ -127,8 +128,7 @@ def collect():
     for name, (sweep, _) in arms().items():
         for s in SEEDS:
             run = sweep / f"seed{s}"
-            cfg = json.loads((run / "run.json").read_text())
-            noise = cfg["config"]["noise"] if "config" in cfg else cfg["noise"]
+            noise = json.loads((run / "run.json").read_text())["noise"]
             kind = next((k for k in KINDS if noise.get(k, 0)), "action")
             paper = json.loads((run / "evaluation.json").read_text())
             row = {"arm": name, "kind": kind,
