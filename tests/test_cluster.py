@@ -17,6 +17,7 @@ import shlex
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -261,14 +262,28 @@ def _ray_address():
     return f.read_text().strip() if f.is_file() else None
 
 
+def _ray_query(expr, address):
+    """The value of the Python expression `expr` (JSON) in a driver joined to the cluster at `address`.
+    The answer goes through a file: Ray writes lines of its own to stdout (CI once read one of them as
+    the answer)."""
+    with tempfile.TemporaryDirectory() as d:
+        answer = pathlib.Path(d) / "answer.json"
+        code = ("import json, pathlib, sys, ray;"
+                "ray.init(address=sys.argv[1], log_to_driver=False, logging_level='ERROR');"
+                "from ray._private.state import state;"
+                f"pathlib.Path(sys.argv[2]).write_text(json.dumps({expr}))")
+        out = subprocess.run([sys.executable, "-c", code, address, str(answer)], env=_env(), capture_output=True,
+                             text=True, timeout=120)
+        assert out.returncode == 0 and answer.is_file(), \
+            f"the Ray query failed (exit {out.returncode}):\n{out.stdout[-2000:]}\n{out.stderr[-2000:]}"
+        return json.loads(answer.read_text())
+
+
 def _ray_nodes():
-    """{node index: alive} of the cluster (its nodes carry the resource mjvar_node_I)."""
-    code = ("import json, sys, ray; ray.init(address=sys.argv[1], log_to_driver=False, logging_level='ERROR');"
-            "print(json.dumps([[k for k in n['Resources'] if k.startswith('mjvar_node_')] for n in ray.nodes()"
-            " if n['Alive']]))")
-    out = subprocess.run([sys.executable, "-c", code, _ray_address()], env=_env(), capture_output=True,
-                         text=True, timeout=120)
-    return sorted(int(k[0].rsplit("_", 1)[1]) for k in json.loads(out.stdout.strip().splitlines()[-1]) if k)
+    """The indices of the cluster's alive nodes (its nodes carry the resource mjvar_node_I)."""
+    nodes = _ray_query("[[k for k in n['Resources'] if k.startswith('mjvar_node_')] for n in ray.nodes()"
+                       " if n['Alive']]", _ray_address())
+    return sorted(int(k[0].rsplit("_", 1)[1]) for k in nodes if k)
 
 
 @pytest.fixture
@@ -348,8 +363,4 @@ def test_address_null_never_joins_a_running_cluster(tmp_path, ray_cluster):
                f"hydra.run.dir={tmp_path / 'r'}", env=_env(RAY_ADDRESS=ray_cluster))
     out, err = _finish(p)
     assert p.returncode == 0, err[-3000:]
-    code = ("import json, sys, ray; ray.init(address=sys.argv[1], log_to_driver=False, logging_level='ERROR');"
-            "from ray._private.state import state; print(json.dumps([j['DriverPid'] for j in state.job_table()]))")
-    drivers = subprocess.run([sys.executable, "-c", code, ray_cluster], env=_env(), capture_output=True, text=True,
-                             timeout=120)
-    assert p.pid not in json.loads(drivers.stdout.strip().splitlines()[-1])
+    assert p.pid not in _ray_query("[j['DriverPid'] for j in state.job_table()]", ray_cluster)
