@@ -6,8 +6,11 @@ Stages (each resumable; each writes compact results under docs/variations/):
     python scripts/variations_study.py match      # the amplitudes of equal IV (docs/variations/matched.json)
     python scripts/variations_study.py train      # 5 seeds per kind at the matched amplitude, and the
                                                   # action-noise arms .01 / .3 re-run (their controllers)
+    python scripts/variations_study.py train2     # part 2: iv_target on action noise at SNR 0.1 and 0.3,
+                                                  # and the fixed action level 0.6
     python scripts/variations_study.py evaluate   # each run: the paper's test and robustness=<every kind>
-    python scripts/variations_study.py collect    # runs.csv, the verdicts (verdicts.json, STUDY.md tables)
+    python scripts/variations_study.py collect    # runs.csv, the verdicts (verdicts.json, STUDY.md tables);
+                                                  # part 2's under iv_target/ once its runs are evaluated
 
 The rules are fixed in docs/variations/RULES.md before any of the study's data: this file
 only applies them. Hopper, R-EA, posture 0.03, action noise 0.01, 5 M steps, IV off, seeds
@@ -104,15 +107,36 @@ def arms():
     return out
 
 
-def train():
-    for name, (sweep, extra) in arms().items():
+# part 2 (RULES.md "Part 2"): the fixed action level 0.6 and iv_target on action noise
+SNR_TARGETS = (0.1, 0.3)
+
+
+def targeted_arms():
+    """{arm name: (sweep dir, extra overrides)} of part 2."""
+    out = {}
+    for t in SNR_TARGETS:
+        out[f"target{t:g}"] = (OUT / f"target{t:g}", ["iv.enabled=true", "noise.schedule=iv_target",
+                                                       "noise.scheduled=action", f"noise.snr_target={t:g}"])
+    out["action0.6"] = (OUT / "action0.6", ["noise.action=0.6"])
+    return out
+
+
+def train(which=None):
+    for name, (sweep, extra) in (which or arms)().items():
         _run([PY, "-m", "mjvar.train", "-m", *BASE, *extra, "es.seed=" + ",".join(map(str, SEEDS)),
               f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=seed${es.seed}"])
 
 
+def train2():
+    train(targeted_arms)
+
+
 def evaluate():
     from mjvar.evaluation.protocol import evaluation_stem
-    for name, (sweep, _) in arms().items():
+    for name, (sweep, _) in {**arms(), **targeted_arms()}.items():
+        if not all((sweep / f"seed{s}" / "progress.csv").exists() for s in SEEDS):
+            print(f"(not evaluated: {name}, its runs are not all there)")
+            continue
         for kind in ("action",) + KINDS:
             runs = [sweep / f"seed{s}" for s in SEEDS]
             todo = [r for r in runs if not (r / f"{evaluation_stem(kind)}.json").exists()]
@@ -141,15 +165,125 @@ def collect():
             rows.append(row)
     dest = DOCS / "equal_iv"
     dest.mkdir(parents=True, exist_ok=True)
-    with open(dest / "runs.csv", "w", newline="") as f:
+    _write_csv(dest / "runs.csv", rows)
+    print(f"wrote {dest / 'runs.csv'} ({len(rows)} runs)")
+    part2 = collect2()
+    verdicts(rows, part2)
+
+
+def _write_csv(path, rows):
+    with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()} for r in rows)
-    print(f"wrote {dest / 'runs.csv'} ({len(rows)} runs)")
-    verdicts(rows)
 
 
-def verdicts(rows):
+def _progress(run):
+    with open(run / "progress.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def collect2():
+    """Part 2 (RULES.md "Part 2"): runs.csv, curves.csv, verdicts.json and amplitude.png under
+    docs/variations/iv_target/; None while its runs are not all evaluated."""
+    from mjvar.evaluation.protocol import evaluation_stem
+    fixed = {a: arms()[a] for a in ("action0.01", "action0.3")}
+    part2 = targeted_arms()
+    every = {**fixed, "action0.6": part2.pop("action0.6"), **part2}
+    runs = {a: [sweep / f"seed{s}" for s in SEEDS] for a, (sweep, _) in every.items()}
+    if not all((r / f"{evaluation_stem(t)}.json").exists() for rs in runs.values() for r in rs
+               for t in ("action",) + KINDS):
+        print("(part 2 not collected: its runs are not all evaluated)")
+        return None
+    rows, curves = [], []
+    for arm, rs in runs.items():
+        for s, run in zip(SEEDS, rs):
+            noise = json.loads((run / "run.json").read_text())["noise"]
+            targeted = noise["schedule"] == "iv_target"
+            paper = json.loads((run / "evaluation.json").read_text())
+            row = {"arm": arm, "schedule": noise["schedule"], "action": noise["action"],
+                   "snr_target": noise["snr_target"] if targeted else "", "seed": s,
+                   "best_posteval": paper["controller"]["posteval"],
+                   "posteval_mean": paper["post_evaluation"]["mean"]}
+            for test in ("action",) + KINDS:
+                r = json.loads((run / f"{evaluation_stem(test)}.json").read_text())
+                row[f"robust_{test}"] = r["robustness"]["overall_mean"]
+            if targeted:
+                prog = _progress(run)
+                last = prog[int(0.8 * len(prog)):]
+                row["amplitude_last20"] = float(np.median([float(p["noise_amplitude"]) for p in last]))
+                row["snr_last20"] = float(np.median([float(p["snr"]) for p in last]))
+                row["generations"] = len(prog)
+                curves += [{"arm": arm, "seed": s, "generation": int(p["generation"]), "steps": int(p["steps"]),
+                            "noise_amplitude": float(p["noise_amplitude"]), "snr": float(p["snr"])}
+                           for p in prog if int(p["generation"]) % 5 == 0]
+            else:
+                row.update(amplitude_last20=noise["action"], snr_last20="", generations=len(_progress(run)))
+            rows.append(row)
+    dest = DOCS / "iv_target"
+    dest.mkdir(parents=True, exist_ok=True)
+    _write_csv(dest / "runs.csv", rows)
+    _write_csv(dest / "curves.csv", curves)
+    out = verdicts2(rows)
+    (dest / "verdicts.json").write_text(json.dumps(out, indent=1, default=float) + "\n")
+    amplitude_figure(curves, dest / "amplitude.png")
+    print(f"wrote {dest}/runs.csv, curves.csv, verdicts.json, amplitude.png ({len(rows)} runs)")
+    return rows, out
+
+
+def verdicts2(rows):
+    """RULES.md part 2: each target against the best (and the worst) fixed level, per metric."""
+    from mjvar.analysis import rules
+    by = {}
+    for r in rows:
+        by.setdefault(r["arm"], []).append(r)
+    fixed = [a for a in by if by[a][0]["schedule"] == "fixed"]
+    targets = [a for a in by if a not in fixed]
+    col = lambda arm, c: [float(r[c]) for r in by[arm]]   # noqa: E731
+    out = {"rules": "docs/variations/RULES.md (Part 2)", "arms": {a: len(v) for a, v in by.items()}, "metrics": {}}
+    for metric in ("posteval_mean", "robust_action"):
+        med = {a: float(np.median(col(a, metric))) for a in fixed}
+        best, worst = max(fixed, key=med.get), min(fixed, key=med.get)
+        vs_best = rules.adjust([rules.compare(col(best, metric), col(t, metric), rules.margin(col(best, metric)))
+                                for t in targets])
+        vs_worst = rules.adjust([rules.compare(col(worst, metric), col(t, metric),
+                                               rules.margin(col(worst, metric))) for t in targets])
+        out["metrics"][metric] = {
+            "fixed_medians": med, "best_fixed": best, "worst_fixed": worst,
+            "targets": {t: {"median": float(np.median(col(t, metric))),
+                            "vs_best": {**b, "category": rules.null([b])},
+                            "vs_worst": {**w, "category": rules.directional(w)}}
+                        for t, b, w in zip(targets, vs_best, vs_worst)}}
+    out["amplitude_last20"] = {t: {"median": float(np.median(col(t, "amplitude_last20"))),
+                                   "runs": col(t, "amplitude_last20")} for t in targets}
+    out["snr_last20"] = {t: float(np.median(col(t, "snr_last20"))) for t in targets}
+    return out
+
+
+def amplitude_figure(curves, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.4, 3.4))
+    arms_ = sorted({c["arm"] for c in curves})
+    for k, arm in enumerate(arms_):
+        for s in SEEDS:
+            pts = [c for c in curves if c["arm"] == arm and c["seed"] == s]
+            ax.plot([c["steps"] / 1e6 for c in pts], [c["noise_amplitude"] for c in pts], color=f"C{k}", lw=0.9,
+                    alpha=0.8, label=f"iv_target, SNR target {arm[len('target'):]}" if s == SEEDS[0] else None)
+    for lvl in (0.01, 0.3, 0.6):
+        ax.axhline(lvl, color="k", lw=0.6, ls=":")
+    ax.set_yscale("log")
+    ax.set_xlabel("steps (M)")
+    ax.set_ylabel("action noise σ (dotted: the fixed arms)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=72)
+    plt.close(fig)
+
+
+def verdicts(rows, part2=None):
     """RULES.md's comparisons, by mjvar.analysis.rules."""
     from mjvar.analysis import rules
     by = {}
@@ -199,7 +333,7 @@ def verdicts(rows):
                                   out["action0.3"]["own_robustness_vs_action0.01"]["category"])
         k["same_picture_as_action_noise"] = "too weak" if weak else ("same" if all(same) else "different")
     (DOCS / "equal_iv" / "verdicts.json").write_text(json.dumps(out, indent=1, default=float) + "\n")
-    report(rows, out)
+    report(rows, out, part2)
 
 
 def _cmp(c: dict) -> str:
@@ -209,15 +343,16 @@ def _cmp(c: dict) -> str:
             f"p {c['p']:.3g} (Holm {c['p_holm']:.3g}), m {c['margin']:.0f}")
 
 
-def report(rows, verdict):
+def report(rows, verdict, part2=None):
     """docs/variations/STUDY.md: the matched amplitudes, the verdicts, the cross-kind matrix."""
     m = json.loads((DOCS / "matched.json").read_text())
     lines = ["# The variations study (issue 20): body and surface variations at equal IV", "",
              "Rules: [RULES.md](RULES.md), fixed before the data. Regenerate: `python scripts/variations_study.py` "
              "(stages scan, match, train, evaluate, collect; this file is collect's).", "",
              "**Scope of this part:** Hopper only, R-EA, the amplitudes of equal IV to action σ 0.3 only, "
-             "5 seeds, 5 M steps. Not yet run: HalfCheetah, the σ 0.6 level, and the `iv_target` "
-             "comparison (issue 20, item 4).", "",
+             "5 seeds, 5 M steps. Not yet run: HalfCheetah, the σ 0.6 level"
+             + (" (but see part 2's fixed action 0.6 arm)" if part2 else ", and the `iv_target` comparison")
+             + " (issue 20, item 4).", "",
              "## Equal IV (`mjvar.ivscan` around the reference controller, population 40, σ 0.02, 5 repeats)", "",
              "Action noise: IV " + ", ".join(f"{v:.3f} at σ {k}" for k, v in m["action_iv"].items())
              + f"; chance IV {m['chance_iv']:.3f}.", "",
@@ -247,12 +382,42 @@ def report(rows, verdict):
         med = lambda c: float(np.median([float(r[c]) for r in runs]))   # noqa: E731
         lines.append(f"| {arm} | {len(runs)} | {med('posteval_mean'):.0f} | "
                      + " | ".join(f"{med('robust_' + t):.0f}" for t in tests) + " |")
+    if part2:
+        lines += report2(*part2)
     (DOCS / "STUDY.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {DOCS / 'STUDY.md'}")
 
 
+def report2(rows, v):
+    """STUDY.md's part 2 section."""
+    names = {"posteval_mean": "post-evaluation", "robust_action": "robustness to action noise"}
+    lines = ["", "## Part 2: the targeted schedule (`noise.schedule=iv_target` on action noise)", "",
+             "Rules: RULES.md, part 2. Files: `iv_target/runs.csv` (every run), `iv_target/curves.csv` (the "
+             "amplitude and SNR of every 5th generation), `iv_target/verdicts.json`, `iv_target/amplitude.png`.", "",
+             "| arm | n | amplitude (median of the last 20 % of generations) | SNR there | post-evaluation | "
+             "robustness: action | " + " | ".join(f"robustness: {k}" for k in KINDS) + " |",
+             "|---|---|---|---|---|---|" + "---|" * len(KINDS)]
+    by = {}
+    for r in rows:
+        by.setdefault(r["arm"], []).append(r)
+    for arm, rs in by.items():
+        med = lambda c: float(np.median([float(r[c]) for r in rs]))   # noqa: E731
+        snr = f"{med('snr_last20'):.3f}" if rs[0]["snr_last20"] != "" else "(IV off)"
+        lines.append(f"| {arm} | {len(rs)} | {med('amplitude_last20'):.3f} | {snr} | {med('posteval_mean'):.0f} | "
+                     f"{med('robust_action'):.0f} | " + " | ".join(f"{med('robust_' + k):.0f}" for k in KINDS) + " |")
+    lines += ["", "| metric | best fixed level (median) | worst fixed level | target | targeted arm's median | "
+              "vs the best fixed level (null claim) | vs the worst (directional) |", "|---|---|---|---|---|---|---|"]
+    for metric, m in v["metrics"].items():
+        for t, c in m["targets"].items():
+            lines.append(f"| {names[metric]} | {m['best_fixed']} ({m['fixed_medians'][m['best_fixed']]:.0f}) | "
+                         f"{m['worst_fixed']} ({m['fixed_medians'][m['worst_fixed']]:.0f}) | {t} | {c['median']:.0f} | "
+                         f"{_cmp(c['vs_best'])} | {_cmp(c['vs_worst'])} |")
+    return lines
+
+
 if __name__ == "__main__":
-    stages = {"scan": scan, "match": match, "train": train, "evaluate": evaluate, "collect": collect}
+    stages = {"scan": scan, "match": match, "train": train, "train2": train2, "evaluate": evaluate,
+              "collect": collect}
     todo = sys.argv[1:] or list(stages)
     bad = [s for s in todo if s not in stages]
     if bad:
