@@ -1,0 +1,97 @@
+"""Issue 20's study: its committed verdicts and STUDY.md follow from its committed data by
+the rules of docs/variations/RULES.md (mjvar.analysis.variations_study), and those rules
+give known answers on planted data."""
+import csv
+import json
+import pathlib
+
+import pytest
+
+from mjvar.analysis import rules
+from mjvar.analysis import variations_study as study
+
+DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs" / "variations"
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _as_committed(v):
+    """A verdict as json writes it (tuples become lists, numpy floats floats)."""
+    return json.loads(json.dumps(v, default=float))
+
+
+def test_the_committed_equal_iv_verdicts_follow_from_the_committed_runs():
+    rows = _rows(DOCS / "equal_iv" / "runs.csv")
+    committed = json.loads((DOCS / "equal_iv" / "verdicts.json").read_text())
+    assert _as_committed(study.equal_iv_verdicts(rows)) == committed
+
+
+def test_the_committed_targeted_verdicts_follow_from_the_committed_runs():
+    folder = DOCS / "iv_target"
+    if not (folder / "runs.csv").exists():
+        pytest.skip("part 2 of the study is not committed yet")
+    committed = json.loads((folder / "verdicts.json").read_text())
+    assert _as_committed(study.targeted_verdicts(_rows(folder / "runs.csv"))) == committed
+
+
+def test_study_md_is_what_the_committed_data_give():
+    rows = _rows(DOCS / "equal_iv" / "runs.csv")
+    matched = json.loads((DOCS / "matched.json").read_text())
+    part2 = None
+    if (DOCS / "iv_target" / "runs.csv").exists():
+        rows2 = _rows(DOCS / "iv_target" / "runs.csv")
+        part2 = (rows2, study.targeted_verdicts(rows2))
+    text = study.report(matched, rows, study.equal_iv_verdicts(rows), part2)
+    assert text == (DOCS / "STUDY.md").read_text()
+
+
+def test_the_amplitude_of_equal_iv_is_the_first_crossing_linear_between_grid_points():
+    amps, iv = [0.0, 0.1, 0.2, 0.4], [0.10, 0.20, 0.15, 0.30]
+    assert study.amplitude_of_iv(amps, iv, 0.15) == pytest.approx(0.05)    # the first crossing, not 0.2
+    assert study.amplitude_of_iv(amps, iv, 0.25) == pytest.approx(0.2 + 0.2 * (0.10 / 0.15))
+    assert study.amplitude_of_iv(amps, iv, 0.31) is None                   # never reached: unreachable
+    assert study.amplitude_of_iv([0.0, 0.1, 0.2], [0.1, 0.2, 0.2], 0.2) == pytest.approx(0.1)
+
+
+def _arm(name, schedule, post, robust):
+    targeted = schedule == "iv_target"
+    return [{"arm": name, "schedule": schedule, "posteval_mean": p, "robust_action": r,
+             "amplitude_last20": 0.2 if targeted else 0.01, "snr_last20": 0.1 if targeted else ""}
+            for p, r in zip(post, robust)]
+
+
+def test_targeting_is_judged_against_the_best_and_the_worst_fixed_level_of_each_metric():
+    tight = [-4, -2, 0, 2, 4]
+    rows = (_arm("action0.01", "fixed", [1000 + d for d in tight], [300 + d for d in tight])
+            + _arm("action0.3", "fixed", [700 + d for d in tight], [600 + d for d in tight])
+            + _arm("action0.6", "fixed", [200 + d for d in tight], [450 + d for d in tight])
+            # finds the best level on the post-evaluation, the worst on robustness
+            + _arm("target0.1", "iv_target", [1001 + d for d in tight], [299 + d for d in tight])
+            # worse than every fixed level on both
+            + _arm("target0.3", "iv_target", [100 + d for d in tight], [100 + d for d in tight]))
+    v = study.targeted_verdicts(rows)
+    post, rob = v["metrics"]["posteval_mean"], v["metrics"]["robust_action"]
+    # the best and worst fixed level are chosen per metric, from the data
+    assert (post["best_fixed"], post["worst_fixed"]) == ("action0.01", "action0.6")
+    assert (rob["best_fixed"], rob["worst_fixed"]) == ("action0.3", "action0.01")
+    assert post["targets"]["target0.1"]["vs_best"]["category"] == rules.AGREES        # inside ±10 % of 1000
+    assert post["targets"]["target0.1"]["vs_worst"]["category"] == rules.AGREES       # far above 200
+    assert rob["targets"]["target0.1"]["vs_best"]["category"] == rules.DISAGREES      # 300 against 600
+    assert rob["targets"]["target0.1"]["vs_worst"]["category"] == rules.NO_DIFFERENCE  # as the worst
+    for m in (post, rob):
+        c = m["targets"]["target0.3"]
+        assert c["vs_best"]["category"] == rules.DISAGREES and c["vs_best"]["delta"] < 0
+        assert c["vs_worst"]["category"] == rules.DISAGREES
+        # Holm over the two targets: the smallest p of 5 against 5 (2/252) doubled
+        assert c["vs_best"]["p_holm"] == pytest.approx(2 * 2 / 252)
+    assert v["amplitude_last20"]["target0.1"]["median"] == 0.2
+
+
+def test_too_few_runs_of_a_targeted_arm_are_too_weak():
+    rows = (_arm("action0.01", "fixed", [1000, 1001, 1002], [300, 301, 302])
+            + _arm("target0.1", "iv_target", [1000, 1001], [300, 301]))
+    v = study.targeted_verdicts(rows)
+    assert v["metrics"]["posteval_mean"]["targets"]["target0.1"]["vs_best"]["category"] == rules.TOO_WEAK
