@@ -8,6 +8,7 @@ Stages (each resumable; each writes compact results under docs/variations/):
                                                   # action-noise arms .01 / .3 re-run (their controllers)
     python scripts/variations_study.py train2     # part 2: iv_target on action noise at SNR 0.1 and 0.3,
                                                   # and the fixed action level 0.6
+    python scripts/variations_study.py train3     # part 3: every kind at equal IV to action 0.6
     python scripts/variations_study.py evaluate   # each run: the paper's test and robustness=<every kind>
     python scripts/variations_study.py collect    # runs.csv, the verdicts (verdicts.json, STUDY.md tables);
                                                   # part 2's under iv_target/ once its runs are evaluated
@@ -41,7 +42,7 @@ KINDS = study.KINDS
 # the action-noise levels whose IV the body kinds are matched to (0.01 is the base of every
 # condition: its IV is a body kind's at amplitude 0)
 ACTION_LEVELS = (0.01, 0.3, 0.6)
-MATCHED_LEVEL = 0.3          # the level trained at this scale (0.6: the next stage)
+MATCHED_LEVEL = 0.3          # part 1's level (part 3: 0.6)
 SEEDS = range(5)
 REPEATS = 5
 PY = os.environ.get("PY", str(REPO / ".venv" / "bin" / "python"))
@@ -82,20 +83,22 @@ def match():
 
 
 # -- training and evaluation ------------------------------------------------------------------
-def _matched():
+def body_arms(level=MATCHED_LEVEL):
+    """{arm name: (sweep dir, extra overrides)}: every kind at its amplitude of equal IV to
+    action noise `level` (rounded to 3 decimals; a kind that never reaches it is left out)."""
     m = json.loads((DOCS / "matched.json").read_text())
-    return {k: v[f"{MATCHED_LEVEL:g}"] for k, v in m["kinds"].items()}
+    out = {}
+    for kind, v in m["kinds"].items():
+        if v[f"{level:g}"] is not None:
+            a = f"{round(v[f'{level:g}'], 3):g}"
+            out[kind + a] = (OUT / (kind + a), [f"noise.{kind}={a}"])
+    return out
 
 
 def arms():
-    """{arm name: (sweep dir, extra overrides)}: the action-noise arms, then every kind at its
-    amplitude of equal IV (rounded to 3 decimals; a kind that never reaches it is left out)."""
-    out = {"action0.01": (OUT / "action0.01", []), "action0.3": (OUT / "action0.3", ["noise.action=0.3"])}
-    for kind, amp in _matched().items():
-        if amp is not None:
-            a = f"{round(amp, 3):g}"
-            out[kind + a] = (OUT / (kind + a), [f"noise.{kind}={a}"])
-    return out
+    """Part 1's arms: the action-noise arms, then every kind at equal IV to action 0.3."""
+    return {"action0.01": (OUT / "action0.01", []), "action0.3": (OUT / "action0.3", ["noise.action=0.3"]),
+            **body_arms()}
 
 
 # part 2 (RULES.md "Part 2"): the fixed action level 0.6 and iv_target on action noise
@@ -122,9 +125,14 @@ def train2():
     train(targeted_arms)
 
 
+def train3():
+    """Part 3: every kind at equal IV to action 0.6 (its action arm is part 2's)."""
+    train(lambda: body_arms(0.6))
+
+
 def evaluate():
     from mjvar.evaluation.protocol import evaluation_stem
-    for name, (sweep, _) in {**arms(), **targeted_arms()}.items():
+    for name, (sweep, _) in {**arms(), **targeted_arms(), **body_arms(0.6)}.items():
         if not all((sweep / f"seed{s}" / "progress.csv").exists() for s in SEEDS):
             print(f"(not evaluated: {name}, its runs are not all there)")
             continue
@@ -159,25 +167,52 @@ def _robustness(run, row):
     return row
 
 
-def collect():
+def _equal_iv_rows(every):
+    """runs.csv's rows of part 1 or 3, or None while a run is not evaluated."""
+    from mjvar.evaluation.protocol import evaluation_stem
+    if not all((sweep / f"seed{s}" / f"{evaluation_stem(t)}.json").exists()
+               for sweep, _ in every.values() for s in SEEDS for t in study.TESTS):
+        return None
     rows = []
-    for name, (sweep, _) in arms().items():
+    for name, (sweep, _) in every.items():
         for s in SEEDS:
             run = sweep / f"seed{s}"
             noise = json.loads((run / "run.json").read_text())["noise"]
             kind = next((k for k in KINDS if noise.get(k, 0)), "action")
             rows.append(_robustness(run, {"arm": name, "kind": kind, "amplitude": noise.get(kind, 0.0)
                                           if kind != "action" else noise["action"], "seed": s}))
+    return rows
+
+
+def collect():
     dest = DOCS / "equal_iv"
     dest.mkdir(parents=True, exist_ok=True)
-    rows = _write_csv(dest / "runs.csv", rows)
+    rows = _write_csv(dest / "runs.csv", _equal_iv_rows(arms()))
     print(f"wrote {dest / 'runs.csv'} ({len(rows)} runs)")
     verdict = study.equal_iv_verdicts(rows)
     (dest / "verdicts.json").write_text(json.dumps(verdict, indent=1, default=float) + "\n")
     part2 = collect2()
+    part3 = collect3()
     matched = json.loads((DOCS / "matched.json").read_text())
-    (DOCS / "STUDY.md").write_text(study.report(matched, rows, verdict, part2))
+    (DOCS / "STUDY.md").write_text(study.report(matched, rows, verdict, part2, part3))
     print(f"wrote {DOCS / 'STUDY.md'}")
+
+
+def collect3():
+    """Part 3 (RULES.md "Part 3"): equal_iv_0.6/runs.csv and verdicts.json; (rows, verdicts),
+    or None while its runs are not all evaluated."""
+    every = {"action0.01": arms()["action0.01"], "action0.6": targeted_arms()["action0.6"], **body_arms(0.6)}
+    rows = _equal_iv_rows(every)
+    if rows is None:
+        print("(part 3 not collected: its runs are not all evaluated)")
+        return None
+    dest = DOCS / "equal_iv_0.6"
+    dest.mkdir(parents=True, exist_ok=True)
+    rows = _write_csv(dest / "runs.csv", rows)
+    verdict = study.equal_iv_verdicts(rows, high="action0.6")
+    (dest / "verdicts.json").write_text(json.dumps(verdict, indent=1, default=float) + "\n")
+    print(f"wrote {dest}/runs.csv, verdicts.json ({len(rows)} runs)")
+    return rows, verdict
 
 
 def _progress(run):
@@ -227,7 +262,7 @@ def collect2():
 
 
 if __name__ == "__main__":
-    stages = {"scan": scan, "match": match, "train": train, "train2": train2, "evaluate": evaluate,
+    stages = {"scan": scan, "match": match, "train": train, "train2": train2, "train3": train3, "evaluate": evaluate,
               "collect": collect}
     todo = sys.argv[1:] or list(stages)
     bad = [s for s in todo if s not in stages]

@@ -95,3 +95,27 @@ def test_too_few_runs_of_a_targeted_arm_are_too_weak():
             + _arm("target0.1", "iv_target", [1000, 1001], [300, 301]))
     v = study.targeted_verdicts(rows)
     assert v["metrics"]["posteval_mean"]["targets"]["target0.1"]["vs_best"]["category"] == rules.TOO_WEAK
+
+
+def _equal_iv_arm(name, kind, post, robust):
+    """Rows of one arm: `robust` is its robustness under its own kind and under action noise."""
+    return [{"arm": name, "kind": kind, "posteval_mean": p, "robust_action": r,
+             **{f"robust_{k}": r for k in study.KINDS}} for p, r in zip(post, robust)]
+
+
+def test_a_kind_that_behaves_as_the_action_arm_of_its_level_has_the_same_picture():
+    tight = [-4, -2, 0, 2, 4]
+    rows = (_equal_iv_arm("action0.01", "action", [1000 + d for d in tight], [300 + d for d in tight])
+            # the action arm of the level: performance kept (inside ±100), robustness gained
+            + _equal_iv_arm("action0.6", "action", [1002 + d for d in tight], [600 + d for d in tight])
+            + _equal_iv_arm("strength0.7", "strength", [998 + d for d in tight], [650 + d for d in tight])
+            # performance lost: a different picture
+            + _equal_iv_arm("length0.1", "length", [500 + d for d in tight], [650 + d for d in tight]))
+    v = study.equal_iv_verdicts(rows, high="action0.6")
+    assert v["action0.6"]["performance_vs_action0.01"]["category"] == rules.AGREES
+    assert v["action0.6"]["own_robustness_vs_action0.01"]["category"] == rules.AGREES
+    s, n = v["kinds"]["strength"], v["kinds"]["length"]
+    assert s["same_picture_as_action_noise"] == "same"
+    assert n["performance_vs_action0.01"]["category"] == rules.DISAGREES
+    assert n["same_picture_as_action_noise"] == "different"
+    assert "performance_vs_action0.6" in s and "action0.6_robustness_to_it_vs_action0.01" in s

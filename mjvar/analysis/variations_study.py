@@ -45,18 +45,20 @@ def _median(runs, c) -> float:
 
 
 # -- part 1: equal IV ---------------------------------------------------------------------------
-def equal_iv_verdicts(rows) -> dict:
-    """RULES.md's comparisons of part 1, from the rows of equal_iv/runs.csv."""
+def equal_iv_verdicts(rows, high: str = "action0.3") -> dict:
+    """RULES.md's comparisons of part 1 (part 3 with `high="action0.6"`), from the rows of
+    its runs.csv: every body arm against action 0.01, and against the action arm `high` of
+    the IV it was matched to."""
     by = _by_arm(rows)
-    low, high = by["action0.01"], by["action0.3"]
+    low, hi = by["action0.01"], by[high]
     out = {"rules": "docs/variations/RULES.md", "arms": {a: len(v) for a, v in by.items()}, "kinds": {}}
     # the action-noise picture in the study's own runs (the paper's experiment 3 at this scale)
-    a_perf = rules.compare(_col(low, "posteval_mean"), _col(high, "posteval_mean"),
+    a_perf = rules.compare(_col(low, "posteval_mean"), _col(hi, "posteval_mean"),
                            rules.margin(_col(low, "posteval_mean")))
-    a_rob = rules.compare(_col(low, "robust_action"), _col(high, "robust_action"),
+    a_rob = rules.compare(_col(low, "robust_action"), _col(hi, "robust_action"),
                           rules.margin(_col(low, "robust_action")))
-    out["action0.3"] = {"performance_vs_action0.01": {**a_perf, "category": rules.null([a_perf])},
-                        "own_robustness_vs_action0.01": {**a_rob, "category": rules.directional(a_rob)}}
+    out[high] = {"performance_vs_action0.01": {**a_perf, "category": rules.null([a_perf])},
+                 "own_robustness_vs_action0.01": {**a_rob, "category": rules.directional(a_rob)}}
     for arm, runs in by.items():
         if arm.startswith("action"):
             continue
@@ -68,21 +70,21 @@ def equal_iv_verdicts(rows) -> dict:
                                    rules.margin(_col(low, f"robust_{kind}")))
         act_vs_low = rules.compare(_col(low, "robust_action"), _col(runs, "robust_action"),
                                    rules.margin(_col(low, "robust_action")))
-        perf_vs_action = rules.compare(_col(high, "posteval_mean"), _col(runs, "posteval_mean"),
-                                       rules.margin(_col(high, "posteval_mean")))
-        action_own = rules.compare(_col(low, f"robust_{kind}"), _col(high, f"robust_{kind}"),
+        perf_vs_action = rules.compare(_col(hi, "posteval_mean"), _col(runs, "posteval_mean"),
+                                       rules.margin(_col(hi, "posteval_mean")))
+        action_own = rules.compare(_col(low, f"robust_{kind}"), _col(hi, f"robust_{kind}"),
                                    rules.margin(_col(low, f"robust_{kind}")))
         adj = rules.adjust([own_vs_low, act_vs_low, action_own])
         k = out["kinds"][kind] = {
             "arm": arm,
             "performance_vs_action0.01": {**perf_vs_low, "category": rules.null([perf_vs_low])},
-            "performance_vs_action0.3": {**perf_vs_action, "category": rules.null([perf_vs_action])},
+            f"performance_vs_{high}": {**perf_vs_action, "category": rules.null([perf_vs_action])},
             "own_robustness_vs_action0.01": {**adj[0], "category": rules.directional(adj[0])},
             "action_robustness_vs_action0.01": {**adj[1], "category": rules.directional(adj[1])},
-            "action0.3_robustness_to_it_vs_action0.01": {**adj[2], "category": rules.directional(adj[2])},
+            f"{high}_robustness_to_it_vs_action0.01": {**adj[2], "category": rules.directional(adj[2])},
         }
-        # (this kind's category, the action 0.3 arm's) of the two tests the picture rests on
-        pairs = [(k[c]["category"], out["action0.3"][c]["category"])
+        # (this kind's category, the action arm's) of the two tests the picture rests on
+        pairs = [(k[c]["category"], out[high][c]["category"])
                  for c in ("performance_vs_action0.01", "own_robustness_vs_action0.01")]
         weak = rules.TOO_WEAK in [c for pair in pairs for c in pair]
         k["same_picture_as_action_noise"] = ("too weak" if weak else
@@ -125,17 +127,15 @@ def _cmp(c: dict) -> str:
             f"p {c['p']:.3g} (Holm {c['p_holm']:.3g}), m {c['margin']:.0f}")
 
 
-def report(matched: dict, rows, verdict: dict, part2=None) -> str:
+def report(matched: dict, rows, verdict: dict, part2=None, part3=None) -> str:
     """docs/variations/STUDY.md: the matched amplitudes, part 1's verdicts and cross-kind
-    matrix, and part 2's section when `part2` = (its rows, its verdicts) is given."""
+    matrix, and the sections of parts 2 and 3 when `part2` / `part3` = (their rows, their
+    verdicts) are given."""
     m = matched
     lines = ["# The variations study (issue 20): body and surface variations at equal IV", "",
              "Rules: [RULES.md](RULES.md), fixed before the data. Regenerate: `python scripts/variations_study.py` "
              "(stages scan, match, train, evaluate, collect; this file is collect's).", "",
-             "**Scope of this part:** Hopper only, R-EA, the amplitudes of equal IV to action σ 0.3 only, "
-             "5 seeds, 5 M steps. Not yet run: HalfCheetah, the σ 0.6 level"
-             + (" (but see part 2's fixed action 0.6 arm)" if part2 else ", and the `iv_target` comparison")
-             + " (issue 20, item 4).", "",
+             _scope(part2, part3), "",
              "## Equal IV (`mjvar.ivscan` around the reference controller, population 40, σ 0.02, 5 repeats)", "",
              "Action noise: IV " + ", ".join(f"{v:.3f} at σ {k}" for k, v in m["action_iv"].items())
              + f"; chance IV {m['chance_iv']:.3f}.", "",
@@ -143,26 +143,53 @@ def report(matched: dict, rows, verdict: dict, part2=None) -> str:
     for kind, v in m["kinds"].items():
         f = lambda a: "unreachable" if a is None else f"{a:.3f}"   # noqa: E731
         lines.append(f"| {kind} | {f(v['0.3'])} | {f(v['0.6'])} | {v['max_iv']:.3f} |")
-    lines += ["", "Figures: `scan/<kind>.png`.", "", "## Verdicts (5 seeds an arm; reference arm: action σ 0.01)", "",
-              "| arm | tolerated (post-evaluation vs σ .01) | robustness to its own kind vs σ .01 | "
-              "robustness to action noise vs σ .01 | σ .3 arm's robustness to this kind vs σ .01 | same picture |",
-              "|---|---|---|---|---|---|"]
-    a = verdict["action0.3"]
-    lines.append(f"| action σ 0.3 | {_cmp(a['performance_vs_action0.01'])} | {_cmp(a['own_robustness_vs_action0.01'])} "
+    lines += ["", "Figures: `scan/<kind>.png`.", ""]
+    lines += _report_equal_iv(rows, verdict, "action0.3", "## Verdicts (5 seeds an arm; reference arm: action σ 0.01)")
+    if part2:
+        lines += _report_targeted(*part2)
+    if part3:
+        lines += [""] + _report_equal_iv(*part3, "action0.6", "## Part 3: equal IV to action σ 0.6 (RULES.md, part 3; "
+                                         "files `equal_iv_0.6/`; reference arm: action σ 0.01)")
+    return "\n".join(lines) + "\n"
+
+
+def _scope(part2, part3) -> str:
+    if not (part2 or part3):
+        return ("**Scope of this part:** Hopper only, R-EA, the amplitudes of equal IV to action σ 0.3 only, "
+                "5 seeds, 5 M steps. Not yet run: HalfCheetah, the σ 0.6 level, and the `iv_target` "
+                "comparison (issue 20, item 4).")
+    parts = ["part 1, the amplitudes of equal IV to action σ 0.3"]
+    if part2:
+        parts.append("part 2, `iv_target` on action noise against the fixed levels 0.01, 0.3 and 0.6")
+    if part3:
+        parts.append("part 3, the amplitudes of equal IV to σ 0.6")
+    missing = ["HalfCheetah"] + ([] if part2 else ["the `iv_target` comparison"]) + ([] if part3 else ["the σ 0.6 level"])
+    return (f"**Scope:** Hopper only, R-EA, 5 seeds, 5 M steps: {'; '.join(parts)}. "
+            f"Not yet run: {', '.join(missing)} (issue 20, item 4).")
+
+
+def _report_equal_iv(rows, verdict, high, title) -> list:
+    """The verdict table and the every-arm-under-every-test matrix of part 1 or 3."""
+    h = high[len("action"):]
+    lines = [title, "",
+             f"| arm | tolerated (post-evaluation vs σ .01) | robustness to its own kind vs σ .01 | "
+             f"robustness to action noise vs σ .01 | σ {h.lstrip('0')} arm's robustness to this kind vs σ .01 | same picture |",
+             "|---|---|---|---|---|---|"]
+    a = verdict[high]
+    lines.append(f"| action σ {h} | {_cmp(a['performance_vs_action0.01'])} | {_cmp(a['own_robustness_vs_action0.01'])} "
                  "| (same) | | |")
     for kind, k in verdict["kinds"].items():
         lines.append(f"| {k['arm']} | {_cmp(k['performance_vs_action0.01'])} | "
                      f"{_cmp(k['own_robustness_vs_action0.01'])} | {_cmp(k['action_robustness_vs_action0.01'])} | "
-                     f"{_cmp(k['action0.3_robustness_to_it_vs_action0.01'])} | {k['same_picture_as_action_noise']} |")
-    lines += ["", "## Every arm under every test (medians over seeds; robustness: mean of 100 episodes)", "",
+                     f"{_cmp(k[high + '_robustness_to_it_vs_action0.01'])} | {k['same_picture_as_action_noise']} |")
+    lines += ["", "## Every arm under every test (medians over seeds; robustness: mean of 100 episodes)"
+              if high == "action0.3" else "Every arm under every test (medians over seeds):", "",
               "| arm | n | post-evaluation | " + " | ".join(f"robustness: {t}" for t in TESTS) + " |",
               "|---|---|---|" + "---|" * len(TESTS)]
     for arm, runs in _by_arm(rows).items():
         lines.append(f"| {arm} | {len(runs)} | {_median(runs, 'posteval_mean'):.0f} | "
                      + " | ".join(f"{_median(runs, 'robust_' + t):.0f}" for t in TESTS) + " |")
-    if part2:
-        lines += _report_targeted(*part2)
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def _report_targeted(rows, v) -> list:
