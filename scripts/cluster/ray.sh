@@ -10,7 +10,7 @@
 #   eval "$(scripts/cluster/ray.sh env)"   # the cluster's token for drivers in your shell
 #
 # Everything lives in ${MJVAR_CLUSTER_DIR:-<checkout>/.cluster}/ray: each node's own
-# --temp-dir, its log, the PID of its `ray start --block` (the leader of the node's own
+# --temp-dir (in /tmp when that path would be too long for Ray's sockets), its log, the PID of its `ray start --block` (the leader of the node's own
 # process group). Stopping kills those process groups, never `ray stop` (which stops
 # every Ray on the machine). Node I carries the custom resource mjvar_node_I=1, so a
 # test can tell which node an actor runs on. The head listens on 127.0.0.1:${MJVAR_RAY_PORT:-6390}.
@@ -28,6 +28,19 @@ export RAY_AUTH_TOKEN_PATH=$state/auth_token
 say() { echo "ray.sh: $*"; }
 alive() { [ -f "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
 
+# A node's --temp-dir: Ray puts its sockets at <temp-dir>/session_<date>_<time>_<us>_<pid>/
+# sockets/plasma_store, and a Unix socket's path has at most 107 bytes, so a temp dir longer
+# than 40 characters (a clone inside `mktemp -d`: /tmp/tmp.XXXXXXXXXX/mjvar/.cluster/ray/
+# node0/tmp is 44) fails the head's start. Such a checkout gets a short folder of its own in
+# /tmp, named after this cluster's state folder.
+temp_dir() {   # temp_dir I
+  local t=$state/node$1/tmp
+  if [ ${#t} -gt 40 ]; then
+    t=/tmp/mjvar-ray-$(printf %s "$state" | cksum | cut -d' ' -f1)/node$1
+  fi
+  echo "$t"
+}
+
 start_node() {   # start_node I [ray start options...]
   local i=$1; shift
   local dir=$state/node$i
@@ -37,7 +50,7 @@ start_node() {   # start_node I [ray start options...]
   # `kill I` and `stop` reach all of it and nothing else
   setsid "$RAY" start --block --node-ip-address=127.0.0.1 --num-cpus="$cpus" --num-gpus=0 \
     --resources="{\"mjvar_node_$i\": 1}" --object-store-memory=$((150 * 1024 * 1024)) \
-    --temp-dir="$dir/tmp" --disable-usage-stats "$@" >"$dir/log" 2>&1 &
+    --temp-dir="$(temp_dir "$i")" --disable-usage-stats "$@" >"$dir/log" 2>&1 &
   echo $! > "$dir/pid"
 }
 
