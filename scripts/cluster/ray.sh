@@ -6,6 +6,7 @@
 #   scripts/cluster/ray.sh start 3    # head + 2 workers; prints the address to give mjvar
 #   scripts/cluster/ray.sh address    # the head's address (parallel.address=...)
 #   scripts/cluster/ray.sh kill I     # node I (1..N-1; 0 is the head) dies as a lost machine would
+#                                     # (returns once the cluster counts it dead: ~30 s)
 #   scripts/cluster/ray.sh stop       # stop exactly the nodes started here
 #   eval "$(scripts/cluster/ray.sh env)"   # the cluster's token for drivers in your shell
 #
@@ -54,17 +55,18 @@ start_node() {   # start_node I [ray start options...]
   echo $! > "$dir/pid"
 }
 
-nodes_up() {   # nodes_up N: wait (up to 90 s) until the alive nodes are exactly 0..N-1, once each
-  # (a node killed and started again is alive twice until Ray's health check, some 30 s,
-  # marks the lost one dead: a test that counts nodes must not see it)
-  timeout 120 "$here/.venv/bin/python" - "$address" "$1" <<'EOF' >/dev/null 2>&1
+wait_nodes() {   # wait_nodes exact N | wait_nodes gone I: wait up to 90 s until the alive
+  # nodes are exactly 0..N-1, once each | until node I is no longer alive. A killed node stays
+  # alive in Ray's table until its health check, some 30 s, marks it dead: `kill` waits for
+  # that, so that a node started again afterwards is never confused with the lost one.
+  timeout 120 "$here/.venv/bin/python" - "$address" "$1" "$2" <<'EOF' >/dev/null 2>&1
 import sys, time, ray
 ray.init(address=sys.argv[1], log_to_driver=False, logging_level="ERROR")
-want, deadline = list(range(int(sys.argv[2]))), time.time() + 90
+mode, n, deadline = sys.argv[2], int(sys.argv[3]), time.time() + 90
 while True:
-    alive = sorted(int(k.rsplit("_", 1)[1]) for n in ray.nodes() if n["Alive"]
-                   for k in n["Resources"] if k.startswith("mjvar_node_"))
-    if alive == want:
+    alive = sorted(int(k.rsplit("_", 1)[1]) for node in ray.nodes() if node["Alive"]
+                   for k in node["Resources"] if k.startswith("mjvar_node_"))
+    if (alive == list(range(n))) if mode == "exact" else (n not in alive):
         sys.exit(0)
     if time.time() > deadline:
         sys.exit(1)
@@ -85,18 +87,20 @@ start() {
     alive "$state/node0/pid" || { say "the head failed: $state/node0/log"; exit 1; }; sleep 0.2; done
   grep -q "Ray runtime started" "$state/node0/log" || { say "the head did not start in 120 s: $state/node0/log"; exit 1; }
   for i in $(seq 1 $((n - 1))); do start_node "$i" --address="$address"; done
-  nodes_up "$n" || { say "the cluster did not reach nodes 0..$((n - 1)) alive, once each, in 90 s; see $state/node*/log"; exit 1; }
+  wait_nodes exact "$n" || { say "the cluster did not reach nodes 0..$((n - 1)) alive, once each, in 90 s; see $state/node*/log"; exit 1; }
   echo "$address" > "$state/address"
   echo "$n" > "$state/nodes"   # how many nodes this cluster has (a test restarts the ones it killed)
   say "up: $n nodes x $cpus CPU at $address"
   say "use it with: export RAY_AUTH_TOKEN_PATH=$RAY_AUTH_TOKEN_PATH; python -m mjvar.train parallel.backend=ray parallel.address=$address"
 }
 
-kill_node() {   # the node's whole process group, at once and without warning
+kill_node() {   # the node's whole process group, at once and without warning; returns once
+  # the cluster counts it dead (up to 90 s)
   local pidfile=$state/node$1/pid
   alive "$pidfile" || { say "node $1 is not running"; exit 1; }
   kill -KILL -- -"$(cat "$pidfile")"
   rm -f "$pidfile"
+  wait_nodes gone "$1" || { say "node $1 was killed but the cluster still counted it alive after 90 s"; exit 1; }
 }
 
 stop_node() {
