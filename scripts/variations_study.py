@@ -46,7 +46,8 @@ MATCHED_LEVEL = 0.3          # part 1's level (part 3: 0.6)
 SEEDS = range(5)
 REPEATS = 5
 PY = os.environ.get("PY", str(REPO / ".venv" / "bin" / "python"))
-BASE = ["task=hopper", "reward=ea", "noise=a001", "es.max_steps=5000000", "iv.enabled=false",
+BUDGET = 5_000_000
+BASE = ["task=hopper", "reward=ea", "noise=a001", f"es.max_steps={BUDGET}", "iv.enabled=false",
         "log.console=false", "log.tensorboard=true", "hydra/launcher=joblib",
         f"hydra.launcher.n_jobs={os.environ.get('JOBS', '2')}", "parallel.workers=1"]
 
@@ -130,11 +131,22 @@ def train3():
     train(lambda: body_arms(0.6))
 
 
+def _finished(run) -> bool:
+    """Whether the run spent its budget (its last progress row; a run still training has a
+    best.npz too, which must not be evaluated)."""
+    f = run / "progress.csv"
+    if not f.exists():
+        return False
+    with open(f, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return bool(rows) and int(rows[-1]["steps"]) >= BUDGET
+
+
 def evaluate():
     from mjvar.evaluation.protocol import evaluation_stem
     for name, (sweep, _) in {**arms(), **targeted_arms(), **body_arms(0.6)}.items():
-        if not all((sweep / f"seed{s}" / "progress.csv").exists() for s in SEEDS):
-            print(f"(not evaluated: {name}, its runs are not all there)")
+        if not all(_finished(sweep / f"seed{s}") for s in SEEDS):
+            print(f"(not evaluated: {name}, its runs have not all finished)")
             continue
         for kind in ("action",) + KINDS:
             runs = [sweep / f"seed{s}" for s in SEEDS]
