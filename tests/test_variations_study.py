@@ -37,6 +37,14 @@ def test_the_committed_targeted_verdicts_follow_from_the_committed_runs():
     assert _as_committed(study.targeted_verdicts(_rows(folder / "runs.csv"))) == committed
 
 
+def test_the_committed_verdicts_at_equal_iv_to_action_0_6_follow_from_the_committed_runs():
+    folder = DOCS / "equal_iv_0.6"
+    if not (folder / "runs.csv").exists():
+        pytest.skip("part 3 of the study is not committed yet")
+    committed = json.loads((folder / "verdicts.json").read_text())
+    assert _as_committed(study.equal_iv_verdicts(_rows(folder / "runs.csv"), high="action0.6")) == committed
+
+
 def test_study_md_is_what_the_committed_data_give():
     rows = _rows(DOCS / "equal_iv" / "runs.csv")
     matched = json.loads((DOCS / "matched.json").read_text())
@@ -44,7 +52,11 @@ def test_study_md_is_what_the_committed_data_give():
     if (DOCS / "iv_target" / "runs.csv").exists():
         rows2 = _rows(DOCS / "iv_target" / "runs.csv")
         part2 = (rows2, study.targeted_verdicts(rows2))
-    text = study.report(matched, rows, study.equal_iv_verdicts(rows), part2)
+    part3 = None
+    if (DOCS / "equal_iv_0.6" / "runs.csv").exists():
+        rows3 = _rows(DOCS / "equal_iv_0.6" / "runs.csv")
+        part3 = (rows3, study.equal_iv_verdicts(rows3, high="action0.6"))
+    text = study.report(matched, rows, study.equal_iv_verdicts(rows), part2, part3)
     assert text == (DOCS / "STUDY.md").read_text()
 
 
