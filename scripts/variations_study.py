@@ -1,6 +1,9 @@
 """Issue 20's study: do body and surface variations behave as action noise does at equal IV?
 
-Stages (each resumable; each writes compact results under docs/variations/):
+Stages (each resumable; each writes compact results under docs/variations/;
+MJVAR_STUDY_TASK=halfcheetah: RULES.md part 4, under docs/variations/halfcheetah/):
+
+    python scripts/variations_study.py reference  # HalfCheetah only: train its reference controller
 
     python scripts/variations_study.py scan       # IV against amplitude, every kind, around the reference
     python scripts/variations_study.py match      # the amplitudes of equal IV (docs/variations/matched.json)
@@ -34,10 +37,15 @@ sys.path.insert(0, str(REPO))
 
 from mjvar.analysis import variations_study as study  # noqa: E402
 
-DOCS = REPO / "docs" / "variations"
-REFERENCE = DOCS / "reference" / "hopper_ea_a001_seed5.npz"
+# the robot (RULES.md: parts 1-3 Hopper, part 4 HalfCheetah under docs/variations/halfcheetah/)
+TASK = os.environ.get("MJVAR_STUDY_TASK", "hopper")
+if TASK not in ("hopper", "halfcheetah"):
+    sys.exit(f"variations_study.py: MJVAR_STUDY_TASK={TASK!r}; allowed: hopper, halfcheetah")
+DOCS = REPO / "docs" / "variations" / ("" if TASK == "hopper" else TASK)
+REFERENCE = DOCS / "reference" / f"{TASK}_ea_a001_seed5.npz"
 # the runs (outputs/ is not committed); MJVAR_STUDY_OUT reads them from another checkout
-OUT = pathlib.Path(os.environ.get("MJVAR_STUDY_OUT", REPO / "outputs" / "variations"))
+OUT = pathlib.Path(os.environ.get("MJVAR_STUDY_OUT", REPO / "outputs" / "variations")) / ("" if TASK == "hopper"
+                                                                                            else TASK)
 KINDS = study.KINDS
 # the action-noise levels whose IV the body kinds are matched to (0.01 is the base of every
 # condition: its IV is a body kind's at amplitude 0)
@@ -47,7 +55,7 @@ SEEDS = range(5)
 REPEATS = 5
 PY = os.environ.get("PY", str(REPO / ".venv" / "bin" / "python"))
 BUDGET = 5_000_000
-BASE = ["task=hopper", "reward=ea", "noise=a001", f"es.max_steps={BUDGET}", "iv.enabled=false",
+BASE = [f"task={TASK}", "reward=ea", "noise=a001", f"es.max_steps={BUDGET}", "iv.enabled=false",
         "log.console=false", "log.tensorboard=true", "hydra/launcher=joblib",
         f"hydra.launcher.n_jobs={os.environ.get('JOBS', '2')}", "parallel.workers=1"]
 
@@ -58,6 +66,18 @@ def _run(args, **kw):
 
 
 # -- scan and match ---------------------------------------------------------------------------
+def reference():
+    """The reference controller of a robot that has none from the reproduction (HalfCheetah,
+    RULES.md part 4): R-EA, posture 0.03, action 0.01, 5 M steps, seed 5, its best.npz."""
+    if REFERENCE.exists():
+        return
+    run = OUT / "reference_seed5"
+    _run([PY, "-m", "mjvar.train", *[a for a in BASE if not a.startswith("hydra")], "parallel.workers=2",
+          "es.seed=5", f"hydra.run.dir={run}"])
+    REFERENCE.parent.mkdir(parents=True, exist_ok=True)
+    REFERENCE.write_bytes((run / "best.npz").read_bytes())
+
+
 def scan():
     (DOCS / "scan").mkdir(parents=True, exist_ok=True)
     for kind in ("action",) + KINDS:
@@ -274,7 +294,7 @@ def collect2():
 
 
 if __name__ == "__main__":
-    stages = {"scan": scan, "match": match, "train": train, "train2": train2, "train3": train3, "evaluate": evaluate,
+    stages = {"reference": reference, "scan": scan, "match": match, "train": train, "train2": train2, "train3": train3, "evaluate": evaluate,
               "collect": collect}
     todo = sys.argv[1:] or list(stages)
     bad = [s for s in todo if s not in stages]
