@@ -147,8 +147,10 @@ def train2():
 
 
 def train3():
-    """Part 3: every kind at equal IV to action 0.6 (its action arm is part 2's)."""
-    train(lambda: body_arms(0.6))
+    """Part 3: every kind at equal IV to action 0.6; its action arm is part 2's on Hopper and
+    is trained here on HalfCheetah (part 4 does not repeat part 2)."""
+    action = {} if TASK == "hopper" else {"action0.6": targeted_arms()["action0.6"]}
+    train(lambda: {**action, **body_arms(0.6)})
 
 
 def _finished(run) -> bool:
