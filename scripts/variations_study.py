@@ -228,7 +228,8 @@ def collect():
     part2 = collect2()
     part3 = collect3()
     matched = json.loads((DOCS / "matched.json").read_text())
-    (DOCS / "STUDY.md").write_text(study.report(matched, rows, verdict, part2, part3))
+    robot = {"hopper": "Hopper", "halfcheetah": "HalfCheetah"}[TASK]
+    (DOCS / "STUDY.md").write_text(study.report(matched, rows, verdict, part2, part3, robot))
     print(f"wrote {DOCS / 'STUDY.md'}")
 
 

@@ -127,7 +127,7 @@ def _cmp(c: dict) -> str:
             f"p {c['p']:.3g} (Holm {c['p_holm']:.3g}), m {c['margin']:.0f}")
 
 
-def report(matched: dict, rows, verdict: dict, part2=None, part3=None) -> str:
+def report(matched: dict, rows, verdict: dict, part2=None, part3=None, robot: str = "Hopper") -> str:
     """docs/variations/STUDY.md: the matched amplitudes, part 1's verdicts and cross-kind
     matrix, and the sections of parts 2 and 3 when `part2` / `part3` = (their rows, their
     verdicts) are given."""
@@ -135,7 +135,7 @@ def report(matched: dict, rows, verdict: dict, part2=None, part3=None) -> str:
     lines = ["# The variations study (issue 20): body and surface variations at equal IV", "",
              "Rules: [RULES.md](RULES.md), fixed before the data. Regenerate: `python scripts/variations_study.py` "
              "(stages scan, match, train, evaluate, collect; this file is collect's).", "",
-             _scope(part2, part3), "",
+             _scope(part2, part3, robot), "",
              "## Equal IV (`mjvar.ivscan` around the reference controller, population 40, σ 0.02, 5 repeats)", "",
              "Action noise: IV " + ", ".join(f"{v:.3f} at σ {k}" for k, v in m["action_iv"].items())
              + f"; chance IV {m['chance_iv']:.3f}.", "",
@@ -153,7 +153,10 @@ def report(matched: dict, rows, verdict: dict, part2=None, part3=None) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _scope(part2, part3) -> str:
+def _scope(part2, part3, robot="Hopper") -> str:
+    if robot != "Hopper":     # RULES.md part 4: parts 1 and 3 on another robot
+        return (f"**Scope:** {robot}, R-EA, 5 seeds, 5 M steps (RULES.md part 4): the amplitudes of equal IV to "
+                "action σ 0.3" + (" and 0.6." if part3 else "; the σ 0.6 level not yet run."))
     if not (part2 or part3):
         return ("**Scope of this part:** Hopper only, R-EA, the amplitudes of equal IV to action σ 0.3 only, "
                 "5 seeds, 5 M steps. Not yet run: HalfCheetah, the σ 0.6 level, and the `iv_target` "
