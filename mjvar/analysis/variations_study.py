@@ -133,8 +133,10 @@ def report(matched: dict, rows, verdict: dict, part2=None, part3=None, robot: st
     verdicts) are given."""
     m = matched
     lines = ["# The variations study (issue 20): body and surface variations at equal IV", "",
-             "Rules: [RULES.md](RULES.md), fixed before the data. Regenerate: `python scripts/variations_study.py` "
-             "(stages scan, match, train, evaluate, collect; this file is collect's).", "",
+             ("Rules: [RULES.md](RULES.md), fixed before the data. Regenerate: `python scripts/variations_study.py` "
+              if robot == "Hopper" else "Rules: [RULES.md](../RULES.md), fixed before the data. Regenerate: "
+              f"`MJVAR_STUDY_TASK={robot.lower()} python scripts/variations_study.py` ")
+             + "(stages scan, match, train, evaluate, collect; this file is collect's).", "",
              _scope(part2, part3, robot), "",
              "## Equal IV (`mjvar.ivscan` around the reference controller, population 40, σ 0.02, 5 repeats)", "",
              "Action noise: IV " + ", ".join(f"{v:.3f} at σ {k}" for k, v in m["action_iv"].items())
