@@ -153,15 +153,22 @@ def train3():
     train(lambda: {**action, **body_arms(0.6)})
 
 
+def _progress(run):
+    with open(run / "progress.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
 def _finished(run) -> bool:
     """Whether the run spent its budget (its last progress row; a run still training has a
     best.npz too, which must not be evaluated)."""
-    f = run / "progress.csv"
-    if not f.exists():
-        return False
-    with open(f, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    rows = _progress(run) if (run / "progress.csv").exists() else []
     return bool(rows) and int(rows[-1]["steps"]) >= BUDGET
+
+
+def _evaluated(runs) -> bool:
+    """Whether every run has the paper's test and the robustness test under every kind."""
+    from mjvar.evaluation.protocol import evaluation_stem
+    return all((r / f"{evaluation_stem(t)}.json").exists() for r in runs for t in study.TESTS)
 
 
 def evaluate():
@@ -203,9 +210,7 @@ def _robustness(run, row):
 
 def _equal_iv_rows(every):
     """runs.csv's rows of part 1 or 3, or None while a run is not evaluated."""
-    from mjvar.evaluation.protocol import evaluation_stem
-    if not all((sweep / f"seed{s}" / f"{evaluation_stem(t)}.json").exists()
-               for sweep, _ in every.values() for s in SEEDS for t in study.TESTS):
+    if not _evaluated([sweep / f"seed{s}" for sweep, _ in every.values() for s in SEEDS]):
         return None
     rows = []
     for name, (sweep, _) in every.items():
@@ -250,20 +255,14 @@ def collect3():
     return rows, verdict
 
 
-def _progress(run):
-    with open(run / "progress.csv", newline="") as f:
-        return list(csv.DictReader(f))
-
-
 def collect2():
     """Part 2 (RULES.md "Part 2"): runs.csv, curves.csv, verdicts.json and amplitude.png under
     docs/variations/iv_target/; (rows, verdicts), or None while its runs are not all evaluated."""
-    from mjvar.evaluation.protocol import evaluation_stem
-    part2 = targeted_arms()
-    every = {"action0.01": arms()["action0.01"], "action0.3": arms()["action0.3"],
+    part1, part2 = arms(), targeted_arms()
+    every = {"action0.01": part1["action0.01"], "action0.3": part1["action0.3"],
              "action0.6": part2.pop("action0.6"), **part2}
     runs = {a: [sweep / f"seed{s}" for s in SEEDS] for a, (sweep, _) in every.items()}
-    if not all((r / f"{evaluation_stem(t)}.json").exists() for rs in runs.values() for r in rs for t in study.TESTS):
+    if not _evaluated([r for rs in runs.values() for r in rs]):
         print("(part 2 not collected: its runs are not all evaluated)")
         return None
     rows, curves = [], []
@@ -297,8 +296,8 @@ def collect2():
 
 
 if __name__ == "__main__":
-    stages = {"reference": reference, "scan": scan, "match": match, "train": train, "train2": train2, "train3": train3, "evaluate": evaluate,
-              "collect": collect}
+    stages = {"reference": reference, "scan": scan, "match": match, "train": train, "train2": train2,
+              "train3": train3, "evaluate": evaluate, "collect": collect}
     todo = sys.argv[1:] or list(stages)
     bad = [s for s in todo if s not in stages]
     if bad:

@@ -168,7 +168,8 @@ def _scope(part2, part3, robot="Hopper") -> str:
         parts.append("part 2, `iv_target` on action noise against the fixed levels 0.01, 0.3 and 0.6")
     if part3:
         parts.append("part 3, the amplitudes of equal IV to σ 0.6")
-    missing = ["HalfCheetah"] + ([] if part2 else ["the `iv_target` comparison"]) + ([] if part3 else ["the σ 0.6 level"])
+    missing = (["HalfCheetah"] + ([] if part2 else ["the `iv_target` comparison"])
+               + ([] if part3 else ["the σ 0.6 level"]))
     return (f"**Scope:** Hopper only, R-EA, 5 seeds, 5 M steps: {'; '.join(parts)}. "
             f"Not yet run: {', '.join(missing)} (issue 20, item 4).")
 
@@ -178,7 +179,8 @@ def _report_equal_iv(rows, verdict, high, title) -> list:
     h = high[len("action"):]
     lines = [title, "",
              f"| arm | tolerated (post-evaluation vs σ .01) | robustness to its own kind vs σ .01 | "
-             f"robustness to action noise vs σ .01 | σ {h.lstrip('0')} arm's robustness to this kind vs σ .01 | same picture |",
+             f"robustness to action noise vs σ .01 | σ {h.lstrip('0')} arm's robustness to this kind vs σ .01 | "
+             "same picture |",
              "|---|---|---|---|---|---|"]
     a = verdict[high]
     lines.append(f"| action σ {h} | {_cmp(a['performance_vs_action0.01'])} | {_cmp(a['own_robustness_vs_action0.01'])} "
