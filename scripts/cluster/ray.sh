@@ -6,14 +6,14 @@
 #   scripts/cluster/ray.sh start 3    # head + 2 workers; prints the address to give mjvar
 #   scripts/cluster/ray.sh address    # the head's address (parallel.address=...)
 #   scripts/cluster/ray.sh kill I     # node I (1..N-1; 0 is the head) dies as a lost machine would
-#                                     # (returns once the cluster counts it dead: ~30 s)
+#                                     # (returns once the cluster counts it dead: 15-30 s)
 #   scripts/cluster/ray.sh stop       # stop exactly the nodes started here
 #   eval "$(scripts/cluster/ray.sh env)"   # the cluster's token for drivers in your shell
 #
 # Everything lives in ${MJVAR_CLUSTER_DIR:-<checkout>/.cluster}/ray: each node's own
-# --temp-dir (in /tmp when that path would be too long for Ray's sockets), its log, the PID of its `ray start --block` (the leader of the node's own
-# process group). Stopping kills those process groups, never `ray stop` (which stops
-# every Ray on the machine). Node I carries the custom resource mjvar_node_I=1, so a
+# --temp-dir (in /tmp when that path would be too long for Ray's sockets), its log, the PID
+# of its `ray start --block` (the leader of the node's own process group). Stopping kills
+# those process groups, never `ray stop` (which stops every Ray on the machine). Node I carries the custom resource mjvar_node_I=1, so a
 # test can tell which node an actor runs on. The head listens on 127.0.0.1:${MJVAR_RAY_PORT:-6390}.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/../.." && pwd)
