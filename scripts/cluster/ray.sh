@@ -13,8 +13,9 @@
 # Everything lives in ${MJVAR_CLUSTER_DIR:-<checkout>/.cluster}/ray: each node's own
 # --temp-dir (in /tmp when that path would be too long for Ray's sockets), its log, the PID
 # of its `ray start --block` (the leader of the node's own process group). Stopping kills
-# those process groups, never `ray stop` (which stops every Ray on the machine). Node I carries the custom resource mjvar_node_I=1, so a
-# test can tell which node an actor runs on. The head listens on 127.0.0.1:${MJVAR_RAY_PORT:-6390}.
+# those process groups, never `ray stop` (which stops every Ray on the machine). Node I
+# carries the custom resource mjvar_node_I=1, so a test can tell which node an actor runs
+# on. The head listens on 127.0.0.1:${MJVAR_RAY_PORT:-6390}.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/../.." && pwd)
 state=${MJVAR_CLUSTER_DIR:-$here/.cluster}/ray
