@@ -8,13 +8,19 @@ MJVAR_STUDY_TASK=halfcheetah: RULES.md part 4, under docs/variations/halfcheetah
     python scripts/variations_study.py scan       # IV against amplitude, every kind, around the reference
     python scripts/variations_study.py match      # the amplitudes of equal IV (docs/variations/matched.json)
     python scripts/variations_study.py train      # 5 seeds per kind at the matched amplitude, and the
-                                                  # action-noise arms .01 / .3 re-run (their controllers)
+                                                  # action-noise arms .01 / .3 re-run (their controllers);
+                                                  # JOBS runs at once (2), each finished one archived
     python scripts/variations_study.py train2     # part 2: iv_target on action noise at SNR 0.1 and 0.3,
                                                   # and the fixed action level 0.6
     python scripts/variations_study.py train3     # part 3: every kind at equal IV to action 0.6
     python scripts/variations_study.py evaluate   # each run: the paper's test and robustness=<every kind>
     python scripts/variations_study.py collect    # runs.csv, the verdicts (verdicts.json, STUDY.md tables);
                                                   # part 2's under iv_target/ once its runs are evaluated
+
+Runs go to outputs/variations/ (MJVAR_STUDY_OUT elsewhere); each finished run's best.npz,
+run.json and progress.csv are copied to docs/variations/runs/ (committed), so that
+`MJVAR_STUDY_OUT=docs/variations/runs python scripts/variations_study.py evaluate collect`
+finishes the study on a machine where outputs/ is gone.
 
 The rules are fixed in docs/variations/RULES.md before any of the study's data: this file
 only applies them. Hopper, R-EA, posture 0.03, action noise 0.01, 5 M steps, IV off, seeds
@@ -23,6 +29,7 @@ Hopper (R-EA, posture 0.03, action 0.01, 5 M steps, seed 5: docs/variations/refe
 """
 from __future__ import annotations
 
+import concurrent.futures
 import csv
 import json
 import os
@@ -55,9 +62,9 @@ SEEDS = range(5)
 REPEATS = 5
 PY = os.environ.get("PY", str(REPO / ".venv" / "bin" / "python"))
 BUDGET = 5_000_000
+JOBS = int(os.environ.get("JOBS", "2"))   # runs trained at once, one core each
 BASE = [f"task={TASK}", "reward=ea", "noise=a001", f"es.max_steps={BUDGET}", "iv.enabled=false",
-        "log.console=false", "log.tensorboard=true", "hydra/launcher=joblib",
-        f"hydra.launcher.n_jobs={os.environ.get('JOBS', '2')}", "parallel.workers=1"]
+        "log.console=false", "log.tensorboard=true", "parallel.workers=1"]
 
 
 def _run(args, **kw):
@@ -72,7 +79,7 @@ def reference():
     if REFERENCE.exists():
         return
     run = OUT / "reference_seed5"
-    _run([PY, "-m", "mjvar.train", *[a for a in BASE if not a.startswith("hydra")], "parallel.workers=2",
+    _run([PY, "-m", "mjvar.train", *BASE, "parallel.workers=2",
           "es.seed=5", f"hydra.run.dir={run}"])
     REFERENCE.parent.mkdir(parents=True, exist_ok=True)
     REFERENCE.write_bytes((run / "best.npz").read_bytes())
@@ -137,9 +144,37 @@ def targeted_arms():
 
 
 def train(which=None):
-    for name, (sweep, extra) in (which or arms)().items():
-        _run([PY, "-m", "mjvar.train", "-m", *BASE, *extra, "es.seed=" + ",".join(map(str, SEEDS)),
-              f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=seed${es.seed}"])
+    """Every seed of every arm as one queue of single runs, JOBS at a time (a run resumes
+    from its checkpoint when started again; a finished one is skipped). Each finished run's
+    compact files go to the archive at once (below), so a cut session loses no finished run."""
+    jobs = [(sweep / f"seed{s}", [*extra, f"es.seed={s}"])
+            for sweep, extra in (which or arms)().values() for s in SEEDS]
+
+    def one(job):
+        run, extra = job
+        if not _finished(run):
+            _run([PY, "-m", "mjvar.train", *BASE, *extra, f"hydra.run.dir={run}"])
+        _archive(run)
+
+    with concurrent.futures.ThreadPoolExecutor(JOBS) as pool:
+        list(pool.map(one, jobs))
+
+
+# the archive: what evaluate and collect need of a finished run (best.npz, run.json,
+# progress.csv), committed under docs/variations/runs/ in outputs/variations/'s layout;
+# MJVAR_STUDY_OUT=docs/variations/runs evaluates and collects from it on any machine
+ARCHIVE = REPO / "docs" / "variations" / "runs" / ("" if TASK == "hopper" else TASK)
+ARCHIVED = ("best.npz", "run.json", "progress.csv")
+
+
+def _archive(run):
+    dest = ARCHIVE / run.relative_to(OUT)
+    if dest == run or not _finished(run):
+        return
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in ARCHIVED:
+        (dest / name).write_bytes((run / name).read_bytes())
+    print(f"archived {run} -> {dest.relative_to(REPO)}", flush=True)
 
 
 def train2():
