@@ -18,7 +18,8 @@ MJVAR_STUDY_TASK=halfcheetah: RULES.md part 4, under docs/variations/halfcheetah
                                                   # part 2's under iv_target/ once its runs are evaluated
 
 Runs go to outputs/variations/ (MJVAR_STUDY_OUT elsewhere); each finished run's best.npz,
-run.json and progress.csv are copied to docs/variations/runs/ (committed), so that
+run.json and curve.csv (its progress rows thinned) are copied to docs/variations/runs/
+(committed; `archive` copies those of a finished study), so that
 `MJVAR_STUDY_OUT=docs/variations/runs python scripts/variations_study.py evaluate collect`
 finishes the study on a machine where outputs/ is gone.
 
@@ -160,21 +161,35 @@ def train(which=None):
         list(pool.map(one, jobs))
 
 
-# the archive: what evaluate and collect need of a finished run (best.npz, run.json,
-# progress.csv), committed under docs/variations/runs/ in outputs/variations/'s layout;
+# the archive: what evaluate and collect need of a finished run, committed under
+# docs/variations/runs/ in outputs/variations/'s layout: best.npz, run.json and curve.csv
+# (progress.csv's rows at every 5th generation and its last, as part 2's curves.csv);
 # MJVAR_STUDY_OUT=docs/variations/runs evaluates and collects from it on any machine
 ARCHIVE = REPO / "docs" / "variations" / "runs" / ("" if TASK == "hopper" else TASK)
-ARCHIVED = ("best.npz", "run.json", "progress.csv")
 
 
 def _archive(run):
     dest = ARCHIVE / run.relative_to(OUT)
-    if dest == run or not _finished(run):
+    if dest == run or not _finished(run) or (dest / "curve.csv").exists():
         return
     dest.mkdir(parents=True, exist_ok=True)
-    for name in ARCHIVED:
+    for name in ("best.npz", "run.json"):
         (dest / name).write_bytes((run / name).read_bytes())
+    rows = _progress(run)
+    with open(run / "progress.csv", newline="") as f:
+        header = next(csv.reader(f))
+    with open(dest / "curve.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=header)
+        w.writeheader()
+        w.writerows(r for i, r in enumerate(rows) if int(r["generation"]) % 5 == 0 or i == len(rows) - 1)
     print(f"archived {run} -> {dest.relative_to(REPO)}", flush=True)
+
+
+def archive():
+    """Archive every finished run of every arm (train does it as each run finishes)."""
+    for sweep, _ in {**arms(), **targeted_arms(), **body_arms(0.6)}.values():
+        for s in SEEDS:
+            _archive(sweep / f"seed{s}")
 
 
 def train2():
@@ -189,14 +204,16 @@ def train3():
 
 
 def _progress(run):
-    with open(run / "progress.csv", newline="") as f:
+    """progress.csv's rows (in the archive, curve.csv's)."""
+    path = run / "progress.csv"
+    with open(path if path.exists() else run / "curve.csv", newline="") as f:
         return list(csv.DictReader(f))
 
 
 def _finished(run) -> bool:
     """Whether the run spent its budget (its last progress row; a run still training has a
     best.npz too, which must not be evaluated)."""
-    rows = _progress(run) if (run / "progress.csv").exists() else []
+    rows = _progress(run) if (run / "progress.csv").exists() or (run / "curve.csv").exists() else []
     return bool(rows) and int(rows[-1]["steps"]) >= BUDGET
 
 
@@ -332,7 +349,7 @@ def collect2():
 
 if __name__ == "__main__":
     stages = {"reference": reference, "scan": scan, "match": match, "train": train, "train2": train2,
-              "train3": train3, "evaluate": evaluate, "collect": collect}
+              "train3": train3, "archive": archive, "evaluate": evaluate, "collect": collect}
     todo = sys.argv[1:] or list(stages)
     bad = [s for s in todo if s not in stages]
     if bad:
