@@ -93,7 +93,7 @@ def scan():
         if out.exists():
             continue
         grid = ["grid=[" + ",".join(f"{a:g}" for a in ACTION_LEVELS) + "]"] if kind == "action" else []
-        _run([PY, "-m", "mjvar.ivscan", f"controller={REFERENCE}", f"variation={kind}", *grid,
+        _run([PY, "-m", "mjvar.ivscan", f"controller={REFERENCE.relative_to(REPO)}", f"variation={kind}", *grid,
               f"repeats={REPEATS}", "others=own", f"out={out}"])
 
 
