@@ -27,6 +27,9 @@ from gymnasium import spaces
 from mjvar.rewards import check_reward_set
 from mjvar.variations import EPISODE_STEPS, KEYWORDS, SEED_HIGH, NoiseConfig
 
+# the keywords' defaults are NoiseConfig's (one place: mjvar.variations)
+_NOISE = NoiseConfig()
+
 # Gymnasium id -> mjvar robot
 IDS = {"mjvar/Hopper-v0": "hopper", "mjvar/Walker2d-v0": "walker2d",
        "mjvar/HalfCheetah-v0": "halfcheetah", "mjvar/Ant-v0": "ant",
@@ -70,13 +73,15 @@ class LocomotionEnv(gymnasium.Env):
     # real time): the control step is the task's, known once mjvar.tasks is imported
     metadata = {"render_modes": ["rgb_array"]}
 
-    def __init__(self, robot: str, reward: str = "ea", init_noise: float = 0.1,
-                 init_dist: str = "uniform", action_noise: float = 0.01, schedule: str = "fixed",
-                 action_max: Optional[float] = None, render_mode: Optional[str] = None,
-                 width: int = 640, height: int = 480, reward_alive: Optional[float] = None,
-                 reward_stall: Optional[float] = None, friction: float = 0.0, mass: float = 0.0,
-                 strength: float = 0.0, length: float = 0.0, body_dist: str = "uniform",
-                 body_scope: str = "part", scheduled: str = "action", **unknown):
+    def __init__(self, robot: str, reward: str = "ea", init_noise: float = _NOISE.init,
+                 init_dist: str = _NOISE.init_dist, action_noise: float = _NOISE.action,
+                 schedule: str = _NOISE.schedule, action_max: Optional[float] = _NOISE.action_max,
+                 render_mode: Optional[str] = None, width: int = 640, height: int = 480,
+                 reward_alive: Optional[float] = None, reward_stall: Optional[float] = None,
+                 friction: float = _NOISE.friction, mass: float = _NOISE.mass,
+                 strength: float = _NOISE.strength, length: float = _NOISE.length,
+                 body_dist: str = _NOISE.body_dist, body_scope: str = _NOISE.body_scope,
+                 scheduled: str = _NOISE.scheduled, **unknown):
         if unknown:
             allowed = ("reward", *KEYWORDS, "reward_alive", "reward_stall", "render_mode", "width", "height")
             raise TypeError(f"unknown keyword {', '.join(map(repr, unknown))} for {robot!r}; "

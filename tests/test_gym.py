@@ -194,3 +194,16 @@ def test_rgb_array_rendering_passes_the_checker_and_matches_mjvar_render():
     proc = subprocess.run([sys.executable, "-c", _RENDER_CHECK], env=env, capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0 and proc.stdout.strip().endswith("ok"), proc.stdout + proc.stderr
+
+
+def test_every_noise_keyword_has_its_default_from_noise_config():
+    """The adapter's noise keywords (variations.KEYWORDS) default to NoiseConfig's values:
+    an environment made without them has the noise of a run without noise overrides."""
+    import inspect
+
+    from mjvar.gym import LocomotionEnv
+    from mjvar.variations import KEYWORDS, NoiseConfig
+    params = inspect.signature(LocomotionEnv.__init__).parameters
+    assert set(KEYWORDS) <= set(params)
+    default = NoiseConfig()
+    assert {k: params[k].default for k in KEYWORDS} == {k: getattr(default, f) for k, f in KEYWORDS.items()}
