@@ -204,6 +204,8 @@ stop_one() {   # stop_one NAME|/PID/FILE: SIGTERM by PID file, then wait for the
 }
 
 stop() {
+  # nothing started here: say so and leave no state folder behind
+  [ -d "$state" ] || { say "stopped (nothing to stop: no $state)"; return 0; }
   # the jobs first (their steps are children of slurmd's slurmstepd), then the daemons
   if alive "$state/slurmctld.pid"; then
     SLURM_CONF=$conf scancel --full --quiet --user="$(id -un)" 2>/dev/null || true
