@@ -176,9 +176,10 @@ def test_behaviour_rejects_an_impossible_episode():
 HEADER = ROOT / "docs" / "reproduction" / "action_noise_small" / "runs.csv"
 
 
-def _write(folder: pathlib.Path, rows):
+def _write(folder: pathlib.Path, rows, extra=()):
+    """runs.csv with the committed header (round 1's columns) and the `extra` ones."""
     with open(HEADER) as f:
-        cols = next(csv.reader(f))
+        cols = next(csv.reader(f)) + list(extra)
     folder.mkdir(parents=True)
     with open(folder / "runs.csv", "w", newline="") as f:
         w = csv.DictWriter(f, cols)
@@ -286,6 +287,31 @@ def test_the_humanoid_settings_cause_reads_the_reward_weights_from_the_evaluatio
     assert part["category"] == R.NO_DIFFERENCE
     assert part["causes"]["Humanoid settings"].startswith("explains it")
     assert part["cause"].startswith("Humanoid settings explains it")
+
+
+def test_the_humanoid_settings_block_finds_a_planted_picture_and_keeps_the_settings_apart(tmp_path):
+    """The authors' settings (64 hidden units, alive 1.0, no stall) planted to walk at 0.03 in
+    6/6 runs and in none at 0.1, the paper's to fall at both: the block gives the paper's
+    picture "agrees" for the authors' runs only, each group from its own runs."""
+    rep = tmp_path / "reproduction"
+    _write(rep / "posture_small", [_humanoid_run(s, p, 100 + s, 110, 1.0) for p in (0.1, 0.03) for s in range(6)])
+    authors = [dict(_humanoid_run(s, 0.1, 150 + s, 120, 1.0), hidden=64, reward_alive=1.0, reward_stall=0.0)
+               for s in range(6)]
+    authors += [dict(_humanoid_run(s, 0.03, 900 + s, 1000, 12.0), hidden=64, reward_alive=1.0, reward_stall=0.0)
+                for s in range(6)]
+    _write(rep / "humanoid_authors_small", authors, extra=("hidden", "reward_alive", "reward_stall"))
+    hs = {e["settings"]: e for e in derive(tmp_path)["causes"]["humanoid_settings"]}
+    assert set(hs) == {"paper's", "authors'"}
+    a, p = hs["authors'"], hs["paper's"]
+    assert a["hidden"] == [64] and p["hidden"] == [250]
+    assert a["arms"]["posture 0.03"]["behaviour"][bh.WALKS] == 6 and a["arms"]["posture 0.1"]["behaviour"][bh.WALKS] == 0
+    assert a["shares"]["walks at 0.03"]["category"] == R.AGREES and a["picture"] == R.AGREES
+    assert a["posteval_category"] == R.AGREES and a["posteval"]["delta"] == pytest.approx(750)
+    assert p["shares"]["walks at 0.03"]["category"] == R.DISAGREES and p["picture"] == R.MIXED
+    assert p["arms"]["posture 0.03"]["posteval_median"] == pytest.approx(102.5)
+    from mjvar.analysis.tables import humanoid_settings_table
+    text = "\n".join(humanoid_settings_table(list(hs.values())))
+    assert "| authors' | 64 | 10 M | posture 0.03 | 6 | 6/0/0/0 |" in text and "not measured yet" not in text
 
 
 # ---- the committed verdicts --------------------------------------------------------------------

@@ -657,6 +657,46 @@ def posture_distribution(d: Data) -> dict | None:
     return out or None
 
 
+HUMANOID_PICTURE = ("the robots fail to walk in the experiments in which the variance of the variations of the "
+                    "initial posture is 0.1 rad. Reducing the amplitude of the variations to 0.03 rad enables the "
+                    "evolving robots to develop effective behaviors also in the case of this task in most of the "
+                    "replications.")
+
+
+def humanoid_settings(d: Data) -> list | None:
+    """The Humanoid R-EA of experiment 1 (posture 0.1 and 0.03, action 0.01) under the
+    paper's settings (250 hidden units, alive 0.75, stall -0.01) and the authors' code's
+    (64 hidden units, alive 1.0, no stall term), per settings and budget: the behaviour
+    classes at each posture, the paper's picture as two shares (walks at 0.03 in most runs;
+    does not walk at 0.1), and the post-evaluation at 0.03 against 0.1 (directional)."""
+    base = select(replications(d.runs), task="humanoid", reward="ea", init_dist="uniform", **EXP1)
+    groups = {"paper's": select(base, reward_alive=None, reward_stall=None, hidden=default_hidden("humanoid")),
+              "authors'": select(base, reward_alive=AUTHORS["alive"], reward_stall=AUTHORS["stall"])}
+    out = []
+    for name, arm in groups.items():
+        for steps in _budgets(arm):
+            lo = [r for r in _at(arm, steps) if r["init_noise"] == 0.1]
+            hi = [r for r in _at(arm, steps) if r["init_noise"] == 0.03]
+            if not (lo and hi):
+                continue
+            arms = {"posture 0.1": lo, "posture 0.03": hi}
+            walks = {k: _behaviour(v)[bh.WALKS] if _behaviour(v) else 0 for k, v in arms.items()}
+            shares = {"walks at 0.03": R.proportion(walks["posture 0.03"], len(hi)),
+                      "does not walk at 0.1": R.proportion(len(lo) - walks["posture 0.1"], len(lo))}
+            post = _comparison(lo, hi, "posteval_mean", "posture 0.03 vs 0.1", 1)
+            post_cat = _judge([post], "directional")
+            picture = R.common([v["category"] for v in shares.values()])
+            out.append({"settings": name, "steps": steps, "budget": budget_label(steps),
+                        "hidden": sorted({int(r["hidden"]) for v in arms.values() for r in v}),
+                        "arms": {k: {"n": len(v), "seeds": sorted({r["seed"] for r in v}), "behaviour": _behaviour(v),
+                                     "posteval_median": float(np.median(values(v, "posteval_mean")))}
+                                 for k, v in arms.items()},
+                        "shares": shares, "picture": picture, "posteval": post, "posteval_category": post_cat,
+                        "verdict": (f"the paper's picture (walks at 0.03 in most runs, not at 0.1): {picture}; "
+                                    f"post-evaluation at 0.03 against 0.1: {post_cat}")})
+    return out or None
+
+
 def budgets(d: Data, claims_out) -> list:
     """Claims 5, 6, 8 at every budget, side by side."""
     rows = []
@@ -703,5 +743,6 @@ def derive(docs: pathlib.Path) -> dict:
                            "verdict": {str(s): _overall(parts, s) for s in statements},
                            "parts": [_public(p) for p in parts]})
     return {"rules": "docs/reproduction/RULES.md", "claims": claims_out,
-            "causes": {"posture_distribution": posture_distribution(d), "budget": budgets(d, claims_out)},
+            "causes": {"posture_distribution": posture_distribution(d), "humanoid_settings": humanoid_settings(d),
+                       "budget": budgets(d, claims_out)},
             "runs": len(d.runs)}

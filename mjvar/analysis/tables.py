@@ -207,6 +207,8 @@ def causes_table(out: dict) -> str:
         rows.append("")
         rows += [f"- {e['budget']}: {e['verdict']}." for e in pd]
     rows.append("")
+    rows += humanoid_settings_table(out["causes"].get("humanoid_settings"))
+    rows.append("")
     rows.append("**Budget** (the same claim and part at 5 M and at the paper's 50 M steps):")
     rows.append("")
     bud = out["causes"]["budget"]
@@ -218,6 +220,39 @@ def causes_table(out: dict) -> str:
             rows.append(f"| {b['claim']} | {b['part']} | {b['budget']} | "
                         f"{', '.join(f'{k} {v}' for k, v in b['n'].items())} | {b['category']} |")
     return "\n".join(rows)
+
+
+def _share(s: dict) -> str:
+    return f"{s['k']}/{s['n']} [{100 * s['low']:.0f}, {100 * s['high']:.0f} %]" if s["n"] else "-"
+
+
+def humanoid_settings_table(hs) -> list:
+    """The rows of the Humanoid-settings block: per settings, budget and posture the behaviour
+    classes and the post-evaluation, then one line per settings and budget."""
+    from .behaviour import short
+    from .claims import HUMANOID_PICTURE
+    rows = ["**Humanoid settings** (R-EA, experiment 1: posture 0.1 against 0.03, action 0.01; the paper's "
+            "settings, 250 hidden units, alive 0.75, stall -0.01, against the authors' code's, 64 hidden units, "
+            f"alive 1.0, no stall term). The paper: \"{HUMANOID_PICTURE}\"", ""]
+    if not hs:
+        return rows + ["not measured yet (no Humanoid R-EA runs at both postures committed)."]
+    rows += ["| settings | hidden | budget | posture | n | walks / stands / falls / dives | post-evaluation median |",
+             "|---|---|---|---|---|---|---|"]
+    for e in hs:
+        for arm, a in e["arms"].items():
+            rows.append(f"| {e['settings']} | {'/'.join(map(str, e['hidden']))} | {e['budget']} | {arm} | {a['n']} | "
+                        f"{short(a['behaviour']) if a['behaviour'] else '-'} | {_num(a['posteval_median'])} |")
+    rows.append("")
+    for e in hs:
+        pc = e["posteval"]
+        rows.append(f"- {e['settings']} settings, {e['budget']}: walks at 0.03 {_share(e['shares']['walks at 0.03'])} "
+                    f"({e['shares']['walks at 0.03']['category']}); does not walk at 0.1 "
+                    f"{_share(e['shares']['does not walk at 0.1'])} ({e['shares']['does not walk at 0.1']['category']}): "
+                    f"the paper's picture {e['picture']}. Post-evaluation at 0.03 against 0.1: "
+                    f"Δ {effect(pc, '')}, p {_p(pc['p'])} ({e['posteval_category']}).")
+    if not any(e["settings"] == "authors'" for e in hs):
+        rows.append("- authors' settings: not measured yet (`bash scripts/reproduce.sh round2_humanoid_authors`).")
+    return rows
 
 
 def fill(path: pathlib.Path, t: dict) -> None:
