@@ -14,8 +14,10 @@ MJVAR_STUDY_TASK=halfcheetah: RULES.md part 4, under docs/variations/halfcheetah
                                                   # and the fixed action level 0.6
     python scripts/variations_study.py train3     # part 3: every kind at equal IV to action 0.6
     python scripts/variations_study.py evaluate   # each run: the paper's test and robustness=<every kind>
-    python scripts/variations_study.py collect    # runs.csv, the verdicts (verdicts.json, STUDY.md tables);
-                                                  # part 2's under iv_target/ once its runs are evaluated
+    python scripts/variations_study.py collect    # each part's runs.csv (part 2's under iv_target/ once its
+                                                  # runs are evaluated), then report
+    python scripts/variations_study.py report     # the verdicts (verdicts.json), amplitude.png and STUDY.md
+                                                  # from the committed CSVs alone
 
 Runs go to outputs/variations/ (MJVAR_STUDY_OUT elsewhere); each finished run's best.npz,
 run.json and curve.csv (its progress rows thinned) are copied to docs/variations/runs/
@@ -163,7 +165,8 @@ def train(which=None):
 
 # the archive: what evaluate and collect need of a finished run, committed under
 # docs/variations/runs/ in outputs/variations/'s layout: best.npz, run.json and curve.csv
-# (progress.csv's rows at every 5th generation and its last, as part 2's curves.csv);
+# (progress.csv's rows at every 5th generation and its last, as part 2's curves.csv; an
+# iv_target run's every row);
 # MJVAR_STUDY_OUT=docs/variations/runs evaluates and collects from it on any machine
 ARCHIVE = REPO / "docs" / "variations" / "runs" / ("" if TASK == "hopper" else TASK)
 
@@ -181,7 +184,9 @@ def _archive(run):
     with open(dest / "curve.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=header)
         w.writeheader()
-        w.writerows(r for i, r in enumerate(rows) if int(r["generation"]) % 5 == 0 or i == len(rows) - 1)
+        # an iv_target run keeps every row: part 2 reads its amplitude over the last 20 % of them
+        every = json.loads((run / "run.json").read_text())["noise"]["schedule"] == "iv_target"
+        w.writerows(r for i, r in enumerate(rows) if every or int(r["generation"]) % 5 == 0 or i == len(rows) - 1)
     print(f"archived {run} -> {dest.relative_to(REPO)}", flush=True)
 
 
@@ -276,47 +281,71 @@ def _equal_iv_rows(every):
 
 
 def collect():
+    """The runs' compact results (each part's runs.csv, part 2's curves.csv), then `report`."""
+    rows = _equal_iv_rows(arms())
+    if rows is None:
+        sys.exit("variations_study.py collect: part 1's runs are not all evaluated (run the evaluate stage)")
     dest = DOCS / "equal_iv"
     dest.mkdir(parents=True, exist_ok=True)
-    rows = _write_csv(dest / "runs.csv", _equal_iv_rows(arms()))
+    rows = _write_csv(dest / "runs.csv", rows)
     print(f"wrote {dest / 'runs.csv'} ({len(rows)} runs)")
-    verdict = study.equal_iv_verdicts(rows)
-    (dest / "verdicts.json").write_text(json.dumps(verdict, indent=1, default=float) + "\n")
-    part2 = collect2()
-    part3 = collect3()
+    collect2()
+    collect3()
+    report()
+
+
+def _read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def report():
+    """Every part's verdicts.json, part 2's amplitude.png and STUDY.md from the committed
+    CSVs alone (no runs needed): what tests/test_variations_study.py re-derives."""
+    def verdicts(folder, v):
+        (folder / "verdicts.json").write_text(json.dumps(v, indent=1, default=float) + "\n")
+        return v
+    rows = _read_csv(DOCS / "equal_iv" / "runs.csv")
+    verdict = verdicts(DOCS / "equal_iv", study.equal_iv_verdicts(rows))
+    part2 = part3 = None
+    folder = DOCS / "iv_target"
+    if (folder / "runs.csv").exists():
+        rows2 = _read_csv(folder / "runs.csv")
+        part2 = rows2, verdicts(folder, study.targeted_verdicts(rows2))
+        study.amplitude_figure(_read_csv(folder / "curves.csv"), folder / "amplitude.png")
+    folder = DOCS / "equal_iv_0.6"
+    if (folder / "runs.csv").exists():
+        rows3 = _read_csv(folder / "runs.csv")
+        part3 = rows3, verdicts(folder, study.equal_iv_verdicts(rows3, high="action0.6"))
     matched = json.loads((DOCS / "matched.json").read_text())
     robot = {"hopper": "Hopper", "halfcheetah": "HalfCheetah"}[TASK]
     (DOCS / "STUDY.md").write_text(study.report(matched, rows, verdict, part2, part3, robot))
-    print(f"wrote {DOCS / 'STUDY.md'}")
+    print(f"wrote {DOCS / 'STUDY.md'} and every part's verdicts.json")
 
 
 def collect3():
-    """Part 3 (RULES.md "Part 3"): equal_iv_0.6/runs.csv and verdicts.json; (rows, verdicts),
-    or None while its runs are not all evaluated."""
+    """Part 3 (RULES.md "Part 3"): equal_iv_0.6/runs.csv, once its runs are all evaluated."""
     every = {"action0.01": arms()["action0.01"], "action0.6": targeted_arms()["action0.6"], **body_arms(0.6)}
     rows = _equal_iv_rows(every)
     if rows is None:
         print("(part 3 not collected: its runs are not all evaluated)")
-        return None
+        return
     dest = DOCS / "equal_iv_0.6"
     dest.mkdir(parents=True, exist_ok=True)
     rows = _write_csv(dest / "runs.csv", rows)
-    verdict = study.equal_iv_verdicts(rows, high="action0.6")
-    (dest / "verdicts.json").write_text(json.dumps(verdict, indent=1, default=float) + "\n")
-    print(f"wrote {dest}/runs.csv, verdicts.json ({len(rows)} runs)")
-    return rows, verdict
+    print(f"wrote {dest}/runs.csv ({len(rows)} runs)")
 
 
 def collect2():
-    """Part 2 (RULES.md "Part 2"): runs.csv, curves.csv, verdicts.json and amplitude.png under
-    docs/variations/iv_target/; (rows, verdicts), or None while its runs are not all evaluated."""
+    """Part 2 (RULES.md "Part 2"): runs.csv and curves.csv under docs/variations/iv_target/,
+    once its runs are all evaluated."""
     part1, part2 = arms(), targeted_arms()
     every = {"action0.01": part1["action0.01"], "action0.3": part1["action0.3"],
              "action0.6": part2.pop("action0.6"), **part2}
     runs = {a: [sweep / f"seed{s}" for s in SEEDS] for a, (sweep, _) in every.items()}
     if not _evaluated([r for rs in runs.values() for r in rs]):
         print("(part 2 not collected: its runs are not all evaluated)")
-        return None
+        return
     rows, curves = [], []
     for arm, rs in runs.items():
         for s, run in zip(SEEDS, rs):
@@ -339,17 +368,13 @@ def collect2():
     dest = DOCS / "iv_target"
     dest.mkdir(parents=True, exist_ok=True)
     rows = _write_csv(dest / "runs.csv", rows)
-    curves = _write_csv(dest / "curves.csv", curves)
-    verdict = study.targeted_verdicts(rows)
-    (dest / "verdicts.json").write_text(json.dumps(verdict, indent=1, default=float) + "\n")
-    study.amplitude_figure(curves, dest / "amplitude.png")
-    print(f"wrote {dest}/runs.csv, curves.csv, verdicts.json, amplitude.png ({len(rows)} runs)")
-    return rows, verdict
+    _write_csv(dest / "curves.csv", curves)
+    print(f"wrote {dest}/runs.csv, curves.csv ({len(rows)} runs)")
 
 
 if __name__ == "__main__":
     stages = {"reference": reference, "scan": scan, "match": match, "train": train, "train2": train2,
-              "train3": train3, "archive": archive, "evaluate": evaluate, "collect": collect}
+              "train3": train3, "archive": archive, "evaluate": evaluate, "collect": collect, "report": report}
     todo = sys.argv[1:] or list(stages)
     bad = [s for s in todo if s not in stages]
     if bad:

@@ -136,7 +136,10 @@ def report(matched: dict, rows, verdict: dict, part2=None, part3=None, robot: st
              ("Rules: [RULES.md](RULES.md), fixed before the data. Regenerate: `python scripts/variations_study.py` "
               if robot == "Hopper" else "Rules: [RULES.md](../RULES.md), fixed before the data. Regenerate: "
               f"`MJVAR_STUDY_TASK={robot.lower()} python scripts/variations_study.py` ")
-             + "(stages scan, match, train, evaluate, collect; this file is collect's).", "",
+             + ("(stages scan, match, train, train2, train3, evaluate, collect" if robot == "Hopper"
+                else "(stages reference, scan, match, train, train3, evaluate, collect")
+             + "; this file is written by the `report` stage, which `collect` ends with, from the committed CSVs "
+             "alone).", "",
              _scope(part2, part3, robot), "",
              "## Equal IV (`mjvar.ivscan` around the reference controller, population 40, σ 0.02, 5 repeats)", "",
              "Action noise: IV " + ", ".join(f"{v:.3f} at σ {k}" for k, v in m["action_iv"].items())
