@@ -284,7 +284,8 @@ def variation_costs(task: str, workers: int = 0, seed: int = 0, reward: str = "e
             cpu.append(steps / (time.process_time() - c0))
         return steps, time.perf_counter() - t0
 
-    first = {k: timed(n)[1] for k, n in noises.items()}   # warm-up; the length pool compiles here
+    for n in noises.values():   # warm-up; the length pool compiles here
+        timed(n)
     rates = {k: [] for k in noises}
     cpu_rates = {k: [] for k in noises}
     episodes = sum(int((sd >= 0).sum()) for _, sd in calls)
@@ -305,6 +306,14 @@ def variation_costs(task: str, workers: int = 0, seed: int = 0, reward: str = "e
         t0 = time.perf_counter()
         bodies.compile_lengths(bv, units)
         compile_s.append(time.perf_counter() - t0)
+    # the whole pool of one condition, compiled afresh (what its first generation pays once)
+    from mjvar.variations import LENGTH_VARIANTS, body_units
+    length = noises["length"]
+    t0 = time.perf_counter()
+    for j in range(LENGTH_VARIANTS):
+        u = body_units((j, bodies.LENGTH_STREAM), bv.counts, length.body_dist, length.body_scope)["length"]
+        bodies.compile_lengths(bv, 1.0 + amplitude * u)
+    pool_s = time.perf_counter() - t0
     model = copy.copy(ev.model)
     data = mujoco.MjData(model)
     from mjvar.variations import EpisodeDraws
@@ -321,7 +330,7 @@ def variation_costs(task: str, workers: int = 0, seed: int = 0, reward: str = "e
             "steps_per_s_all": rates, "steps_per_cpu_s_all": cpu_rates, "episode_ms": 1e3 * float(np.median(per_episode)),
             "length_compile_ms": 1e3 * float(np.median(compile_s)),
             "length_apply_ms": 1e3 * float(np.median(apply_s)),
-            "length_pool_s": first["length"] - first["off"]}
+            "length_pool_s": pool_s}
 
 
 def cost_curves(task: str, workers: int = 0, seed: int = 0, reward: str = "ea") -> dict:

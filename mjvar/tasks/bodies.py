@@ -17,8 +17,8 @@ episode's generator after its posture noise) change a model as follows, always s
   radii are kept, its mass follows its geoms' volume (density kept) and its inertia the
   grown box of its geoms along its principal axes; the root is raised or lowered so that
   the robot's lowest point at the home posture stays where it was. A length change needs
-  MuJoCo's compiler (`mujoco.MjSpec`): a compile costs tens of milliseconds, more than a
-  whole short episode, so each condition (amplitude, draw, scope) has a pool of
+  MuJoCo's compiler (`mujoco.MjSpec`): a compile costs a few milliseconds (hundreds on a
+  loaded machine), several times a short episode, so each condition (amplitude, draw, scope) has a pool of
   LENGTH_VARIANTS bodies compiled once per process and each episode draws one of them
   (README "Body and surface variations" has the measured costs).
 
