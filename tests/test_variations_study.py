@@ -23,41 +23,43 @@ def _as_committed(v):
     return json.loads(json.dumps(v, default=float))
 
 
-def test_the_committed_equal_iv_verdicts_follow_from_the_committed_runs():
-    rows = _rows(DOCS / "equal_iv" / "runs.csv")
-    committed = json.loads((DOCS / "equal_iv" / "verdicts.json").read_text())
+# every robot of the study: its folder under docs/variations/ and its name in STUDY.md
+ROBOTS = pytest.mark.parametrize("folder,robot", [(DOCS, "Hopper"), (DOCS / "halfcheetah", "HalfCheetah")],
+                                 ids=["hopper", "halfcheetah"])
+
+
+@ROBOTS
+def test_the_committed_equal_iv_verdicts_follow_from_the_committed_runs(folder, robot):
+    rows = _rows(folder / "equal_iv" / "runs.csv")
+    committed = json.loads((folder / "equal_iv" / "verdicts.json").read_text())
     assert _as_committed(study.equal_iv_verdicts(rows)) == committed
 
 
 def test_the_committed_targeted_verdicts_follow_from_the_committed_runs():
-    folder = DOCS / "iv_target"
-    if not (folder / "runs.csv").exists():
-        pytest.skip("part 2 of the study is not committed yet")
+    folder = DOCS / "iv_target"      # part 2: Hopper only (RULES.md part 4)
     committed = json.loads((folder / "verdicts.json").read_text())
     assert _as_committed(study.targeted_verdicts(_rows(folder / "runs.csv"))) == committed
 
 
-def test_the_committed_verdicts_at_equal_iv_to_action_0_6_follow_from_the_committed_runs():
-    folder = DOCS / "equal_iv_0.6"
-    if not (folder / "runs.csv").exists():
-        pytest.skip("part 3 of the study is not committed yet")
+@ROBOTS
+def test_the_committed_verdicts_at_equal_iv_to_action_0_6_follow_from_the_committed_runs(folder, robot):
+    folder = folder / "equal_iv_0.6"
     committed = json.loads((folder / "verdicts.json").read_text())
     assert _as_committed(study.equal_iv_verdicts(_rows(folder / "runs.csv"), high="action0.6")) == committed
 
 
-def test_study_md_is_what_the_committed_data_give():
-    rows = _rows(DOCS / "equal_iv" / "runs.csv")
-    matched = json.loads((DOCS / "matched.json").read_text())
+@ROBOTS
+def test_study_md_is_what_the_committed_data_give(folder, robot):
+    rows = _rows(folder / "equal_iv" / "runs.csv")
+    matched = json.loads((folder / "matched.json").read_text())
     part2 = None
-    if (DOCS / "iv_target" / "runs.csv").exists():
-        rows2 = _rows(DOCS / "iv_target" / "runs.csv")
+    if robot == "Hopper":
+        rows2 = _rows(folder / "iv_target" / "runs.csv")
         part2 = (rows2, study.targeted_verdicts(rows2))
-    part3 = None
-    if (DOCS / "equal_iv_0.6" / "runs.csv").exists():
-        rows3 = _rows(DOCS / "equal_iv_0.6" / "runs.csv")
-        part3 = (rows3, study.equal_iv_verdicts(rows3, high="action0.6"))
-    text = study.report(matched, rows, study.equal_iv_verdicts(rows), part2, part3)
-    assert text == (DOCS / "STUDY.md").read_text()
+    rows3 = _rows(folder / "equal_iv_0.6" / "runs.csv")
+    part3 = (rows3, study.equal_iv_verdicts(rows3, high="action0.6"))
+    text = study.report(matched, rows, study.equal_iv_verdicts(rows), part2, part3, robot)
+    assert text == (folder / "STUDY.md").read_text()
 
 
 def test_the_amplitude_of_equal_iv_is_the_first_crossing_linear_between_grid_points():
