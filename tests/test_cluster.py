@@ -299,15 +299,28 @@ def ray_cluster():
 
 RAY_RUN = ["es.pop_size=12", "task.hidden=8", "es.max_steps=40000", "log.checkpoint_every=1", "es.seed=1",
            "log.console=true", "log.tensorboard=false"]
+# a run that outlasts a replacement actor's start: a kill waits until Ray counts the node
+# dead (~17 s) and the replacement's process must start after it; RAY_RUN's 64 generations
+# (a few seconds) can end first on a loaded machine, so "a replacement joined" needs these
+RAY_LONG = [a if not a.startswith("es.max_steps=") else "es.max_steps=400000" for a in RAY_RUN]
+
+
+def _reference(factory, run):
+    ref = factory.mktemp("ray_ref") / "local"
+    p = _train(*run, "parallel.workers=2", f"hydra.run.dir={ref}")
+    _finish(p)
+    assert p.returncode == 0
+    return ref
 
 
 @pytest.fixture(scope="module")
 def ray_reference(tmp_path_factory):
-    ref = tmp_path_factory.mktemp("ray_ref") / "local"
-    p = _train(*RAY_RUN, "parallel.workers=2", f"hydra.run.dir={ref}")
-    _finish(p)
-    assert p.returncode == 0
-    return ref
+    return _reference(tmp_path_factory, RAY_RUN)
+
+
+@pytest.fixture(scope="module")
+def ray_reference_long(tmp_path_factory):
+    return _reference(tmp_path_factory, RAY_LONG)
 
 
 def _actor_nodes(n_nodes):
@@ -340,10 +353,12 @@ def test_ray_on_three_nodes_ends_as_the_local_backend(tmp_path, ray_cluster, ray
 
 
 @pytest.mark.parametrize("actors,spare", [(2, True), (3, False)])
-def test_a_lost_ray_node_costs_nothing_with_or_without_a_spare_cpu(tmp_path, ray_cluster, ray_reference,
-                                                                  actors, spare):
+def test_a_lost_ray_node_costs_nothing_with_or_without_a_spare_cpu(tmp_path, request, ray_cluster, actors, spare):
+    # with a spare CPU the run must last until the replacement has started (RAY_LONG)
+    config, reference = (RAY_LONG, "ray_reference_long") if spare else (RAY_RUN, "ray_reference")
+    ray_reference = request.getfixturevalue(reference)
     run = tmp_path / "ray"
-    p = _train(*RAY_RUN, "parallel.backend=ray", f"parallel.address={ray_cluster}",
+    p = _train(*config, "parallel.backend=ray", f"parallel.address={ray_cluster}",
                f"parallel.ray_tasks={actors}", f"hydra.run.dir={run}")
     _wait_for(lambda: _rows(run) >= 3, 300, "three generations of the Ray run", p)
     hosts = _actor_nodes(3)
