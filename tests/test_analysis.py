@@ -289,6 +289,20 @@ def test_the_humanoid_settings_cause_reads_the_reward_weights_from_the_evaluatio
     assert part["cause"].startswith("Humanoid settings explains it")
 
 
+def test_a_cause_whose_redo_is_too_weak_is_too_weak_to_tell_not_ruled_out(tmp_path):
+    """Two runs an arm with the authors' settings: the redo of claim 3 is too weak, so the
+    Humanoid settings neither explain the verdict nor are ruled out."""
+    rep = tmp_path / "reproduction"
+    _write(rep / "posture_small", [_humanoid_run(s, p, 100 + s, 110, 1.0) for p in (0.1, 0.03) for s in range(5)])
+    authors = [dict(_humanoid_run(s, p, 900 + s, 1000, 12.0), hidden=64, reward_alive=1.0, reward_stall=0.0)
+               for p in (0.1, 0.03) for s in range(2)]
+    _write(rep / "humanoid_authors_small", authors, extra=("hidden", "reward_alive", "reward_stall"))
+    three = next(c for c in derive(tmp_path)["claims"] if c["number"] == 3)
+    (part,) = [p for p in three["parts"] if p["part"] == "humanoid, R-EA"]
+    assert part["causes"]["Humanoid settings"].startswith("too weak to tell")
+    assert "too weak to tell: Humanoid settings" in part["cause"]
+
+
 def test_the_humanoid_settings_block_finds_a_planted_picture_and_keeps_the_settings_apart(tmp_path):
     """The authors' settings (64 hidden units, alive 1.0, no stall) planted to walk at 0.03 in
     6/6 runs and in none at 0.1, the paper's to fall at both: the block gives the paper's

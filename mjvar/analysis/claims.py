@@ -533,7 +533,10 @@ def _redo(part, replace: dict | None = None, seeds=None):
 
 
 def _explains(cat: str) -> str:
-    return {R.AGREES: "explains it", R.AGREES_DIR: "explains it in direction only"}.get(cat, "does not explain it")
+    """Whether a cause explains a verdict, from the verdict with the cause removed: a redo
+    that is itself too weak tells nothing either way."""
+    return {R.AGREES: "explains it", R.AGREES_DIR: "explains it in direction only",
+            R.TOO_WEAK: "too weak to tell"}.get(cat, "does not explain it")
 
 
 def _causes(part, parts, d: Data) -> dict:
@@ -618,9 +621,11 @@ def _cause_summary(causes: dict) -> str:
     if named:
         return "; ".join(named)
     measured = [k for k, v in causes.items() if v.startswith("does not")]
+    weak = [k for k, v in causes.items() if v.startswith("too weak")]
+    tail = f"; too weak to tell: {', '.join(weak)}" if weak else ""
     if measured:
-        return "none of the measured causes (" + ", ".join(measured) + " measured, not explaining it)"
-    return "none measured yet"
+        return "none of the measured causes (" + ", ".join(measured) + " measured, not explaining it" + tail + ")"
+    return "none measured yet" + (f" ({tail[2:]})" if weak else "")
 
 
 # ---- cause entries of their own -------------------------------------------------------------------
