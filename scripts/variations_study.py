@@ -179,13 +179,11 @@ def _archive(run):
     for name in ("best.npz", "run.json"):
         (dest / name).write_bytes((run / name).read_bytes())
     rows = _progress(run)
-    with open(run / "progress.csv", newline="") as f:
-        header = next(csv.reader(f))
+    # an iv_target run keeps every row: part 2 reads its amplitude over the last 20 % of them
+    every = json.loads((run / "run.json").read_text())["noise"]["schedule"] == "iv_target"
     with open(dest / "curve.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=header)
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
-        # an iv_target run keeps every row: part 2 reads its amplitude over the last 20 % of them
-        every = json.loads((run / "run.json").read_text())["noise"]["schedule"] == "iv_target"
         w.writerows(r for i, r in enumerate(rows) if every or int(r["generation"]) % 5 == 0 or i == len(rows) - 1)
     print(f"archived {run} -> {dest.relative_to(REPO)}", flush=True)
 
@@ -208,17 +206,23 @@ def train3():
     train(lambda: {**action, **body_arms(0.6)})
 
 
-def _progress(run):
-    """progress.csv's rows (in the archive, curve.csv's)."""
-    path = run / "progress.csv"
-    with open(path if path.exists() else run / "curve.csv", newline="") as f:
+def _read_csv(path):
+    with open(path, newline="") as f:
         return list(csv.DictReader(f))
+
+
+def _progress(run):
+    """progress.csv's rows (in the archive, curve.csv's); [] before the first generation."""
+    for name in ("progress.csv", "curve.csv"):
+        if (run / name).exists():
+            return _read_csv(run / name)
+    return []
 
 
 def _finished(run) -> bool:
     """Whether the run spent its budget (its last progress row; a run still training has a
     best.npz too, which must not be evaluated)."""
-    rows = _progress(run) if (run / "progress.csv").exists() or (run / "curve.csv").exists() else []
+    rows = _progress(run)
     return bool(rows) and int(rows[-1]["steps"]) >= BUDGET
 
 
@@ -250,8 +254,7 @@ def _write_csv(path, rows):
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()} for r in rows)
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+    return _read_csv(path)
 
 
 def _robustness(run, row):
@@ -292,11 +295,6 @@ def collect():
     collect2()
     collect3()
     report()
-
-
-def _read_csv(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def report():

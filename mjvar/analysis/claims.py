@@ -622,10 +622,11 @@ def _cause_summary(causes: dict) -> str:
         return "; ".join(named)
     measured = [k for k, v in causes.items() if v.startswith("does not")]
     weak = [k for k, v in causes.items() if v.startswith("too weak")]
-    tail = f"; too weak to tell: {', '.join(weak)}" if weak else ""
+    weak_text = "too weak to tell: " + ", ".join(weak) if weak else ""
     if measured:
-        return "none of the measured causes (" + ", ".join(measured) + " measured, not explaining it" + tail + ")"
-    return "none measured yet" + (f" ({tail[2:]})" if weak else "")
+        return ("none of the measured causes (" + ", ".join(measured) + " measured, not explaining it"
+                + (f"; {weak_text}" if weak else "") + ")")
+    return "none measured yet" + (f" ({weak_text})" if weak else "")
 
 
 # ---- cause entries of their own -------------------------------------------------------------------
@@ -685,7 +686,8 @@ def humanoid_settings(d: Data) -> list | None:
             if not (lo and hi):
                 continue
             arms = {"posture 0.1": lo, "posture 0.03": hi}
-            walks = {k: _behaviour(v)[bh.WALKS] if _behaviour(v) else 0 for k, v in arms.items()}
+            classes = {k: _behaviour(v) for k, v in arms.items()}
+            walks = {k: c[bh.WALKS] if c else 0 for k, c in classes.items()}
             shares = {"walks at 0.03": R.proportion(walks["posture 0.03"], len(hi)),
                       "does not walk at 0.1": R.proportion(len(lo) - walks["posture 0.1"], len(lo))}
             post = _comparison(lo, hi, "posteval_mean", "posture 0.03 vs 0.1", 1)
@@ -693,7 +695,7 @@ def humanoid_settings(d: Data) -> list | None:
             picture = R.common([v["category"] for v in shares.values()])
             out.append({"settings": name, "steps": steps, "budget": budget_label(steps),
                         "hidden": sorted({int(r["hidden"]) for v in arms.values() for r in v}),
-                        "arms": {k: {"n": len(v), "seeds": sorted({r["seed"] for r in v}), "behaviour": _behaviour(v),
+                        "arms": {k: {"n": len(v), "seeds": sorted({r["seed"] for r in v}), "behaviour": classes[k],
                                      "posteval_median": float(np.median(values(v, "posteval_mean")))}
                                  for k, v in arms.items()},
                         "shares": shares, "picture": picture, "posteval": post, "posteval_category": post_cat,

@@ -307,12 +307,11 @@ def variation_costs(task: str, workers: int = 0, seed: int = 0, reward: str = "e
         bodies.compile_lengths(bv, units)
         compile_s.append(time.perf_counter() - t0)
     # the whole pool of one condition, compiled afresh (what its first generation pays once)
-    from mjvar.variations import LENGTH_VARIANTS, body_units
+    from mjvar.variations import LENGTH_VARIANTS
     length = noises["length"]
     t0 = time.perf_counter()
     for j in range(LENGTH_VARIANTS):
-        u = body_units((j, bodies.LENGTH_STREAM), bv.counts, length.body_dist, length.body_scope)["length"]
-        bodies.compile_lengths(bv, 1.0 + amplitude * u)
+        bodies.compile_length_variant(bv, amplitude, length.body_dist, length.body_scope, j)
     pool_s = time.perf_counter() - t0
     model = copy.copy(ev.model)
     data = mujoco.MjData(model)

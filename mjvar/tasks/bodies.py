@@ -150,9 +150,14 @@ def length_variant(bodies: BodyVariation, amplitude: float, dist: str, scope: st
                 _pool.pop(next(iter(_pool)))
         _pool[condition] = pool                   # now the most recently used
         if int(variant) not in pool:
-            units = body_units((int(variant), LENGTH_STREAM), bodies.counts, dist, scope)["length"]
-            pool[int(variant)] = compile_lengths(bodies, 1.0 + amplitude * units)
+            pool[int(variant)] = compile_length_variant(bodies, amplitude, dist, scope, variant)
         return pool[int(variant)]
+
+
+def compile_length_variant(bodies: BodyVariation, amplitude: float, dist: str, scope: str, variant: int) -> dict:
+    """The FIELDS of the pool's `variant` for this condition, compiled afresh (no pool)."""
+    units = body_units((int(variant), LENGTH_STREAM), bodies.counts, dist, scope)["length"]
+    return compile_lengths(bodies, 1.0 + amplitude * units)
 
 
 def _volume(g) -> float:
