@@ -6,6 +6,7 @@
 #   bash scripts/reproduce.sh round2                                   # round 2 only
 #   bash scripts/reproduce.sh round2_budget:3 round2_humanoid_authors  # only these stages
 #   bash scripts/reproduce.sh --list round2                            # print the stages, run nothing
+#   bash scripts/reproduce.sh --park                                   # park the unfinished runs (below)
 # Every stage is `python -m mjvar.train -m +experiment=NAME [es.seed=SEED]` into the preset's
 # fixed directory under outputs/experiments/, then `scripts/reproduction.py collect`, which
 # post-evaluates and robustness-tests each finished run (mjvar.evaluate) and writes the
@@ -13,6 +14,10 @@
 # finished runs are skipped, unfinished ones continue from their checkpoints, evaluated runs
 # are not evaluated again. JOBS (default 2) runs that many jobs at once with one physics
 # thread each (joblib launcher).
+# A fresh machine has no outputs/: `--park` packs the resumable state of every sweep's
+# unfinished runs into docs/reproduction/parked/<sweep>.tar.gz (commit it), and each stage
+# first unpacks its sweep's parked runs (never over a run directory that is there), so the
+# stage resumes them where they were parked instead of starting them again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -42,6 +47,17 @@ for seed in 5 6 7 8 9; do ROUND2+=(round2_ten_seeds_action_noise:$seed round2_te
 
 LIST=0
 if [ "${1:-}" = "--list" ]; then LIST=1; shift; fi
+if [ "${1:-}" = "--park" ]; then
+  [ $# -eq 1 ] || { echo "reproduce.sh: --park takes no stages: it parks every sweep under outputs/experiments/" >&2; exit 2; }
+  found=0
+  for dir in outputs/experiments/*/; do
+    [ -d "$dir" ] || continue
+    found=1
+    $PY scripts/reproduction.py park sweep="${dir%/}" out="docs/reproduction/$(basename "$dir")"
+  done
+  [ $found = 1 ] || echo "reproduce.sh: no sweep under outputs/experiments/: nothing to park"
+  exit 0
+fi
 [ $# -gt 0 ] || set -- round1 round2
 STAGES=()
 for a in "$@"; do
@@ -70,6 +86,7 @@ for s in "${STAGES[@]}"; do
   seed=()
   [[ $s != *:* ]] || seed=(es.seed="${s#*:}")
   dir=$($PY -m mjvar.presets "$preset" --dir)
+  $PY scripts/reproduction.py unpark sweep="$dir"
   echo "== $s: python -m mjvar.train -m +experiment=$preset ${seed[*]} ($(date -u +%FT%TZ))"
   $PY -m mjvar.train -m +experiment="$preset" "${seed[@]}" "${LAUNCH[@]}"
   $PY scripts/reproduction.py collect sweep="$dir" out="docs/reproduction/$(basename "$dir")"

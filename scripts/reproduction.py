@@ -4,6 +4,9 @@
         out=docs/reproduction/action_noise_small
     python scripts/reproduction.py claims            # docs/reproduction/claims.{md,json}, figures,
                                                      # tables.md, and REPRODUCTION.md's tables
+    python scripts/reproduction.py park sweep=outputs/experiments/action_noise_50m \
+        out=docs/reproduction/action_noise_50m       # unfinished runs -> docs/reproduction/parked/
+    python scripts/reproduction.py unpark sweep=outputs/experiments/action_noise_50m
 
 `claims` reads only the committed results (docs/reproduction/*/runs.csv, curves.csv,
 evaluations/*.json and docs/learning/summary.csv) and calls mjvar.analysis: every claim's
@@ -26,7 +29,15 @@ finished run of the sweep that has no evaluation yet, then writes to `out`:
   action noise (deterministic): its return, length and the distance its floor position
   moved forward (m). Its behaviour class (walks, stands still, falls in place, dives) is
   mjvar.analysis.behaviour's.
-Runs still training are listed with `finished=0` and not evaluated.
+Runs still training are listed with `finished=0` and not evaluated. The rows of runs that
+`out` holds and the sweep does not (seeds trained on another machine, whose outputs/ is
+gone) are kept, in run order.
+
+`park` packs the resumable state of every run of the sweep that `out` holds no evaluation
+of (mjvar.store.parking) into docs/reproduction/parked/<sweep>.tar.gz (or `archive=`), a
+file small enough to commit: the way a long sweep outlives its machine. `unpark` puts the
+parked runs back into the sweep directory (never over one that is there), and
+scripts/reproduce.sh does so before each stage, so the stage resumes them.
 """
 from __future__ import annotations
 
@@ -135,9 +146,53 @@ def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
                 last = r["steps"]
     if not table:
         raise SystemExit(f"reproduction.py: no runs under {sweep}")
+    table, curves, kept = _merged(out, table, curves)
     write_csv(out / "runs.csv", table)
     write_csv(out / "curves.csv", curves)
-    print(f"{out}: {len(table)} runs, {sum(r['finished'] for r in table)} finished")
+    print(f"{out}: {len(table)} runs, {sum(int(r['finished']) for r in table)} finished"
+          + (f" ({kept} of them kept from the committed results: not in {sweep})" if kept else ""))
+
+
+def _merged(out: pathlib.Path, table, curves):
+    """The committed rows of runs the sweep does not hold (seeds trained on another machine,
+    whose outputs/ is gone) kept beside the sweep's own, in run order; the sweep's rows
+    replace the committed ones of the same run."""
+    import csv
+    if not (out / "runs.csv").exists():
+        return table, curves, 0
+    new = {r["run"] for r in table}
+    with open(out / "runs.csv", newline="") as f:
+        old = [r for r in csv.DictReader(f) if r["run"] not in new]
+    if not old:
+        return table, curves, 0
+    old_curves = []
+    if (out / "curves.csv").exists():
+        with open(out / "curves.csv", newline="") as f:
+            old_curves = [r for r in csv.DictReader(f) if r["run"] not in new]
+    order = {name: i for i, name in enumerate(sorted(new | {r["run"] for r in old}))}
+    table = sorted(old + table, key=lambda r: order[r["run"]])
+    curves = sorted(old_curves + curves, key=lambda r: order[r["run"]])   # stable: generations stay in order
+    return table, curves, len(old)
+
+
+def park(sweep: pathlib.Path, results: pathlib.Path, archive: pathlib.Path):
+    from mjvar.store.parking import park as _park
+    names = _park(sweep, results, archive)
+    print(f"{archive}: {len(names)} unfinished runs parked" + (f" ({', '.join(names)})" if names else
+                                                             " (none: the archive is removed)"))
+
+
+def unpark(archive: pathlib.Path, sweep: pathlib.Path):
+    from mjvar.store.parking import ParkingError, unpark as _unpark
+    if not archive.exists():
+        print(f"{archive}: nothing parked")
+        return
+    try:
+        names = _unpark(archive, sweep)
+    except ParkingError as e:
+        raise SystemExit(f"reproduction.py: {e}") from None
+    print(f"{sweep}: {len(names)} parked runs unpacked" + (f" ({', '.join(names)})" if names else
+                                                         " (every parked run is already there)"))
 
 
 # ---- claims ---------------------------------------------------------------------------------
@@ -162,12 +217,30 @@ def claims(docs: pathlib.Path, out: pathlib.Path, doc: pathlib.Path) -> dict:
     return c
 
 
+USAGE = ("usage: python scripts/reproduction.py collect sweep=DIR out=DIR [workers=N] | claims [out=DIR] [doc=FILE]"
+         " | park sweep=DIR out=DIR [archive=FILE] | unpark sweep=DIR [archive=FILE]")
+REQUIRED = {"collect": ("sweep", "out"), "claims": (), "park": ("sweep", "out"), "unpark": ("sweep",)}
+
+
+def parked_archive(sweep: pathlib.Path) -> pathlib.Path:
+    """Where a sweep's unfinished runs are parked: docs/reproduction/parked/<sweep>.tar.gz."""
+    return DOCS / "reproduction" / "parked" / f"{pathlib.Path(sweep).name}.tar.gz"
+
+
 def main(argv):
-    if not argv or argv[0] not in ("collect", "claims"):
-        raise SystemExit("usage: python scripts/reproduction.py collect sweep=DIR out=DIR [workers=N] | claims [out=DIR] [doc=FILE]")
+    if not argv or argv[0] not in REQUIRED:
+        raise SystemExit(USAGE)
     kv = _kv(argv[1:])
+    missing = [k for k in REQUIRED[argv[0]] if k not in kv]
+    if missing:
+        raise SystemExit(f"reproduction.py {argv[0]}: missing {', '.join(k + '=' for k in missing)}; {USAGE}")
     if argv[0] == "collect":
         collect(pathlib.Path(kv["sweep"]), pathlib.Path(kv["out"]), int(kv.get("workers", 0)))
+    elif argv[0] == "park":
+        park(pathlib.Path(kv["sweep"]), pathlib.Path(kv["out"]),
+             pathlib.Path(kv.get("archive", parked_archive(kv["sweep"]))))
+    elif argv[0] == "unpark":
+        unpark(pathlib.Path(kv.get("archive", parked_archive(kv["sweep"]))), pathlib.Path(kv["sweep"]))
     else:
         out = pathlib.Path(kv.get("out", DOCS / "reproduction"))
         out.mkdir(parents=True, exist_ok=True)
