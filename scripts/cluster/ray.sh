@@ -28,7 +28,8 @@ address=127.0.0.1:$port
 export RAY_AUTH_TOKEN_PATH=$state/auth_token
 
 say() { echo "ray.sh: $*"; }
-alive() { [ -f "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
+# shellcheck source=lib.sh
+. "$here/scripts/cluster/lib.sh"   # alive, short_dir
 
 # A node's --temp-dir: Ray puts its sockets at <temp-dir>/session_<date>_<time>_<us>_<pid>/
 # sockets/plasma_store, and a Unix socket's path has at most 107 bytes, so a temp dir longer
@@ -38,7 +39,7 @@ alive() { [ -f "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
 temp_dir() {   # temp_dir I
   local t=$state/node$1/tmp
   if [ ${#t} -gt 40 ]; then
-    t=/tmp/mjvar-ray-$(printf %s "$state" | cksum | cut -d' ' -f1)/node$1
+    t=$(short_dir ray)/node$1
   fi
   echo "$t"
 }

@@ -46,7 +46,8 @@ install_missing() {
   return 0
 }
 
-alive() { [ -f "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
+# shellcheck source=lib.sh
+. "$here/scripts/cluster/lib.sh"   # alive, short_dir
 
 # MUNGE's folder (its socket, PID, log and seed): munged runs as the munge user, which must
 # reach it. Under the checkout when it can; when a parent folder is closed to other users
@@ -56,7 +57,7 @@ pick_munge_dir() {
   munge_dir=$state/munge
   mkdir -p "$state"
   if id munge >/dev/null 2>&1 && ! runuser -u munge -- test -x "$state" 2>/dev/null; then
-    munge_dir=/tmp/mjvar-munge-$(printf %s "$state" | cksum | cut -d' ' -f1)
+    munge_dir=$(short_dir munge)
   fi
 }
 
