@@ -174,3 +174,13 @@ def test_the_script_names_a_missing_key_and_an_absent_archive(tmp_path):
     assert r.returncode == 1 and "reproduction.py park: missing out=" in r.stderr
     r = _script("unpark", f"sweep={tmp_path}", f"archive={tmp_path / 'none.tar.gz'}")
     assert r.returncode == 0 and "nothing parked" in r.stdout
+
+
+def test_collect_refuses_a_sweep_with_no_runs_before_writing_anything(tmp_path):
+    out = tmp_path / "out"
+    r = _script("collect", f"sweep={tmp_path / 'none'}", f"out={out}")
+    assert r.returncode == 1 and r.stderr.strip() == f"reproduction.py: {tmp_path / 'none'}: no such sweep directory"
+    (tmp_path / "empty" / "not_a_run").mkdir(parents=True)
+    r = _script("collect", f"sweep={tmp_path / 'empty'}", f"out={out}")
+    assert r.returncode == 1 and r.stderr.strip().startswith(f"reproduction.py: no runs under {tmp_path / 'empty'} (")
+    assert not out.exists()

@@ -1,0 +1,170 @@
+"""The reproduction's compact results (REPRODUCTION.md), what outlives `outputs/`: a sweep
+collected into them (`collect`: post-evaluated, one row per run), a sweep's unfinished runs
+parked beside them (`park` / `unpark`, mjvar.store.parking), and the claims written from
+them (`write_claims`). `scripts/reproduction.py` is the command line; its docstring says
+what each file holds."""
+from __future__ import annotations
+
+import json
+import pathlib
+
+import numpy as np
+
+from mjvar.config import upgrade
+from mjvar.apps.report import write_csv
+
+THIN_STEPS = 100_000
+
+
+class ResultsError(ValueError):
+    """A sweep with nothing to collect."""
+
+
+def sweep_runs(sweep: pathlib.Path):
+    return sorted(rj.parent for rj in sweep.rglob("run.json") if (rj.parent / "progress.jsonl").exists())
+
+
+def _rows(d: pathlib.Path):
+    return [json.loads(x) for x in (d / "progress.jsonl").read_text().splitlines() if x.strip()]
+
+
+def _noise_choice(overrides):
+    for o in overrides:
+        if o.startswith("noise="):
+            return o.split("=", 1)[1]
+    return ""
+
+
+def _finished(cfg: dict, rows) -> bool:
+    return bool(rows) and rows[-1]["steps"] >= cfg["es"]["max_steps"] * cfg["es"]["episodes"]
+
+
+def without_variations(run: pathlib.Path) -> dict:
+    """One noiseless episode of the run's best controller in its dm_control environment."""
+    from mjvar.store.checkpoint import load_controller
+    from mjvar.evaluation.protocol import gait
+    g = gait(load_controller(run / "best.npz"), init_noise=0.0, action_noise=0.0, schedule="fixed", action_max=None)
+    return {"return": round(g["return"], 3), "length": g["length"], "distance_m": round(g["distance_m"], 3),
+            "speed_m_s": round(g["speed_m_s"], 4)}
+
+
+def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
+    from mjvar.evaluation.protocol import EvalSettings, evaluate_run
+    runs = sweep_runs(sweep) if sweep.is_dir() else []
+    if not runs:   # before anything is written
+        raise ResultsError(f"no runs under {sweep} (a sweep directory holds run directories, each with "
+                           f"run.json and progress.jsonl)" if sweep.is_dir() else f"{sweep}: no such sweep directory")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "evaluations").mkdir(exist_ok=True)
+    table, curves = [], []
+    for d in runs:
+        cfg = upgrade(json.loads((d / "run.json").read_text()))   # conf/config.yaml's layout, old runs too
+        rows = _rows(d)
+        done = _finished(cfg, rows)
+        ev_path = d / "evaluation.json"
+        if done and (not ev_path.exists() or ev_path.stat().st_mtime < (d / "best.npz").stat().st_mtime):
+            ev = evaluate_run(d, EvalSettings(workers=workers))
+            ev["without_variations"] = without_variations(d)
+            ev_path.write_text(json.dumps(ev, indent=2))
+            print(f"evaluated {d}", flush=True)
+        ev = json.loads(ev_path.read_text()) if done and ev_path.exists() else None
+        iv = np.array([r["iv"] for r in rows], dtype=float)
+        snr = np.array([r["snr"] for r in rows], dtype=float)
+        n = cfg["noise"]
+        weights = {f"reward_{k}": "" if cfg["reward"][k] is None else cfg["reward"][k] for k in ("alive", "stall")}
+        row = dict(run=d.name, task=cfg["task"]["name"], reward=cfg["reward"]["name"], **weights,
+                   noise=_noise_choice(cfg["overrides"]),
+                   init_noise=n["init"], init_dist=n.get("init_dist", "uniform"), action_noise=n["action"], schedule=n["schedule"],
+                   action_max="" if n["action_max"] is None else n["action_max"], episodes=cfg["es"]["episodes"],
+                   seed=cfg["es"]["seed"], hidden=cfg["task"]["hidden"] if cfg["task"]["hidden"] is not None else "",
+                   max_steps=cfg["es"]["max_steps"], finished=int(done),
+                   generations=rows[-1]["generation"] if rows else 0, steps=rows[-1]["steps"] if rows else 0,
+                   wall_s=round(rows[-1]["wall_s"], 1) if rows else 0,
+                   best_posteval=round(rows[-1]["best_posteval"], 2) if rows else "",
+                   iv_mean=round(float(np.nanmean(iv)), 5) if np.isfinite(iv).any() else "",
+                   snr_mean=round(float(np.nanmean(snr)), 5) if np.isfinite(snr).any() else "",
+                   posteval_mean="", posteval_std="", robustness_mean="", novar_return="", novar_length="",
+                   novar_distance_m="")
+        for i in range(10):
+            row[f"robust_{i}"] = ""
+        if ev is not None:
+            row.update(posteval_mean=round(ev["post_evaluation"]["mean"], 2),
+                       posteval_std=round(ev["post_evaluation"]["std"], 2),
+                       robustness_mean=round(ev["robustness"]["overall_mean"], 2))
+            nv = ev["without_variations"]
+            row.update(novar_return=nv["return"], novar_length=nv["length"], novar_distance_m=nv["distance_m"])
+            for i, m in enumerate(ev["robustness"]["mean"]):
+                row[f"robust_{i}"] = round(m, 2)
+            ev = dict(ev, run=d.name)
+            (out / "evaluations" / f"{d.name}.json").write_text(json.dumps(ev, separators=(",", ":")))
+        table.append(row)
+        last = -THIN_STEPS
+        for r in rows:
+            if r["steps"] - last >= THIN_STEPS or r is rows[-1]:
+                curves.append(dict(run=d.name, generation=r["generation"], steps=r["steps"],
+                                   best_posteval=round(r["best_posteval"], 2),
+                                   iv="" if not np.isfinite(r["iv"]) else round(r["iv"], 5)))
+                last = r["steps"]
+    table, curves, kept = _merged(out, table, curves)
+    write_csv(out / "runs.csv", table)
+    write_csv(out / "curves.csv", curves)
+    print(f"{out}: {len(table)} runs, {sum(int(r['finished']) for r in table)} finished"
+          + (f" ({kept} of them kept from the committed results: not in {sweep})" if kept else ""))
+
+
+def _merged(out: pathlib.Path, table, curves):
+    """The committed rows of runs the sweep does not hold (seeds trained on another machine,
+    whose outputs/ is gone) kept beside the sweep's own, in run order; the sweep's rows
+    replace the committed ones of the same run."""
+    import csv
+    if not (out / "runs.csv").exists():
+        return table, curves, 0
+    new = {r["run"] for r in table}
+    with open(out / "runs.csv", newline="") as f:
+        old = [r for r in csv.DictReader(f) if r["run"] not in new]
+    if not old:
+        return table, curves, 0
+    old_curves = []
+    if (out / "curves.csv").exists():
+        with open(out / "curves.csv", newline="") as f:
+            old_curves = [r for r in csv.DictReader(f) if r["run"] not in new]
+    order = {name: i for i, name in enumerate(sorted(new | {r["run"] for r in old}))}
+    table = sorted(old + table, key=lambda r: order[r["run"]])
+    curves = sorted(old_curves + curves, key=lambda r: order[r["run"]])   # stable: generations stay in order
+    return table, curves, len(old)
+
+
+def park(sweep: pathlib.Path, results: pathlib.Path, archive: pathlib.Path):
+    from mjvar.store.parking import park as _park
+    names = _park(sweep, results, archive)
+    print(f"{archive}: {len(names)} unfinished runs parked" + (f" ({', '.join(names)})" if names else
+                                                             " (none: the archive is removed)"))
+
+
+def unpark(archive: pathlib.Path, sweep: pathlib.Path):
+    from mjvar.store.parking import unpark as _unpark
+    if not archive.exists():
+        print(f"{archive}: nothing parked")
+        return
+    names = _unpark(archive, sweep)
+    print(f"{sweep}: {len(names)} parked runs unpacked" + (f" ({', '.join(names)})" if names else
+                                                         " (every parked run is already there)"))
+
+
+# ---- claims ---------------------------------------------------------------------------------
+
+def write_claims(docs: pathlib.Path, out: pathlib.Path, doc: pathlib.Path) -> dict:
+    """Verdicts (mjvar.analysis.claims), data tables, figures; REPRODUCTION.md's blocks."""
+    from mjvar.analysis import claims as cl, descriptive, figures, tables
+    c = cl.derive(docs)
+    (out / "claims.json").write_text(json.dumps(c, indent=1))
+    (out / "claims.md").write_text(tables.claims_md(c))
+    numbers = descriptive.numbers(docs)
+    figures.figures(numbers, out, docs)
+    figures.budget_figure(docs, out)
+    t = {"glance": tables.glance(c), "verdicts": tables.verdict_table(c), "causes": tables.causes_table(c),
+         **descriptive.data_tables(numbers)}
+    (out / "tables.md").write_text("\n\n".join(f"## {k}\n\n{v}" for k, v in t.items()) + "\n")
+    if doc.exists():
+        tables.fill(doc, t)
+    return c
