@@ -27,7 +27,7 @@ import sys
 
 import numpy as np
 
-from mjvar.apps.report import write_csv
+from mjvar.analysis.data import write_csv
 
 THIN_STEPS = 50_000
 STILL_METRES = 2.0

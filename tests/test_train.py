@@ -413,3 +413,37 @@ def test_a_non_finite_es_centre_stops_the_run_naming_the_cause(tmp_path):
     rows = read_jsonl(tmp_path / "run" / "progress.jsonl")
     # nothing after the break is logged as if it were a result
     assert all(np.isfinite(r["fitness_best"]) for r in rows)
+
+
+# ---- a Slurm job's warning signal: a checkpoint first, then the signal's course ---------------
+
+def test_a_signal_noted_after_a_generations_checkpoint_waits_for_the_next_checkpoint(tmp_path, monkeypatch, capsys):
+    """In a Slurm job a warning signal (here USR2, submitit's time-limit signal) is handed
+    on only after a checkpoint written since it arrived. One that lands after the
+    generation's checkpoint decision (here: while the console line is printed) waits for
+    the next generation's checkpoint; it was once handed on at once, with "checkpoint
+    written" said of a checkpoint that did not exist (a Slurm cancel then lost the run)."""
+    import signal
+    from mjvar.apps import train as T
+    monkeypatch.setenv("SLURM_JOB_ID", "1")
+    monkeypatch.delenv("SUBMITIT_PREEMPT_SIGNAL", raising=False)
+    events = []
+    save = T.Trainer.save_checkpoint
+    monkeypatch.setattr(T.Trainer, "save_checkpoint", lambda self: (events.append(("checkpoint", self.generation)),
+                                                                    save(self)))
+    show = T._ProgressBar.show
+
+    def show_then_signal(self, row):
+        show(self, row)
+        if row["generation"] == 2:
+            os.kill(os.getpid(), signal.SIGUSR2)
+    monkeypatch.setattr(T._ProgressBar, "show", show_then_signal)
+    previous = signal.signal(signal.SIGUSR2, lambda s, f: events.append(("handed on", None)))
+    try:
+        train(make_cfg("log.console=true", "log.checkpoint_every=1000", "es.max_steps=6000"), tmp_path / "run")
+    finally:
+        signal.signal(signal.SIGUSR2, previous)
+    last = ckpt.load_checkpoint(tmp_path / "run" / "checkpoint.pt")["generation"]
+    assert last > 3
+    assert events == [("checkpoint", 3), ("handed on", None), ("checkpoint", last)]
+    assert capsys.readouterr().out.count("mjvar.train: SIGUSR2 received: checkpoint written") == 1

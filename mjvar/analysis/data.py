@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import json
 import pathlib
+from typing import List, Optional
 
 NUMERIC = ("init_noise", "action_noise", "action_max", "episodes", "seed", "max_steps", "generations", "steps",
            "wall_s", "best_posteval", "iv_mean", "snr_mean", "posteval_mean", "posteval_std", "robustness_mean",
@@ -139,3 +140,19 @@ def select(runs: list, **where) -> list:
 def values(runs: list, key: str) -> list:
     """The key's values of the runs that measured it."""
     return [r[key] for r in runs if r.get(key) is not None]
+
+
+def write_csv(path: pathlib.Path, rows: List[dict], columns: Optional[List[str]] = None):
+    """Rows as a CSV file, the columns in first-seen order (or `columns`); floats as
+    Python's repr (the shortest text that reads back to the same number)."""
+    columns = columns or (list(dict.fromkeys(k for r in rows for k in r)) if rows else [])
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=columns, lineterminator="\n")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: _csv_value(r.get(k, "")) for k in columns})
+
+
+def _csv_value(v):
+    import numpy as np
+    return repr(float(v)) if isinstance(v, (float, np.floating)) else v

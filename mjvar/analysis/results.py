@@ -46,8 +46,8 @@ def without_variations(run: pathlib.Path) -> dict:
 
 
 def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
-    from mjvar.apps.report import write_csv
-    from mjvar.config import upgrade   # both import torch (seconds): not for park / unpark
+    from mjvar.analysis.data import write_csv
+    from mjvar.config import upgrade   # imports torch (seconds): not for park / unpark
     from mjvar.evaluation.protocol import EvalSettings, evaluate_run
     runs = sweep_runs(sweep) if sweep.is_dir() else []
     if not runs:   # before anything is written

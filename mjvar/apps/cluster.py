@@ -259,10 +259,17 @@ class CheckpointOnSignal:
         if signum not in self.pending:
             self.pending.append(signum)
 
-    def deliver(self) -> None:
-        """Hand the noted signals on (call it after writing the checkpoint)."""
-        while self.pending:
-            sig = self.pending.pop(0)
+    def take(self) -> List[int]:
+        """The signals noted so far, no longer pending. The trainer takes them, writes its
+        checkpoint when there are any, then hands exactly these on (:meth:`deliver`): a
+        signal that arrives after the take waits for the next checkpoint, so "checkpoint
+        written" is never said of one that was not."""
+        taken, self.pending = self.pending, []
+        return taken
+
+    def deliver(self, signals: List[int]) -> None:
+        """Hand the taken signals on (call it after writing the checkpoint)."""
+        for sig in signals:
             previous = self._previous.get(sig, signal.SIG_DFL)
             print(f"mjvar.train: {signal.Signals(sig).name} received: checkpoint written", flush=True)
             if callable(previous):

@@ -49,7 +49,6 @@ entry point.
 """
 from __future__ import annotations
 
-import csv
 import dataclasses
 import itertools
 import math
@@ -66,6 +65,7 @@ from mjvar.evaluation.protocol import ROBUSTNESS_ACTION_NOISE, EvalSettings, Eva
 from mjvar.iv import CHANCE_IV
 from mjvar.analysis.report_figures import fig_box, fig_iv_bars, fig_iv_curves, fig_robustness_curves
 from mjvar.analysis.stats import bonferroni, kruskal_wallis, mann_whitney, spread_of
+from mjvar.analysis.data import write_csv
 from mjvar.analysis.sweep import MEASURES, REWARD_LABEL, Sweep, assign_conditions, load_runs, warn
 
 TABLES = ("iv_summary.csv", "performance.csv", "performance_summary.csv", "kruskal_wallis.csv",
@@ -155,19 +155,6 @@ def statistical_tests(sw: Sweep) -> Tuple[List[dict], List[dict]]:
 PAIR_COLUMNS = ["task", "reward", "measure", "condition_a", "condition_b", "n_a", "n_b", "U", "p",
                 "p_bonferroni", "comparisons"]
 KW_COLUMNS = ["task", "reward", "measure", "conditions", "n", "group_sizes", "H", "df", "p"]
-
-
-def write_csv(path: pathlib.Path, rows: List[dict], columns: Optional[List[str]] = None):
-    columns = columns or (list(dict.fromkeys(k for r in rows for k in r)) if rows else [])
-    with path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=columns, lineterminator="\n")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: _csv_value(r.get(k, "")) for k in columns})
-
-
-def _csv_value(v):
-    return repr(float(v)) if isinstance(v, (float, np.floating)) else v
 
 
 # -- report.md ---------------------------------------------------------------------------------------

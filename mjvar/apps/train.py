@@ -300,14 +300,16 @@ class Trainer:
                 while self.steps < cfg.step_budget and (stop_after is None or done_here < stop_after):
                     row = self.generation_step()
                     done_here += 1
-                    if self.generation % cfg.log.checkpoint_every == 0 or signals.pending:
+                    due = signals.take()   # noted during the generation; later ones wait for the next
+                    if self.generation % cfg.log.checkpoint_every == 0 or due:
                         self.save_checkpoint()
                     if cfg.log.video_every and self.generation % cfg.log.video_every == 0:
                         self._clip()
                     if bar is not None:
                         bar.show(row)
-                    signals.deliver()
-            self.save_checkpoint()
+                    signals.deliver(due)
+                self.save_checkpoint()
+                signals.deliver(signals.take())   # noted after the last generation's take
             if cfg.log.video_every and done_here and self.generation % cfg.log.video_every:
                 self._clip()   # the end of the run
         finally:
