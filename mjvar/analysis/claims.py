@@ -539,6 +539,10 @@ def _explains(cat: str) -> str:
             R.TOO_WEAK: "too weak to tell"}.get(cat, "does not explain it")
 
 
+def _n_runs(n: int) -> str:
+    return f"{n} run" if n == 1 else f"{n} runs"
+
+
 def _causes(part, parts, d: Data) -> dict:
     out = {}
     # budget: the same statement and part at a larger budget
@@ -551,7 +555,7 @@ def _causes(part, parts, d: Data) -> dict:
         if big["scale"] < 1:
             out["budget"] = f"not measured yet (largest budget {big['budget']}: {big['category']})"
         elif big["category"] == R.TOO_WEAK and min(big["n"].values()) < R.MIN_RUNS:
-            out["budget"] = f"not measured yet ({min(big['n'].values())} runs per arm at {big['budget']})"
+            out["budget"] = f"not measured yet ({_n_runs(min(big['n'].values()))} per arm at {big['budget']})"
         else:
             out["budget"] = f"{_explains(big['category'])} (at {big['budget']}: {big['category']})"
     else:
@@ -569,13 +573,13 @@ def _causes(part, parts, d: Data) -> dict:
                 out["sample size"] = f"does not explain it ({tail})"
         else:
             n = min((len(v) for v in part["_arms"].values()), default=0)
-            out["sample size"] = (f"explains it ({n} runs in the smallest arm, {R.MIN_RUNS} needed)" if n < R.MIN_RUNS
-                                  else f"not measured yet ({n} runs in the smallest arm)" if n < 5
+            out["sample size"] = (f"explains it ({_n_runs(n)} in the smallest arm, {R.MIN_RUNS} needed)" if n < R.MIN_RUNS
+                                  else f"not measured yet ({_n_runs(n)} in the smallest arm)" if n < 5
                                   else "not measured yet (5 seeds per arm)")
     elif part.get("kind") == "count":
         n = part["proportion"]["n"]
-        out["sample size"] = (f"explains it ({n} runs, {R.MIN_RUNS} needed)" if n < R.MIN_RUNS else
-                              f"not measured yet ({n} runs; a share reaches 'agrees' only from {COUNT_DECISIVE} "
+        out["sample size"] = (f"explains it ({_n_runs(n)}, {R.MIN_RUNS} needed)" if n < R.MIN_RUNS else
+                              f"not measured yet ({_n_runs(n)}; a share reaches 'agrees' only from {COUNT_DECISIVE} "
                               "runs, all in the class)" if n < COUNT_DECISIVE else "not measured yet")
     if "_arms" in part:
         # posture distribution: Gaussian counterparts of every uniform posture-0.1 arm
