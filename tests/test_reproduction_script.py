@@ -58,19 +58,9 @@ def test_collect_keeps_the_committed_rows_of_runs_the_sweep_does_not_hold(tmp_pa
         assert [r["run"] for r in csv.DictReader(f)] == ["hopper_ea_seed0", "hopper_ea_seed1"]
 
 
-KILL_ARGS = ["es.pop_size=4", "task.hidden=4", "es.max_steps=40000", "log.checkpoint_every=1",
-             "log.console=false", "parallel.workers=1"]
-
-
-def _train(*args):
-    import os
-    return subprocess.Popen([sys.executable, "-m", "mjvar.train", *args], env=dict(os.environ, MUJOCO_GL="disable"),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-
-
 @pytest.mark.slow
 def test_a_parked_run_resumes_on_a_fresh_machine_to_the_uninterrupted_runs_bytes(tmp_path):
-    from test_reliability import _result
+    from test_reliability import KILL_ARGS, _result, _train_cli as _train
     ref = tmp_path / "ref"
     p = _train(f"hydra.run.dir={ref}", *KILL_ARGS)
     assert p.wait(timeout=300) == 0, p.stderr.read()

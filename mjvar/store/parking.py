@@ -22,6 +22,8 @@ import shutil
 import tarfile
 from typing import Iterable, List
 
+from mjvar.store.fileio import atomic_write
+
 FILES = ("run.json", "checkpoint.pt", "best.npz", "progress.jsonl")
 FOLDERS = (".hydra",)
 
@@ -63,11 +65,10 @@ def park(sweep, results, archive) -> List[str]:
                 info = tarfile.TarInfo(path.relative_to(sweep).as_posix())
                 info.size, info.mtime, info.mode = len(data), 0, 0o644
                 tar.addfile(info, io.BytesIO(data))
-    archive.parent.mkdir(parents=True, exist_ok=True)
-    tmp = archive.with_name(archive.name + ".tmp")
-    with open(tmp, "wb") as raw, gzip.GzipFile(fileobj=raw, mode="wb", mtime=0, filename="") as gz:
-        gz.write(buf.getvalue())
-    tmp.replace(archive)
+    def write(raw):
+        with gzip.GzipFile(fileobj=raw, mode="wb", mtime=0, filename="") as gz:
+            gz.write(buf.getvalue())
+    atomic_write(archive, write)
     return [r.name for r in runs]
 
 
