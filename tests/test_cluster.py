@@ -218,22 +218,31 @@ TIMED = ["es.pop_size=20", "task.hidden=8", "log.checkpoint_every=1000", "parall
          "log.tensorboard=false", "es.seed=3"]
 
 
+# A probe's steps/s underestimates a longer run's: its episodes are the first generations'
+# short falls (about 16 steps), and an evolving Hopper's episodes grow (to about 640 steps by
+# 1.1 M steps), so fewer resets per step. Measured: 10.2k steps/s in the probe against 14.3k
+# over a 1.1 M-step run beside other work; on a quiet CI machine a run sized for 110 s from the
+# probe computed for about 60 s (1.8x). The budget is therefore sized for RATE_GROWTH times the
+# probe's rate: at least `seconds` of compute, up to twice that if the rate does not grow.
+RATE_GROWTH = 2.0
+
+
 def _budget_for(seconds, tmp_path):
-    """es.max_steps=N such that the TIMED run computes for about `seconds` on this machine now
-    (from a short probe run's own wall time per step)."""
+    """es.max_steps=N such that the TIMED run computes for at least about `seconds` on this
+    machine now (from a short probe run's own wall time per step, times RATE_GROWTH)."""
     probe = tmp_path / "probe"
     p = _train(*TIMED, "es.max_steps=8000", f"hydra.run.dir={probe}")
     _finish(p)
     assert p.returncode == 0
     rows = [json.loads(x) for x in (probe / "progress.jsonl").read_text().splitlines()]
     rate = rows[-1]["steps"] / rows[-1]["wall_s"]
-    return max(40_000, int(rate * seconds / 1000) * 1000)
+    return max(40_000, int(RATE_GROWTH * rate * seconds / 1000) * 1000)
 
 
 def test_a_time_limit_shorter_than_the_run_requeues_it_and_it_ends_as_an_uninterrupted_run(tmp_path, slurm):
     """timeout_min=2, the warning (USR2) 30 s before it: Slurm sends it 60 to 90 s into a job
     (it may be up to ~30 s early; a 1-minute limit would warn a requeued job as it starts).
-    The run computes for about 110 s, so it needs a second job; checkpoint_every=1000 writes
+    The run computes for 110 to 220 s, so it needs a second job (or more); checkpoint_every=1000 writes
     no checkpoint before the end, so the requeued job can only resume from the one written
     on the warning."""
     budget = f"es.max_steps={_budget_for(110, tmp_path)}"
@@ -246,7 +255,7 @@ def test_a_time_limit_shorter_than_the_run_requeues_it_and_it_ends_as_an_uninter
                "hydra.launcher.max_num_timeout=10", f"hydra.sweep.dir={sweep}")
     out, err = _finish(p, timeout=580)
     assert p.returncode == 0, err[-3000:]
-    _finish(p_ref)
+    _finish(p_ref, timeout=580)
     assert p_ref.returncode == 0
     job = _job_of(sweep, 0)
     log = (sweep / ".submitit" / job / f"{job}_0_log.out").read_text(errors="replace")
