@@ -242,9 +242,9 @@ def _budget_for(seconds, tmp_path):
 def test_a_time_limit_shorter_than_the_run_requeues_it_and_it_ends_as_an_uninterrupted_run(tmp_path, slurm):
     """timeout_min=2, the warning (USR2) 30 s before it: Slurm sends it 60 to 90 s into a job
     (it may be up to ~30 s early; a 1-minute limit would warn a requeued job as it starts).
-    The run computes for 110 to 220 s, so it needs a second job (or more); checkpoint_every=1000 writes
-    no checkpoint before the end, so the requeued job can only resume from the one written
-    on the warning."""
+    The run computes for 110 to 220 s (_budget_for), so it needs a second job or more;
+    checkpoint_every=1000 writes no checkpoint before the end, so the requeued job can only
+    resume from the one written on the warning."""
     budget = f"es.max_steps={_budget_for(110, tmp_path)}"
     timed = [*TIMED, budget]
     ref = tmp_path / "local"
