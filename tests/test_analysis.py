@@ -234,6 +234,38 @@ def test_a_too_weak_verdict_names_the_budget_when_the_paper_budget_decides(tmp_p
     assert six["5 M"]["causes"]["budget"].startswith("explains it")
     assert six["5 M"]["cause"].startswith("budget explains it")
 
+def test_the_sample_size_block_judges_a_part_on_seeds_0_4_and_on_all_its_seeds(tmp_path):
+    """Seeds 0-4 planted to overlap (claim 5, R-EA: direction only) and seeds 5-9 to separate
+    (agrees on all ten): the block shows both verdicts with their effects, names the change,
+    and leaves out a part with seeds 0-4 only (R-RL)."""
+    rep = tmp_path / "reproduction"
+    lo, hi = (400, 700, 500, 650, 560), (520, 800, 620, 760, 680)
+    rows = [_run("a001", 0.01, "ea", s, 5_000_000, v) for s, v in enumerate(lo)]
+    rows += [_run("a03", 0.3, "ea", s, 5_000_000, v) for s, v in enumerate(hi)]
+    rows += [_run(n, a, "rl", s, 5_000_000, v + s) for n, a, v in (("a001", 0.01, 400), ("a03", 0.3, 700))
+             for s in range(5)]
+    _write(rep / "action_noise_small", rows)
+    _write(rep / "action_noise_more", [_run("a001", 0.01, "ea", s, 5_000_000, 400 + s) for s in range(5, 10)]
+           + [_run("a03", 0.3, "ea", s, 5_000_000, 900 + s) for s in range(5, 10)])
+    out = derive(tmp_path)
+    ss = [e for e in out["causes"]["sample_size"] if e["claim"] == 5]
+    assert [e["part"] for e in ss] == ["hopper, R-EA"]
+    (e,) = ss
+    assert e["seeds"] == list(range(10))
+    assert e["first_seeds"]["category"] == R.AGREES_DIR and e["all_seeds"]["category"] == R.AGREES
+    assert e["first_seeds"]["n"] == {"fixed .01": 5, "fixed .3": 5} and e["all_seeds"]["n"] == {"fixed .01": 10, "fixed .3": 10}
+    (c5,), (ca,) = e["first_seeds"]["comparisons"], e["all_seeds"]["comparisons"]
+    assert c5["delta"] == pytest.approx(120) and c5["p_holm"] >= 0.05 and ca["p_holm"] < 0.05
+    five = next(p for c in out["claims"] if c["number"] == 5 for p in c["parts"] if p["part"] == "hopper, R-EA")
+    assert five["category"] == R.AGREES and "causes" not in five     # an agreeing part names no cause ...
+    from mjvar.analysis.tables import sample_size_table
+    text = "\n".join(sample_size_table(out["causes"]["sample_size"]))
+    assert "| 5 | hopper, R-EA | 5 M | fixed .3 vs fixed .01 | 5 / 5 → 10 / 10 |" in text   # ... the block shows it
+    assert "claim 5 hopper, R-EA, 5 M: agrees (direction only) → agrees" in text
+    assert "hopper, R-RL" not in text
+    assert sample_size_table([])[-1].startswith("not measured yet")
+
+
 def _posture_run(seed, dist, iv, snr, posteval):
     return dict(run=f"hopper_ea_init0.1_seed{seed}", task="hopper", reward="ea", init_noise=0.1, action_noise=0.01,
                 schedule="fixed", episodes=1, seed=seed, max_steps=5_000_000, finished=1, steps=5_000_000,

@@ -518,8 +518,9 @@ CLAIMS = (
 
 # ---- causes ---------------------------------------------------------------------------------------
 
-def _redo(part, replace: dict | None = None, seeds=None):
-    """The part's category with some arms' runs replaced, or restricted to some seeds."""
+def _recompute(part, replace: dict | None = None, seeds=None):
+    """The part's (category, comparisons) with some arms' runs replaced, or restricted to
+    some seeds."""
     arms = {n: list(v) for n, v in part["_arms"].items()}
     for n, v in (replace or {}).items():
         arms[n] = v
@@ -528,8 +529,13 @@ def _redo(part, replace: dict | None = None, seeds=None):
     comps = [_comparison(arms[a], arms[b], part["column"], f"{b} vs {a}", s, mabs, arms[ref] if ref else None)
              for a, b, s, mabs, ref in part["_spec"]]
     if not comps:
-        return R.TOO_WEAK
-    return _judge(comps, part["kind"])
+        return R.TOO_WEAK, comps
+    return _judge(comps, part["kind"]), comps
+
+
+def _redo(part, replace: dict | None = None, seeds=None):
+    """The part's category with some arms' runs replaced, or restricted to some seeds."""
+    return _recompute(part, replace, seeds)[0]
 
 
 def _explains(cat: str) -> str:
@@ -708,6 +714,39 @@ def humanoid_settings(d: Data) -> list | None:
     return out or None
 
 
+FIRST_SEEDS = frozenset(range(5))   # round 1's seeds; the sample-size cause compares them with all
+
+
+def _compact(c: dict) -> dict:
+    return {k: c[k] for k in ("label", "n", "margin", "delta", "low", "high", "percent", "p", "p_holm", "category")
+            if k in c}
+
+
+def sample_size(parts) -> list:
+    """Every part with runs beyond seeds 0-4, judged on seeds 0-4 and on all its seeds by
+    the same rules: the verdict, each comparison's effect and Holm p, and the runs per arm,
+    so that a verdict which changes with the seeds (or does not) is shown beside its
+    numbers, "agrees" included (an "agrees" part names no causes)."""
+    rows, several = [], len({p["statement"] for p in parts}) > 1
+    for p in parts:
+        arms = p.get("_arms")
+        if not arms or not p["_spec"]:
+            continue
+        seeds = sorted({r["seed"] for v in arms.values() for r in v})
+        if not any(s not in FIRST_SEEDS for s in seeds):
+            continue
+        cat5, comps5 = _recompute(p, seeds=FIRST_SEEDS)
+        rows.append({"claim": p["claim"], "statement": p["statement"], "part": p["part"],
+                     "label": p["part"] + (f" (sentence {p['statement'] + 1})" if several else ""), "budget": p["budget"],
+                     "column": p["column"], "seeds": seeds,
+                     "first_seeds": {"category": cat5, "n": {n: len([r for r in v if r["seed"] in FIRST_SEEDS])
+                                                             for n, v in arms.items()},
+                                     "comparisons": [_compact(c) for c in comps5]},
+                     "all_seeds": {"category": p["category"], "n": dict(p["n"]),
+                                   "comparisons": [_compact(c) for c in p["comparisons"]]}})
+    return rows
+
+
 def budgets(d: Data, claims_out) -> list:
     """Claims 5, 6, 8 at every budget, side by side."""
     rows = []
@@ -741,13 +780,14 @@ def _overall(parts, statement):
 def derive(docs: pathlib.Path) -> dict:
     """Every claim's verdicts from the committed data under `docs`, as a JSON-able dict."""
     d = Data.load(docs)
-    claims_out = []
+    claims_out, seeds = [], []
     for c in CLAIMS:
         parts = c.parts(d)
         for p in parts:
             if p["category"] not in (R.AGREES, R.NOT_RUN):
                 p["causes"] = _causes(p, parts, d)
                 p["cause"] = _cause_summary(p["causes"])
+        seeds += sample_size(parts)
         statements = sorted({p["statement"] for p in parts})
         claims_out.append({"number": c.number, "title": c.title, "paper": list(c.paper), "metric": c.metric,
                            "column": c.column,
@@ -755,5 +795,5 @@ def derive(docs: pathlib.Path) -> dict:
                            "parts": [_public(p) for p in parts]})
     return {"rules": "docs/reproduction/RULES.md", "claims": claims_out,
             "causes": {"posture_distribution": posture_distribution(d), "humanoid_settings": humanoid_settings(d),
-                       "budget": budgets(d, claims_out)},
+                       "budget": budgets(d, claims_out), "sample_size": seeds},
             "runs": len(d.runs)}

@@ -219,7 +219,33 @@ def causes_table(out: dict) -> str:
         for b in bud:
             rows.append(f"| {b['claim']} | {b['part']} | {b['budget']} | "
                         f"{', '.join(f'{k} {v}' for k, v in b['n'].items())} | {b['category']} |")
+    rows.append("")
+    rows += sample_size_table(out["causes"].get("sample_size"))
     return "\n".join(rows)
+
+
+def sample_size_table(ss) -> list:
+    """The rows of the sample-size block: each part with seeds beyond 0-4, its comparisons
+    on seeds 0-4 and on all its seeds, and the part's verdict both ways."""
+    rows = ["**Sample size** (the same claim and part on round 1's seeds 0-4 and on all its seeds, by the same "
+            "rules; Δ = HL(B - A) [95 %] (% of A), p after Holm):", ""]
+    if not ss:
+        return rows + ["not measured yet (no part has runs beyond seeds 0-4)."]
+    rows += ["| claim | part | budget | comparison (B vs A) | n (A / B), seeds 0-4 → all | seeds 0-4: Δ, p | "
+             "all seeds: Δ, p | verdict, seeds 0-4 | verdict, all seeds |", "|---|---|---|---|---|---|---|---|---|"]
+    for e in ss:
+        label = e["label"]
+        for i, (c5, ca) in enumerate(zip(e["first_seeds"]["comparisons"], e["all_seeds"]["comparisons"])):
+            first = i == 0
+            rows.append(f"| {e['claim'] if first else ''} | {label if first else ''} | {e['budget'] if first else ''} | "
+                        f"{ca['label']} | {' / '.join(map(str, c5['n']))} → {' / '.join(map(str, ca['n']))} | "
+                        f"{effect(c5, e['column'])}, {_p(c5['p_holm'])} | {effect(ca, e['column'])}, {_p(ca['p_holm'])} | "
+                        f"{e['first_seeds']['category'] if first else ''} | {e['all_seeds']['category'] if first else ''} |")
+    changed = [e for e in ss if e["first_seeds"]["category"] != e["all_seeds"]["category"]]
+    rows += ["", f"- {len(changed)} of {len(ss)} parts change verdict with the added seeds"
+             + (": " + "; ".join(f"claim {e['claim']} {e['label']}, {e['budget']}: {e['first_seeds']['category']} → {e['all_seeds']['category']}"
+                                 for e in changed) if changed else "") + "."]
+    return rows
 
 
 def _share(s: dict) -> str:
