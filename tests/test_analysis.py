@@ -266,6 +266,26 @@ def test_the_sample_size_block_judges_a_part_on_seeds_0_4_and_on_all_its_seeds(t
     assert sample_size_table([])[-1].startswith("not measured yet")
 
 
+def test_the_data_tables_show_a_folders_runs_with_those_of_its_added_seeds(tmp_path):
+    """Experiment 3's data table counts seeds 0-4 (action_noise_small, IV on) and 5-9
+    (action_noise_seeds5_9, IV off) together; its SNR column says it has the IV-on runs only."""
+    from mjvar.analysis.descriptive import data_tables, numbers
+    rep = tmp_path / "reproduction"
+    arms = [(rw, n, a, v) for rw in ("ea", "rl") for n, a, v in (("a001", 0.01, 400), ("a03", 0.3, 700))]
+    _write(rep / "action_noise_small", [dict(_run(n, a, rw, s, 5_000_000, v + s), iv_mean=0.3, snr_mean=0.1, wall_s=1)
+                                        for rw, n, a, v in arms for s in range(5)])
+    _write(rep / "action_noise_seeds5_9", [dict(_run(n, a, rw, s, 5_000_000, v + s), wall_s=1)
+                                           for rw, n, a, v in arms for s in range(5, 10)])
+    c = numbers(tmp_path)
+    cond = c["action_noise_hopper"]["rl"]["conditions"]
+    assert cond["a001"]["posteval"]["n"] == 10 and cond["a001"]["posteval"]["median"] == pytest.approx(404.5)
+    assert cond["a03"]["snr_percent"]["n"] == 5
+    assert c["action_noise_hopper"]["rl"]["tests"]["a03_vs_a001_posteval_mean"]["n"] == [10, 10]
+    table = data_tables(c)["action_noise_hopper_rl"]
+    assert "| fixed .3 | 10 | 704 (700-709) |" in table and "(5 IV-on runs)" in table
+    assert [w["sweep"] for w in c["what_ran"]] == ["action_noise_small", "action_noise_seeds5_9"]   # folders stay apart here
+
+
 def _posture_run(seed, dist, iv, snr, posteval):
     return dict(run=f"hopper_ea_init0.1_seed{seed}", task="hopper", reward="ea", init_noise=0.1, action_noise=0.01,
                 schedule="fixed", episodes=1, seed=seed, max_steps=5_000_000, finished=1, steps=5_000_000,

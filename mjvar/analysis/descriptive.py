@@ -17,6 +17,9 @@ EXP3 = ("a001", "a03", "a06", "inc_ep036", "inc_ep055", "inc_gen055")
 EXP3_LABEL = {"a001": "fixed .01", "a03": "fixed .3", "a06": "fixed .6", "inc_ep036": "inc-ep .36",
               "inc_ep055": "inc-ep .55", "inc_gen055": "inc-gen .55"}
 EPISODE_SWEEPS = ("episodes_small", "episodes_short")
+# folders holding more seeds of a folder's conditions (round 2's seeds 5-9, issue 17 C):
+# the data tables and figures of a folder show its runs and theirs
+MORE_SEEDS = {"action_noise_small": ("action_noise_seeds5_9",), "episodes_small": ("episodes_seeds5_9",)}
 
 
 def read_runs(docs: pathlib.Path, name: str):
@@ -40,6 +43,12 @@ def read_curves(docs: pathlib.Path, name: str):
         return []
     with open(path) as f:
         return [dict(r, steps=int(r["steps"]), best_posteval=float(r["best_posteval"])) for r in csv.DictReader(f)]
+
+
+def read_with_more_seeds(docs: pathlib.Path, name: str, reader=read_runs):
+    """`reader`'s rows of folder `name` and of the folders holding more seeds of its
+    conditions (MORE_SEEDS); their run names carry the seed, so they do not collide."""
+    return [r for n in (name,) + MORE_SEEDS.get(name, ()) for r in reader(docs, n)]
 
 
 def _vals(rows, key, **where):
@@ -89,7 +98,7 @@ def numbers(docs: pathlib.Path) -> dict:
                    "best_posteval": _stat(_vals(iv, "best_posteval", task=t)), "steps": _stat(_vals(iv, "steps", task=t))}
                for t in ROBOTS if _vals(iv, "iv_mean", task=t)}
         out["iv_order"] = {"per_robot": per, "kruskal_wallis_iv": _kw([_vals(iv, "iv_mean", task=t) for t in ROBOTS])}
-    ex3 = [r for r in read_runs(docs, "action_noise_small") if r["task"] == "hopper"]
+    ex3 = [r for r in read_with_more_seeds(docs, "action_noise_small") if r["task"] == "hopper"]
     ex1 = [r for r in read_runs(docs, "posture_small") if r["task"] == "hopper"]
     if ex3:
         a = {}
@@ -136,7 +145,8 @@ def numbers(docs: pathlib.Path) -> dict:
         out["posture_hopper"] = p
     eps = {}
     for sweep in EPISODE_SWEEPS:       # 5 M steps per episode, and the token runs at 1 M
-        ex2 = read_runs(docs, sweep)
+        ex2 = read_with_more_seeds(docs, sweep)
+        curves = read_with_more_seeds(docs, sweep, read_curves)
         for t in ROBOTS:
             rt = [r for r in ex2 if r["task"] == t]
             if not rt:
@@ -145,7 +155,7 @@ def numbers(docs: pathlib.Path) -> dict:
             # equal compute: the best post-evaluation in training within the 1-episode budget
             budget = {r["run"]: r["max_steps"] for r in rt}
             at = {}
-            for row in read_curves(docs, sweep):
+            for row in curves:
                 if row["run"] in budget and row["steps"] <= budget[row["run"]] * 1.01:
                     at[row["run"]] = max(at.get(row["run"], -np.inf), row["best_posteval"])
             groups = {"posteval": {k: _vals(rt, "posteval_mean", episodes=k) for k in ks},
@@ -245,8 +255,10 @@ def data_tables(c: dict) -> dict:
             rows = ["| condition | runs | post-evaluation (posture .03, action .01) | robustness test | without variations | "
                     "SNR % | walks/stands/falls/dives |", "|---|---|---|---|---|---|---|"]
             for cn, v in a["conditions"].items():
-                rows.append(f"| {EXP3_LABEL[cn]} | {v['posteval']['n']} | {_m(v['posteval'])} | {_m(v['robustness'])} | "
-                            f"{_m(v['without_variations'])} | {_m(v['snr_percent'], 1)} | {v['behaviour']} |")
+                snr, n = v["snr_percent"], v["posteval"]["n"]
+                some = f" ({snr['n']} IV-on runs)" if snr and snr["n"] != n else ""
+                rows.append(f"| {EXP3_LABEL[cn]} | {n} | {_m(v['posteval'])} | {_m(v['robustness'])} | "
+                            f"{_m(v['without_variations'])} | {_m(snr, 1)}{some} | {v['behaviour']} |")
             ts = a["tests"]
             kw1, kw2 = ts["kruskal_wallis_posteval"], ts["kruskal_wallis_robustness"]
             rows.append("")

@@ -5,7 +5,7 @@ import pathlib
 
 import numpy as np
 
-from .descriptive import EXP3, EXP3_LABEL, ROBOTS, _vals, read_runs
+from .descriptive import EXP3, EXP3_LABEL, ROBOTS, _vals, read_runs, read_with_more_seeds
 from .rules import chance_snr
 
 def _boxes(ax, data, labels):
@@ -49,7 +49,9 @@ def figures(c: dict, out: pathlib.Path, docs: pathlib.Path):
         fig.savefig(out / "iv_order.png", dpi=80)
         plt.close(fig)
     if "action_noise_hopper" in c:
-        ex3 = [r for r in read_runs(docs, "action_noise_small") if r["task"] == "hopper"]
+        ex3 = [r for r in read_with_more_seeds(docs, "action_noise_small") if r["task"] == "hopper"]
+        counts = [len([r for r in ex3 if r["reward"] == rw and r["noise"] == cn]) for rw in ("ea", "rl") for cn in EXP3]
+        per = f"{min(counts)}" if min(counts) == max(counts) else f"{min(counts)}-{max(counts)}"
         fig, axes = plt.subplots(2, 4, figsize=(15, 6.4))
         for i, reward in enumerate(("ea", "rl")):
             rr = [r for r in ex3 if r["reward"] == reward]
@@ -64,7 +66,8 @@ def figures(c: dict, out: pathlib.Path, docs: pathlib.Path):
                 ax.tick_params(axis="x", labelsize=7, rotation=30)
                 ax.set_title(f"R-{reward.upper()}: {title}", fontsize=9)
                 ax.grid(alpha=0.3)
-        fig.suptitle("Experiment 3 on Hopper (5 M steps per run, 5 seeds per condition)", fontsize=10)
+        fig.suptitle(f"Experiment 3 on Hopper (5 M steps per run, {per} seeds per condition; SNR: IV-on runs)",
+                     fontsize=10)
         fig.tight_layout()
         fig.savefig(out / "action_noise_hopper.png", dpi=72)
         plt.close(fig)
@@ -97,7 +100,7 @@ def figures(c: dict, out: pathlib.Path, docs: pathlib.Path):
         panes = list(c["episodes"].values())
         fig, axes = plt.subplots(1, len(panes), figsize=(3.6 * len(panes), 3.2), squeeze=False)
         for ax, v in zip(axes[0], panes):
-            ex2 = read_runs(docs, v["sweep"])
+            ex2 = read_with_more_seeds(docs, v["sweep"])
             ks = list(v["posteval"]["per_episodes"])
             _boxes(ax, [_vals(ex2, "posteval_mean", task=v["task"], episodes=float(k)) for k in ks], [str(k) for k in ks])
             ax.set_xlabel("episodes per evaluation")
