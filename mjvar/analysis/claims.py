@@ -569,8 +569,8 @@ def _causes(part, parts, d: Data) -> dict:
     # sample size: more than the first five seeds
     if "_arms" in part:
         seeds = {r["seed"] for v in part["_arms"].values() for r in v}
-        if any(s >= 5 for s in seeds):
-            five = _redo(part, seeds=set(range(5)))
+        if any(s not in FIRST_SEEDS for s in seeds):
+            five = _redo(part, seeds=FIRST_SEEDS)
             now = part["category"]
             tail = f"seeds 0-4: {five}; all {len(seeds)} seeds: {now}"
             if now in (R.DISAGREES, R.NO_DIFFERENCE):
