@@ -308,9 +308,9 @@ def ray_cluster():
 
 RAY_RUN = ["es.pop_size=12", "task.hidden=8", "es.max_steps=40000", "log.checkpoint_every=1", "es.seed=1",
            "log.console=true", "log.tensorboard=false"]
-# a run that outlasts a replacement actor's start: a kill waits until Ray counts the node
-# dead (~17 s) and the replacement's process must start after it; RAY_RUN's 64 generations
-# (a few seconds) can end first on a loaded machine, so "a replacement joined" needs these
+# a run that outlasts a lost node: a kill waits until Ray counts the node dead (~17 s) and a
+# replacement's process must start after it; RAY_RUN trains for 2-3 s, which can end before
+# the kill lands (CI once had no loss to report), RAY_LONG for about 20 s
 RAY_LONG = [a if not a.startswith("es.max_steps=") else "es.max_steps=400000" for a in RAY_RUN]
 
 
@@ -362,22 +362,25 @@ def test_ray_on_three_nodes_ends_as_the_local_backend(tmp_path, ray_cluster, ray
 
 
 @pytest.mark.parametrize("actors,spare", [(2, True), (3, False)])
-def test_a_lost_ray_node_costs_nothing_with_or_without_a_spare_cpu(tmp_path, request, ray_cluster, actors, spare):
-    # with a spare CPU the run must last until the replacement has started (RAY_LONG)
-    config, reference = (RAY_LONG, "ray_reference_long") if spare else (RAY_RUN, "ray_reference")
-    ray_reference = request.getfixturevalue(reference)
+def test_a_lost_ray_node_costs_nothing_with_or_without_a_spare_cpu(tmp_path, ray_cluster, ray_reference_long,
+                                                                   actors, spare):
+    # RAY_LONG either way: with a spare CPU the run must last until the replacement has
+    # started; without one, RAY_RUN's few seconds of training once ended before the kill
+    # (CI: no loss to report)
     run = tmp_path / "ray"
-    p = _train(*config, "parallel.backend=ray", f"parallel.address={ray_cluster}",
+    p = _train(*RAY_LONG, "parallel.backend=ray", f"parallel.address={ray_cluster}",
                f"parallel.ray_tasks={actors}", f"hydra.run.dir={run}")
     _wait_for(lambda: _rows(run) >= 3, 300, "three generations of the Ray run", p)
     hosts = _actor_nodes(3)
     victim = next(i for i in (1, 2) if hosts.get(i))      # a worker node with an actor (never the head)
+    before = _rows(run)
     _script("ray.sh", "kill", str(victim))
     out, err = _finish(p)
     assert p.returncode == 0, err[-3000:]
-    assert "Ray lost an evaluation actor (1 in this run)" in err
+    assert "Ray lost an evaluation actor (1 in this run)" in err, \
+        f"the run had {_rows(run) - before} generations left when node {victim} was killed; {err[-3000:]}"
     assert ("a replacement Ray actor joined" in err) == spare, err[-3000:]
-    _same_results(ray_reference, run)
+    _same_results(ray_reference_long, run)
 
 
 def test_address_null_never_joins_a_running_cluster(tmp_path, ray_cluster):
