@@ -59,9 +59,11 @@ def _env(**extra):
 
 
 def _train(*args, **popen):
+    """The CLI in its own session. Its output goes to pipes unless `stdout`/`stderr` say
+    otherwise: a run that nobody reads while it runs needs files (a full pipe blocks it)."""
     return subprocess.Popen([sys.executable, "-m", "mjvar.train", *args], cwd=popen.pop("cwd", REPO),
-                            env=popen.pop("env", _env()), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, **popen)
+                            env=popen.pop("env", _env()), stdout=popen.pop("stdout", subprocess.PIPE),
+                            stderr=popen.pop("stderr", subprocess.PIPE), text=True, start_new_session=True, **popen)
 
 
 def _finish(p, timeout=400):
@@ -248,7 +250,10 @@ def test_a_time_limit_shorter_than_the_run_requeues_it_and_it_ends_as_an_uninter
     budget = f"es.max_steps={_budget_for(110, tmp_path)}"
     timed = [*TIMED, budget]
     ref = tmp_path / "local"
-    p_ref = _train("-m", *timed, f"hydra.sweep.dir={ref}")        # beside the Slurm job: 2 cores
+    # beside the Slurm job (2 cores), its output to a file: unread, a pipe filled up with its
+    # console lines and held it back until the Slurm job had ended (CI: 416 s for this test)
+    ref_log = open(tmp_path / "local.log", "w")
+    p_ref = _train("-m", *timed, f"hydra.sweep.dir={ref}", stdout=ref_log, stderr=subprocess.STDOUT)
     sweep = tmp_path / "slurm"
     p = _train("-m", *timed, "hydra/launcher=submitit_slurm", "hydra.launcher.cpus_per_task=1",
                "hydra.launcher.timeout_min=2", "hydra.launcher.signal_delay_s=30",
@@ -256,7 +261,8 @@ def test_a_time_limit_shorter_than_the_run_requeues_it_and_it_ends_as_an_uninter
     out, err = _finish(p, timeout=580)
     assert p.returncode == 0, err[-3000:]
     _finish(p_ref, timeout=580)
-    assert p_ref.returncode == 0
+    ref_log.close()
+    assert p_ref.returncode == 0, (tmp_path / "local.log").read_text()[-3000:]
     job = _job_of(sweep, 0)
     log = (sweep / ".submitit" / job / f"{job}_0_log.out").read_text(errors="replace")
     assert "SIGUSR2 received: checkpoint written" in log
