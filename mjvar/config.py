@@ -21,7 +21,7 @@ from typing import Any, Mapping, Optional
 
 from omegaconf import MISSING
 
-from mjvar.es import ESConfig
+from mjvar.esconfig import ESConfig
 from mjvar.variations import VARIATIONS, NoiseConfig
 
 BACKENDS = ("local", "ray")

@@ -8,11 +8,12 @@ float64 torch tensors; the interface speaks numpy.
 from __future__ import annotations
 
 import math
-import numbers
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, fields
 
 import numpy as np
 import torch
+
+from mjvar.esconfig import ESConfig
 
 __all__ = ["centered_ranks", "ESConfig", "OpenAIES"]
 
@@ -34,38 +35,6 @@ def centered_ranks(x: np.ndarray) -> np.ndarray:
     ranks = np.empty(n, dtype=np.float64)
     ranks[np.argsort(x, kind="stable")] = np.arange(n)
     return ranks / (n - 1) - 0.5
-
-
-@dataclass
-class ESConfig:
-    """Hyper-parameters; defaults are the paper's (population 500 for the Humanoid)."""
-
-    pop_size: int = 40
-    sigma: float = 0.02
-    lr: float = 0.01
-    weight_decay: float = 0.005
-    beta1: float = 0.9
-    beta2: float = 0.999
-    eps: float = 1e-8
-
-    def validate(self) -> "ESConfig":
-        p = self.pop_size
-        if isinstance(p, bool) or not isinstance(p, (int, np.integer)) or p < 2 or p % 2:
-            raise ValueError(f"es.pop_size must be an even integer >= 2 (mirrored pairs), got {p!r}")
-        checks = [
-            ("sigma", lambda x: x > 0, "a number > 0"),
-            ("lr", lambda x: x > 0, "a number > 0"),
-            ("weight_decay", lambda x: x >= 0, "a number >= 0"),
-            ("beta1", lambda x: 0 <= x < 1, "in [0, 1)"),
-            ("beta2", lambda x: 0 <= x < 1, "in [0, 1)"),
-            ("eps", lambda x: x > 0, "a number > 0"),
-        ]
-        for key, ok, allowed in checks:
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, numbers.Real) \
-                    or not math.isfinite(value) or not ok(value):
-                raise ValueError(f"es.{key} must be {allowed}, got {value!r}")
-        return self
 
 
 class OpenAIES:

@@ -6,5 +6,9 @@ if __name__ == "__main__":
     # nothing here renders: without a display, letting dm_control probe GLFW (on the imports)
     # only prints a warning
     os.environ.setdefault("MUJOCO_GL", "disable")
+    # the command line first (about a second), then the trainer's imports (torch, MuJoCo,
+    # dm_control: several seconds), so a refused command does not wait for them
+    from mjvar.apps.preflight import preflight
+    preflight(sys.argv[1:])
     from mjvar.apps.train import main
-    sys.exit(main())
+    sys.exit(main(checked=True))

@@ -236,6 +236,18 @@ def test_train_prints_no_glfw_warning_without_a_display(tmp_path):
     assert "GLFW" not in proc.stderr and "DISPLAY" not in proc.stderr
 
 
+def test_a_refused_command_line_ends_before_the_trainers_imports(tmp_path):
+    """The preflight runs before mjvar.apps.train is imported: a refused command never loads
+    torch (about 2.5 s of the 4.3 s the trainer's imports take), nor the trainer."""
+    proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "mjvar.train", "es.pop_size=3"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "configuration error: es.pop_size must be an even integer" in proc.stderr
+    imported = {line.rsplit("|", 1)[1].strip() for line in proc.stderr.splitlines() if line.startswith("import time:")}
+    assert "mjvar.apps.preflight" in imported          # the check did run, and -X importtime saw it
+    assert not imported & {"torch", "mjvar.es", "mjvar.apps.train"}, sorted(imported & {"torch", "mjvar.es",
+                                                                                          "mjvar.apps.train"})
+
+
 def test_group_choices_are_checked_in_sweeps_too_and_sweep_functions_are_left_to_hydra():
     from mjvar.apps.preflight import check_override_keys
     check_override_keys(["task=hopper,ant", "reward=rl", "+experiment=posture", "es.seed=range(3)",

@@ -23,15 +23,17 @@ line; `mjvar.train` prints it and exits with status 2. The jobs' own checks stay
 directory can still change between this check and the job's start)."""
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import pathlib
+import sys
 from typing import List, Optional, Sequence
 
 from mjvar import config as C
 from mjvar.config import TrainConfig, from_hydra
 from mjvar.apps import hydra_private
-from mjvar.store.fileio import RunDirLock
+from mjvar.store.fileio import RunDirBusy, RunDirLock
 from mjvar.resources import resource
 
 CONFIG_NAME = "config"
@@ -412,3 +414,31 @@ def train_jobs(args: Sequence[str], multirun: bool, validate: bool = True) -> Li
     for job in jobs:
         check_can_create(job.hydra_dir, "hydra.sweep.dir" if multirun else "hydra.run.dir")
     return jobs
+
+
+def preflight(argv) -> None:
+    """The whole command line of `python -m mjvar.train` checked before Hydra starts (every
+    override, every job's config, every job's directory): a problem is one line on stderr
+    and exit status 2, with nothing written. Light on purpose: it imports neither torch nor
+    the trainer, so a refused command ends in about a second."""
+    ns = hydra_private.args_parser().parse_args(argv)
+    if ns.help or ns.hydra_help or ns.info or ns.shell_completion or ns.config_name or ns.config_path \
+            or ns.config_dir:
+        return   # Hydra's own screens, or another config than mjvar's
+    with refused_in_one_line():
+        train_jobs(ns.overrides, ns.multirun, validate=not ns.cfg)
+
+
+@contextlib.contextmanager
+def refused_in_one_line():
+    """A bad configuration, checkpoint or busy run directory ends the command in one line
+    with exit status 2 (before Hydra starts, and again in the job)."""
+    from mjvar.store.checkpoint import CheckpointError
+    try:
+        yield
+    except (CheckpointError, RunDirBusy) as e:
+        print(f"mjvar.train: {e}", file=sys.stderr)
+        sys.exit(2)
+    except ValueError as e:
+        print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
+        sys.exit(2)

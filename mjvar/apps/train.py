@@ -10,7 +10,6 @@ post-evaluation observations, so all members of a generation see the same normal
 """
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import pathlib
@@ -22,11 +21,11 @@ import numpy as np
 
 from mjvar.store import checkpoint as ckpt
 from mjvar.config import TrainConfig, flatten
-from mjvar.apps import hydra_private
 from mjvar.apps.cli import run_guarded
 from mjvar.apps.cluster import CheckpointOnSignal
+from mjvar.apps.preflight import preflight, refused_in_one_line
 from mjvar.es import OpenAIES
-from mjvar.store.fileio import RunDirBusy, RunDirLock, atomic_write
+from mjvar.store.fileio import RunDirLock, atomic_write
 from mjvar.iv import impact_of_variations, snr
 from mjvar.evaluation.parallel import BackendLost, make_backend
 from mjvar.policy import MLPPolicy, Normalizer
@@ -382,41 +381,17 @@ def _run_json(cfg: TrainConfig, run_dir: pathlib.Path, overrides):
     atomic_write(run_dir / "run.json", lambda f: f.write(text))
 
 
-def preflight(argv) -> None:
-    """The whole command line checked before Hydra starts (mjvar/apps/preflight.py: every
-    override, every job's config, every job's directory): a problem is one line on stderr
-    and exit status 2, with nothing written."""
-    from mjvar.apps.preflight import train_jobs
-    ns = hydra_private.args_parser().parse_args(argv)
-    if ns.help or ns.hydra_help or ns.info or ns.shell_completion or ns.config_name or ns.config_path \
-            or ns.config_dir:
-        return   # Hydra's own screens, or another config than mjvar's
-    with refused_in_one_line():
-        train_jobs(ns.overrides, ns.multirun, validate=not ns.cfg)
-
-
-@contextlib.contextmanager
-def refused_in_one_line():
-    """A bad configuration, checkpoint or busy run directory ends the command in one line
-    with exit status 2 (before Hydra starts, and again in the job)."""
-    try:
-        yield
-    except (ckpt.CheckpointError, RunDirBusy) as e:
-        print(f"mjvar.train: {e}", file=sys.stderr)
-        sys.exit(2)
-    except ValueError as e:
-        print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
-        sys.exit(2)
-
-
-def main():
+def main(checked: bool = False):
+    """The CLI. `checked`: the command line has been through `preflight` already (mjvar.train
+    runs it before importing this module, so that a refused command never waits for torch)."""
     import hydra
     from hydra.core.hydra_config import HydraConfig
     from mjvar.config import from_hydra
     from mjvar.apps.preflight import check_resume
 
     conf_dir = str(resource("conf"))
-    preflight(sys.argv[1:])
+    if not checked:
+        preflight(sys.argv[1:])
 
     @hydra.main(config_path=conf_dir, config_name="config", version_base="1.3")
     def _main(cfg):
