@@ -7,6 +7,7 @@ import csv
 import json
 import math
 import pathlib
+import shutil
 
 import numpy as np
 import pytest
@@ -276,6 +277,18 @@ def test_the_data_tables_show_a_folders_runs_with_those_of_its_added_seeds(tmp_p
                                         for rw, n, a, v in arms for s in range(5)])
     _write(rep / "action_noise_seeds5_9", [dict(_run(n, a, rw, s, 5_000_000, v + s), wall_s=1)
                                            for rw, n, a, v in arms for s in range(5, 10)])
+    # the added seeds are found by their conditions, not by their folder's name; a folder
+    # of another budget, or of seeds the folder already has, adds nothing
+    _write(rep / "any_name", [dict(_run(n, a, rw, s, 5_000_000, v + s), wall_s=1)
+                              for rw, n, a, v in arms for s in (10, 11)])
+    _write(rep / "other_budget", [dict(_run(n, a, rw, s, 50_000_000, v + s), wall_s=1)
+                                  for rw, n, a, v in arms for s in (12, 13)])
+    _write(rep / "same_seeds", [dict(_run(n, a, rw, s, 5_000_000, v + s), wall_s=1)
+                                for rw, n, a, v in arms for s in (0, 14)])
+    from mjvar.analysis.descriptive import more_seeds
+    assert more_seeds(tmp_path, "action_noise_small") == ("action_noise_seeds5_9", "any_name")
+    for extra in ("any_name", "other_budget", "same_seeds"):
+        shutil.rmtree(rep / extra)
     c = numbers(tmp_path)
     cond = c["action_noise_hopper"]["rl"]["conditions"]
     assert cond["a001"]["posteval"]["n"] == 10 and cond["a001"]["posteval"]["median"] == pytest.approx(404.5)

@@ -737,7 +737,7 @@ def sample_size(parts) -> list:
             continue
         cat5, comps5 = _recompute(p, seeds=FIRST_SEEDS)
         rows.append({"claim": p["claim"], "statement": p["statement"], "part": p["part"],
-                     "label": p["part"] + (f" (sentence {p['statement'] + 1})" if several else ""), "budget": p["budget"],
+                     "label": R.part_label(p["part"], p["statement"], several), "budget": p["budget"],
                      "column": p["column"], "seeds": seeds,
                      "first_seeds": {"category": cat5, "n": {n: len([r for r in v if r["seed"] in FIRST_SEEDS])
                                                              for n, v in arms.items()},

@@ -17,9 +17,6 @@ EXP3 = ("a001", "a03", "a06", "inc_ep036", "inc_ep055", "inc_gen055")
 EXP3_LABEL = {"a001": "fixed .01", "a03": "fixed .3", "a06": "fixed .6", "inc_ep036": "inc-ep .36",
               "inc_ep055": "inc-ep .55", "inc_gen055": "inc-gen .55"}
 EPISODE_SWEEPS = ("episodes_small", "episodes_short")
-# folders holding more seeds of a folder's conditions (round 2's seeds 5-9, issue 17 C):
-# the data tables and figures of a folder show its runs and theirs
-MORE_SEEDS = {"action_noise_small": ("action_noise_seeds5_9",), "episodes_small": ("episodes_seeds5_9",)}
 
 
 def read_runs(docs: pathlib.Path, name: str):
@@ -45,10 +42,25 @@ def read_curves(docs: pathlib.Path, name: str):
         return [dict(r, steps=int(r["steps"]), best_posteval=float(r["best_posteval"])) for r in csv.DictReader(f)]
 
 
+def more_seeds(docs: pathlib.Path, name: str) -> tuple:
+    """The folders that add seeds to folder `name`'s conditions (round 2's seeds 5-9, issue
+    17 C): every run of theirs has a condition of `name`'s runs (mjvar.analysis.data's
+    CONDITION, which the verdicts merge folders by) and a seed that `name` does not hold."""
+    from . import data
+    base = data.read_folder(docs / "reproduction" / name)
+    conditions, seeds = {data.condition(r) for r in base}, {r["seed"] for r in base}
+    out = []
+    for folder in sorted(p for p in (docs / "reproduction").iterdir() if p.name != name):
+        rows = data.read_folder(folder)
+        if rows and all(data.condition(r) in conditions and r["seed"] not in seeds for r in rows):
+            out.append(folder.name)
+    return tuple(out)
+
+
 def read_with_more_seeds(docs: pathlib.Path, name: str, reader=read_runs):
     """`reader`'s rows of folder `name` and of the folders holding more seeds of its
-    conditions (MORE_SEEDS); their run names carry the seed, so they do not collide."""
-    return [r for n in (name,) + MORE_SEEDS.get(name, ()) for r in reader(docs, n)]
+    conditions (`more_seeds`); their run names carry the seed, so they do not collide."""
+    return [r for n in (name,) + more_seeds(docs, name) for r in reader(docs, n)]
 
 
 def _vals(rows, key, **where):

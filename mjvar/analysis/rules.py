@@ -234,3 +234,9 @@ def chance_iv(s: int) -> float:
 def chance_snr(s: int) -> float:
     """SNR of a ranking by chance, (0.333 - chance IV) / 0.333, as the paper defines SNR."""
     return (0.333 - chance_iv(s)) / 0.333
+
+
+def part_label(part: str, statement: int, several: bool) -> str:
+    """A verdict part's name in the tables, with its sentence (1-based) where the claim has
+    several statements."""
+    return part + (f" (sentence {statement + 1})" if several else "")

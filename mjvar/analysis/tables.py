@@ -47,7 +47,7 @@ def _behaviour(part) -> str:
 
 def _label(c, p):
     """The part's name, with its sentence where the claim has several."""
-    return p["part"] + (f" (sentence {p['statement'] + 1})" if len(c["verdict"]) > 1 else "")
+    return R.part_label(p["part"], p["statement"], len(c["verdict"]) > 1)
 
 
 def _budget(p):
