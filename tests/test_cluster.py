@@ -35,7 +35,10 @@ RAY_STATE = STATE / "ray"
 # the tiny preset's budget: about 12 s of an idle core per run, long enough that a job seen
 # at its second generation is still running when `scancel` reaches it (20 000 steps, 2.5 s,
 # finished before the cancel on an idle machine)
-PRESET_STEPS = 100000
+# 250 000 steps: the cancelled run's remainder after its second generation (about 16 s here)
+# must outlast KillWait (5 s), or the run ends between the SIGTERM and the SIGKILL; at
+# 100 000 (4.6 s of training) CI once saw it finish 4.5 s after its SIGTERM
+PRESET_STEPS = 250000
 PRESET = ["+experiment=posture", "scale=small", "task=hopper", "reward=ea", "es.seed=0", "es.pop_size=20",
           "task.hidden=8", f"es.max_steps={PRESET_STEPS}", "parallel.workers=1", "log.console=true", "log.tensorboard=false"]
 RUNS = ["hopper_ea_init0.1_seed0", "hopper_ea_init0.03_seed0"]
@@ -182,7 +185,9 @@ def test_a_cancelled_job_is_one_line_and_the_same_command_resumes_it(tmp_path, p
     resume = shlex.split(lines[0].split("resume the sweep with: ", 1)[1])
     assert resume[:3] == ["python", "-m", "mjvar.train"] and resume[3:] == command
     state = load_checkpoint(second)          # written on the cancel's SIGTERM
-    assert 2 <= state["generation"] and state["steps"] < PRESET_STEPS      # the cut left it unfinished
+    assert 2 <= state["generation"] and state["steps"] < PRESET_STEPS, \
+        f"the cancel left the run finished (generation {state['generation']}, {state['steps']} steps): its " \
+        "remainder did not outlast KillWait"
     finished = {f: f.stat().st_mtime_ns for f in (sweep / RUNS[0]).rglob("*")
                 if f.is_file() and ".hydra" not in f.parts and f.suffix != ".log" and f.name != ".mjvar.lock"}
 
