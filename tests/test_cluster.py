@@ -207,7 +207,9 @@ def test_without_accounting_a_vanished_job_is_still_one_line(tmp_path, slurm):
     try:
         assert _slurm("sacct", "-j", "1", check=False).returncode != 0    # accounting is down
         sweep = tmp_path / "s"
-        p = _train("-m", "es.pop_size=4", "task.hidden=4", "es.max_steps=100000", "log.console=true",
+        # a budget no cancel can outlast (100 000 steps trained for 6 s, KillWait is 5 s): the
+        # run only ever gets its first generations before the cancel's SIGKILL
+        p = _train("-m", "es.pop_size=4", "task.hidden=4", "es.max_steps=2000000", "log.console=true",
                    "parallel.workers=1", *SLURM, f"hydra.sweep.dir={sweep}")
         _wait_for(lambda: any(sweep.glob("*/progress.jsonl")), 300, "progress of the run", p)
         job = _job_of(sweep, 0)
