@@ -259,8 +259,8 @@ def test_a_time_limit_shorter_than_the_run_requeues_it_and_it_ends_as_an_uninter
     ref = tmp_path / "local"
     # beside the Slurm job (2 cores), its output to a file: unread, a pipe filled up with its
     # console lines and held it back until the Slurm job had ended (CI: 416 s for this test)
-    ref_log = open(tmp_path / "local.log", "w")
-    p_ref = _train("-m", *timed, f"hydra.sweep.dir={ref}", stdout=ref_log, stderr=subprocess.STDOUT)
+    with open(tmp_path / "local.log", "w") as ref_log:       # the child keeps its own descriptor
+        p_ref = _train("-m", *timed, f"hydra.sweep.dir={ref}", stdout=ref_log, stderr=subprocess.STDOUT)
     sweep = tmp_path / "slurm"
     p = _train("-m", *timed, "hydra/launcher=submitit_slurm", "hydra.launcher.cpus_per_task=1",
                "hydra.launcher.timeout_min=2", "hydra.launcher.signal_delay_s=30",
@@ -268,7 +268,6 @@ def test_a_time_limit_shorter_than_the_run_requeues_it_and_it_ends_as_an_uninter
     out, err = _finish(p, timeout=580)
     assert p.returncode == 0, err[-3000:]
     _finish(p_ref, timeout=580)
-    ref_log.close()
     assert p_ref.returncode == 0, (tmp_path / "local.log").read_text()[-3000:]
     job = _job_of(sweep, 0)
     log = (sweep / ".submitit" / job / f"{job}_0_log.out").read_text(errors="replace")

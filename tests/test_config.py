@@ -244,8 +244,8 @@ def test_a_refused_command_line_ends_before_the_trainers_imports(tmp_path):
     assert proc.returncode == 2 and "configuration error: es.pop_size must be an even integer" in proc.stderr
     imported = {line.rsplit("|", 1)[1].strip() for line in proc.stderr.splitlines() if line.startswith("import time:")}
     assert "mjvar.apps.preflight" in imported          # the check did run, and -X importtime saw it
-    assert not imported & {"torch", "mjvar.es", "mjvar.apps.train"}, sorted(imported & {"torch", "mjvar.es",
-                                                                                          "mjvar.apps.train"})
+    heavy = imported & {"torch", "mjvar.es", "mjvar.apps.train"}
+    assert not heavy, sorted(heavy)
 
 
 def test_group_choices_are_checked_in_sweeps_too_and_sweep_functions_are_left_to_hydra():
