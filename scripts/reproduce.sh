@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The reproduction at one machine's scale (REPRODUCTION.md), stage by stage. A stage is an
 # experiment preset of conf/experiment/ (`python -m mjvar.presets NAME` lists its jobs),
-# or one seed of it, NAME:SEED; `round1` and `round2` stand for their rounds' stages:
-#   nohup bash scripts/reproduce.sh > outputs/reproduce.log 2>&1 &   # round 1, then round 2
+# or one seed of it, NAME:SEED; `round1`, `round2` and `round3` stand for their rounds' stages:
+#   nohup bash scripts/reproduce.sh > outputs/reproduce.log 2>&1 &   # rounds 1, 2, then 3
 #   bash scripts/reproduce.sh round2                                   # round 2 only
+#   bash scripts/reproduce.sh round3                                   # round 3 (issue 30) only
 #   bash scripts/reproduce.sh round2_budget:3 round2_humanoid_authors  # only these stages
 #   bash scripts/reproduce.sh --list round2                            # print the stages, run nothing
 #   bash scripts/reproduce.sh --park                                   # park the unfinished runs (below)
@@ -44,6 +45,11 @@ for seed in 0 1 2 3 4; do ROUND1+=(round1_episodes_halfcheetah:$seed); done
 ROUND2=()
 for seed in 0 1 2 3 4; do ROUND2+=(round2_budget:$seed round2_posture_dist:$seed round2_humanoid_authors:$seed); done
 for seed in 5 6 7 8 9; do ROUND2+=(round2_ten_seeds_action_noise:$seed round2_ten_seeds_episodes:$seed); done
+# Round 3 (issue 30), pre-registered in docs/reproduction/RULES.md: claim 6's mechanism at
+# 50 M (R-RL seeds 5-9), then claims 5 and 8 at 50 M for R-EA (seeds 5-9), seed by seed
+ROUND3=()
+for seed in 5 6 7 8 9; do ROUND3+=(round3_claim6_50m:$seed); done
+for seed in 5 6 7 8 9; do ROUND3+=(round3_claim8_50m:$seed); done
 
 LIST=0
 if [ "${1:-}" = "--list" ]; then LIST=1; shift; fi
@@ -58,12 +64,13 @@ if [ "${1:-}" = "--park" ]; then
   [ $found = 1 ] || echo "reproduce.sh: no sweep under outputs/experiments/: nothing to park"
   exit 0
 fi
-[ $# -gt 0 ] || set -- round1 round2
+[ $# -gt 0 ] || set -- round1 round2 round3
 STAGES=()
 for a in "$@"; do
   case "$a" in
     round1) STAGES+=("${ROUND1[@]}") ;;
     round2) STAGES+=("${ROUND2[@]}") ;;
+    round3) STAGES+=("${ROUND3[@]}") ;;
     *) STAGES+=("$a") ;;
   esac
 done
@@ -71,7 +78,7 @@ done
 for s in "${STAGES[@]}"; do
   preset=${s%%:*}
   if [ ! -f "conf/experiment/$preset.yaml" ]; then
-    echo "reproduce.sh: unknown stage $s: there is no conf/experiment/$preset.yaml (stages: round1, round2, a preset or PRESET:SEED)" >&2
+    echo "reproduce.sh: unknown stage $s: there is no conf/experiment/$preset.yaml (stages: round1, round2, round3, a preset or PRESET:SEED)" >&2
     exit 2
   fi
   if [[ $s == *:* ]] && ! [[ ${s#*:} =~ ^[0-9]+$ ]]; then

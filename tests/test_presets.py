@@ -38,9 +38,9 @@ def row(task, reward, init, action=0.01, schedule="fixed", action_max=None, epis
             episodes, budget, iv)
 
 
-def action_noise(noises, iv, budget=5 * M):
+def action_noise(noises, iv, budget=5 * M, rewards=("ea", "rl")):
     return {f"hopper_{r}_{n}_seed{{s}}": row("hopper", r, AN[n][0], *AN[n][1:], budget=budget, iv=iv)
-            for r, n in itertools.product(("ea", "rl"), noises)}
+            for r, n in itertools.product(rewards, noises)}
 
 
 def posture(task, rewards, inits, iv, budget=5 * M, **kw):
@@ -79,6 +79,10 @@ EXPECTED = {
     "round2_ten_seeds_episodes": (f"{E}/episodes_seeds5_9", list(range(5, 10)), episodes("hopper", 5 * M)),
     "round2_ten_seeds_action_noise": (f"{E}/action_noise_seeds5_9", list(range(5, 10)),
                                       action_noise(FIXED + INC, iv=False)),
+    "round3_claim6_50m": (f"{E}/action_noise_50m_rl_seeds5_9", list(range(5, 10)),
+                          action_noise(("a001", "a03"), iv=False, budget=50 * M, rewards=("rl",))),
+    "round3_claim8_50m": (f"{E}/action_noise_50m_ea_seeds5_9", list(range(5, 10)),
+                          action_noise(("a001", "a03"), iv=False, budget=50 * M, rewards=("ea",))),
 }
 
 
@@ -191,7 +195,7 @@ def test_reproduce_sh_lists_existing_presets_seed_by_seed_and_refuses_unknown_st
     bad = sh("--list", "round2_budget:1", "nope:2")
     assert bad.returncode == 2 and bad.stdout == ""
     assert bad.stderr.strip() == ("reproduce.sh: unknown stage nope:2: there is no conf/experiment/nope.yaml "
-                                  "(stages: round1, round2, a preset or PRESET:SEED)")
+                                  "(stages: round1, round2, round3, a preset or PRESET:SEED)")
 
 
 def test_the_presets_cli_lists_jobs_and_its_dir_and_refuses_an_unknown_preset_in_one_line(capsys):
@@ -206,4 +210,4 @@ def test_the_presets_cli_lists_jobs_and_its_dir_and_refuses_an_unknown_preset_in
                          env=dict(os.environ, MUJOCO_GL="disable"))
     assert bad.returncode == 2
     assert re.fullmatch(r"mjvar\.presets: preset 'nope': there is no experiment/nope\.yaml; allowed: action_noise, "
-                        r"episodes, .*round2_ten_seeds_episodes\n", bad.stderr)
+                        r"episodes, .*round3_claim8_50m\n", bad.stderr)
