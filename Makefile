@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 export MUJOCO_GL ?= egl
 
-.PHONY: setup train test bench clean
+.PHONY: setup train test bench docs clean
 setup:
 	@bash scripts/setup.sh
 
@@ -18,5 +18,10 @@ test: setup
 bench: setup
 	$(PY) -m mjvar.bench $(ARGS)
 
+# the documentation site into site/, strict: a broken link, anchor, include or API reference fails
+# (NO_MKDOCS_2_WARNING: Material's banner about its end of life, printed on every build)
+docs: setup
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
+
 clean:
-	rm -rf outputs multirun .pytest_cache
+	rm -rf outputs multirun .pytest_cache site

@@ -29,7 +29,7 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ setup.py -nt "$stam
   "$VENV/bin/pip" install -q --upgrade pip
   # the CPU wheel first: a plain `torch` requirement would pull a multi-GB CUDA build
   "$VENV/bin/pip" install -q torch==2.13.0
-  "$VENV/bin/pip" install -q -e ".[ray,launchers,test,gym]"
+  "$VENV/bin/pip" install -q -e ".[ray,launchers,test,gym,docs]"
   touch "$stamp"
 fi
 # the kernel `pip install -e .` built in place (mjvar/kernel/_lib*.so), or, after an edit
