@@ -200,13 +200,31 @@ class LocomotionEnv(gymnasium.Env):
             self._env.physics.free()   # the GL contexts now, not at exit
 
 
-def make_env(**kwargs) -> LocomotionEnv:
+def make_env(controller=None, **kwargs) -> LocomotionEnv:
     """The registered ids' entry point. A function, not the class: `gymnasium.make` reads
     an entry point's `metadata` and, for a render_mode it does not list ("human",
     "rgb_array_list"), makes the environment with "rgb_array" behind a wrapper instead;
     with this entry point every render_mode reaches LocomotionEnv, which allows None and
-    "rgb_array" only (README)."""
-    return LocomotionEnv(**kwargs)
+    "rgb_array" only (README).
+
+    controller: a controller file, ``zoo:NAME`` (mjvar.zoo) or a loaded Controller of this
+    robot. The environment then has the controller's reward set, variations and reward
+    weights (keywords given beside it win) and keeps it as ``env.unwrapped.controller``,
+    whose ``act(obs)`` is the controller's action for an observation of this environment."""
+    if controller is None:
+        return LocomotionEnv(**kwargs)
+    from mjvar.zoo import controller_file
+    from mjvar.store.checkpoint import Controller, load_controller
+    c = controller if isinstance(controller, Controller) else load_controller(controller_file(controller))
+    robot = kwargs.get("robot")
+    if c.task != robot:
+        ids = {r: i for i, r in IDS.items()}
+        raise ValueError(f"controller={controller!r} is a {c.task} controller and this environment is {robot}; make "
+                         f"{ids.get(c.task, c.task)!r} with it")
+    own = dict(reward=c.reward, reward_alive=c.reward_alive, reward_stall=c.reward_stall, **c.noise.keywords())
+    env = LocomotionEnv(**{**own, **kwargs})
+    env.controller = c
+    return env
 
 
 def register_envs() -> None:

@@ -245,8 +245,8 @@ def test_a_source_build_without_a_compiler_says_what_to_install(tmp_path):
 # the architecture: each sub-package builds only on those below it; the method (the
 # top-level modules, tasks/ and kernel/) knows nothing of files, evaluation, rendering,
 # analysis or command lines
-LAYERS = {"store": 1, "evaluation": 2, "render": 3, "gym": 4, "analysis": 4, "apps": 5}
-ENTRY_POINTS = {"train", "evaluate", "report", "bench", "fidelity", "presets", "checkpoint", "ivscan"}
+LAYERS = {"store": 1, "zoo": 1, "evaluation": 2, "render": 3, "gym": 4, "analysis": 4, "apps": 5}
+ENTRY_POINTS = {"train", "evaluate", "report", "bench", "fidelity", "presets", "checkpoint", "ivscan", "view"}
 
 
 def _layer(module: str) -> int:

@@ -22,6 +22,7 @@ config, `-m` runs one job per value of a swept key)::
     python -m mjvar.evaluate sweep=<multirun dir>          # every run (dir with run.json) in it
     python -m mjvar.evaluate run=DIR init_noise=0.03 action_noise=0.3 episodes=20 seed=1
     python -m mjvar.evaluate -m run=DIR1,DIR2              # one job per run
+    python -m mjvar.evaluate controller=zoo:hopper         # a pretrained controller (mjvar.zoo): ./zoo_hopper_evaluation/
 
 Keys: :class:`EvaluateConfig` (`run`, `sweep`: at least one of the two, then
 :class:`EvalSettings`); `--help` lists them with their rules and defaults.
@@ -88,6 +89,8 @@ class RunSelection:
     """Which runs: the keys `run` and `sweep` (at least one of the two)."""
     run: List[str] = key([], "run directories holding best.npz: run=DIR, run=[a,b], run=a,b (-m: one job each)")
     sweep: List[str] = key([], "multirun directories: every run (a directory with run.json) below them")
+    controller: List[str] = key([], "controller files or zoo:NAME (mjvar.zoo), evaluated without a run: results "
+                                    "in <stem>_evaluation/ beside the file (zoo:NAME: ./zoo_NAME_evaluation/)")
 
 
 @dataclasses.dataclass
@@ -104,10 +107,34 @@ ABOUT = about_of("mjvar.evaluate", __doc__)
 def plan(cfg: EvaluateConfig):
     """(settings, runs, controllers) of the command line; EvaluationError naming the
     first bad input (every run is checked before any episode runs)."""
-    if not cfg.run and not cfg.sweep:
-        raise EvaluationError("nothing to evaluate: give run=<run dir> and/or sweep=<multirun dir>")
+    if not cfg.run and not cfg.sweep and not cfg.controller:
+        raise EvaluationError("nothing to evaluate: give run=<run dir>, sweep=<multirun dir> and/or "
+                              "controller=<file or zoo:NAME>")
     runs = resolve_runs(cfg.run, cfg.sweep)
-    return cfg.settings(), runs, [check_run(r) for r in runs]
+    controllers = [check_run(r) for r in runs]
+    for value in cfg.controller:
+        out, controller = check_controller(value)
+        runs.append(out)
+        controllers.append(controller)
+    return cfg.settings(), runs, controllers
+
+
+def check_controller(value: str):
+    """(results folder, controller) of `controller=value`; EvaluationError naming what is wrong."""
+    from mjvar.apps.cli import check_writable_dir
+    from mjvar.store.checkpoint import load_controller
+    from mjvar.zoo import controller_file, output_place
+    path = controller_file(value)
+    if not path.is_file():
+        raise EvaluationError(f"controller file {path} does not exist")
+    try:
+        controller = load_controller(path)
+    except Exception as e:   # a damaged file can fail anywhere inside the reader
+        raise EvaluationError(" ".join(str(e).split()) or f"controller file {path} is unreadable") from None
+    folder, stem = output_place(value)
+    out = folder / f"{stem}_evaluation"
+    check_writable_dir(out, f"controller={value} (its results folder)")
+    return out, controller
 
 
 def evaluate_all(cfg: EvaluateConfig) -> int:
@@ -115,6 +142,7 @@ def evaluate_all(cfg: EvaluateConfig) -> int:
     t0, backends = time.perf_counter(), {}
     try:
         for run, controller in zip(runs, controllers):
+            run.mkdir(parents=True, exist_ok=True)   # a controller's results folder
             result = evaluate_run(run, settings, controller=controller, backends=backends)
             print(summary_line(result), flush=True)
     finally:

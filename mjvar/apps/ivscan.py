@@ -61,7 +61,8 @@ class IvscanConfig:
     """The command line (`python -m mjvar.ivscan --help`)."""
     run: Optional[str] = key(None, "run directory: scan around its best.npz, with its es.pop_size, es.sigma, "
                                    "es.episodes")
-    controller: Optional[str] = key(None, "controller file to scan around instead of run=")
+    controller: Optional[str] = key(None, "controller file to scan around instead of run=, or zoo:NAME "
+                                          "(a pretrained controller, mjvar.zoo)")
     variation: str = key("action", "the variation whose amplitude is scanned", choices=tuple(VARIATIONS))
     grid: List[float] = key([], "amplitudes ([] = the variation's own grid, mjvar.variations.VARIATIONS)")
     repeats: int = key(5, "measurements per amplitude (each its own population and episode seeds)", ge=1)
@@ -122,7 +123,8 @@ def _load(cfg: IvscanConfig):
             except ValueError as e:
                 raise UsageError(f"{run_dir / 'run.json'}: {' '.join(str(e).split())}") from None
         return controller, {"run": str(run_dir), "controller": str(run_dir / "best.npz")}, run_cfg
-    path = pathlib.Path(cfg.controller).expanduser()
+    from mjvar.zoo import controller_file
+    path = controller_file(cfg.controller)
     if not path.is_file():
         raise UsageError(f"controller file {path} does not exist")
     try:
@@ -183,9 +185,12 @@ def plan(cfg: IvscanConfig) -> Plan:
             raise UsageError(f"out={cfg.out} is not allowed: it must end in .json (the figure goes beside it)")
         check_writable_file(out, "out")
     else:
-        src = pathlib.Path(source["controller"])
-        out = (src.parent / f"ivscan_{cfg.variation}.json" if source["run"] is not None
-               else src.parent / f"{src.stem}_ivscan_{cfg.variation}.json")
+        from mjvar.zoo import output_place
+        if source["run"] is not None:
+            out = pathlib.Path(source["controller"]).parent / f"ivscan_{cfg.variation}.json"
+        else:   # beside the controller file; zoo:NAME: ./zoo_NAME_ivscan_<variation>.json
+            folder, stem = output_place(cfg.controller)
+            out = folder / f"{stem}_ivscan_{cfg.variation}.json"
         check_writable_file(out, "out")
     return Plan(cfg, controller, source, grid, int(pop_size), float(sigma), int(episodes), base, out)
 

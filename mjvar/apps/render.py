@@ -32,6 +32,7 @@ from mjvar.settings import UsageError, key, part_of
 from mjvar.apps.cli import about_of, check_overrides, check_writable_dir, check_writable_file, hydra_app
 from mjvar.render.camera import RenderBackendError, RenderSettings, import_gl, noise_overrides, record_episode
 from mjvar.render.video import GifEncoder, Mp4Writer, VideoWriteError, add_video_to_tensorboard, check_fps
+from mjvar.zoo import controller_file, output_place
 
 TB_TAG = "videos/best_seed{seed}"
 
@@ -40,7 +41,8 @@ TB_TAG = "videos/best_seed{seed}"
 class RenderTarget:
     """What to render and the files made: the keys of the command line before RenderSettings'."""
     run: Optional[str] = key(None, "run directory; renders its best.npz")
-    controller: Optional[str] = key(None, "controller file (.npz) to render instead of run=")
+    controller: Optional[str] = key(None, "controller file (.npz) to render instead of run=, or zoo:NAME "
+                                          "(a pretrained controller, mjvar.zoo)")
     out: Optional[str] = key(None, "MP4 path (null: <run>/videos/<task>_seed<seed>.mp4, "
                                    "or <controller dir>/<stem>_<task>_seed<seed>.mp4)")
     gif: bool = key(False, "also write an animated GIF beside the MP4")
@@ -82,7 +84,8 @@ def _path(value: Optional[str]) -> Optional[pathlib.Path]:
 
 def controller_path(cfg: RenderConfig) -> pathlib.Path:
     """The controller file to render, checked to exist (before any GL or model work)."""
-    run_dir, controller = _path(cfg.run), _path(cfg.controller)
+    run_dir = _path(cfg.run)
+    controller = None if cfg.controller is None else controller_file(cfg.controller)
     if run_dir is not None:
         if not run_dir.is_dir():
             raise UsageError(f"run directory {run_dir} does not exist")
@@ -100,8 +103,8 @@ def default_out(cfg: RenderConfig, task: str) -> pathlib.Path:
         return _path(cfg.out)
     if cfg.run is not None:
         return _path(cfg.run) / "videos" / f"{task}_seed{cfg.seed}.mp4"
-    controller = _path(cfg.controller)
-    return controller.parent / f"{controller.stem}_{task}_seed{cfg.seed}.mp4"
+    folder, stem = output_place(cfg.controller)   # zoo:NAME: ./zoo_NAME_...
+    return folder / f"{stem}_{task}_seed{cfg.seed}.mp4"
 
 
 def _global_step(meta: dict) -> int:
@@ -156,7 +159,7 @@ def run(cfg: RenderConfig) -> Dict:
         info["gif"] = str(gif_path)
         print(f"mjvar.render: wrote {gif_path}")
     if cfg.tensorboard:
-        tb_dir = (_path(cfg.run) if cfg.run is not None else path.parent) / "tb"
+        tb_dir = (_path(cfg.run) if cfg.run is not None else output_place(cfg.controller)[0]) / "tb"
         tag, step = TB_TAG.format(seed=cfg.seed), _global_step(controller.meta)
         add_video_to_tensorboard(tb_dir, tag, gif_data, cfg.width, cfg.height, step)
         info["tensorboard"] = str(tb_dir)
