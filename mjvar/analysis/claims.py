@@ -22,6 +22,7 @@ from typing import Callable
 import numpy as np
 
 from . import behaviour as bh
+from . import provenance as P
 from . import rules as R
 from .data import load_curves, load_learning, load_runs, paper_steps, replications, select, values
 
@@ -97,6 +98,29 @@ def _behaviour(arm) -> dict | None:
     return bh.counts(ep) if ep else None
 
 
+ONE = "one-sample"   # a spec entry (ONE, arm, reference value, margin, label): the arm's runs against a value
+
+
+def _one_sample(runs, column, reference, m, label):
+    c = R.one_sample(values(runs, column), reference, m)
+    c["label"] = label
+    c["seeds"] = [sorted({r["seed"] for r in runs})]
+    return c
+
+
+def _build(arms, spec, column):
+    """The comparisons of a part from its arms: two-sample entries (A name, B name, sign,
+    margin_abs, reference name) and one-sample ones (ONE, arm, reference value, margin, label)."""
+    out = []
+    for s in spec:
+        if s[0] == ONE:
+            out.append(_one_sample(arms[s[1]], column, s[2], s[3], s[4]))
+        else:
+            a, b, sign, mabs, ref = s
+            out.append(_comparison(arms[a], arms[b], column, f"{b} vs {a}", sign, mabs, arms[ref] if ref else None))
+    return out
+
+
 def _comparison(a_runs, b_runs, column, label, sign=1, margin_abs=None, ref_runs=None):
     a, b = values(a_runs, column), values(b_runs, column)
     m = R.margin(values(ref_runs if ref_runs is not None else a_runs, column), margin_abs) if a else 0.0
@@ -112,20 +136,31 @@ def _comparison(a_runs, b_runs, column, label, sign=1, margin_abs=None, ref_runs
 
 
 def _judge(comps, kind):
-    """Holm over the part's comparisons, then its category."""
+    """Holm over the part's comparisons, then its category: "null" is a "no gain" claim
+    (RULES.md A5, one-sided), "equal" a claim of no difference from a value (section 3's
+    equivalence, A3), "above" a one-sample claim above a value (A7), "directional"
+    section 3's."""
     R.adjust(comps)
     if kind == "null":
+        return R.no_gain_all(comps)
+    if kind == "equal":
         return R.null(comps)
     for c in comps:
-        c["category"] = R.directional(c)
+        c["category"] = R.above(c) if kind == "above" else R.directional(c)
     return R.common([c["category"] for c in comps])
+
+
+def _round2(part, category, comps, rule):
+    """The part's round-2 verdict beside its round-3 one (RULES.md, round 3 amendment):
+    the category under sections 1-5 and the comparisons it rested on."""
+    part["round2"] = {"category": category, "rule": rule, "comparisons": [_compact(c) for c in comps]}
 
 
 def _part(claim, statement, kind, label, task, steps, arms, comps_spec, column, behaviour=False, note=""):
     """One part: `arms` {name: runs}; `comps_spec` [(A name, B name, sign, margin_abs,
-    reference name)]."""
-    comps = [_comparison(arms[a], arms[b], column, f"{b} vs {a}", sign, mabs, arms[ref] if ref else None)
-             for a, b, sign, mabs, ref in comps_spec]
+    reference name)] or one-sample entries (`_build`). A "no gain" part keeps its round-2
+    category (section 3's two-sided null rule) beside (A5)."""
+    comps = _build(arms, comps_spec, column)
     category = _judge(comps, kind)
     part = {"claim": claim, "statement": statement, "kind": kind, "part": label, "task": task,
             "steps": steps, "budget": budget_label(steps), "scale": round(steps / paper_steps(task), 3),
@@ -139,9 +174,18 @@ def _part(claim, statement, kind, label, task, steps, arms, comps_spec, column, 
         part["behaviour"] = {name: _behaviour(arm) for name, arm in arms.items()}
     if note:
         part["note"] = note
+    part["folders"] = _folders(arms.values())
+    if kind == "null":
+        _round2(part, R.null(comps), comps, "A5")
     part["_arms"] = arms
     part["_spec"] = comps_spec
     return part
+
+
+def _folders(arms) -> list:
+    """The results folders a part's runs come from."""
+    return sorted({r["sweep"] for v in arms for r in v if "sweep" in r})
+
 
 
 def _not_run(claim, statement, kind, label, task, why):
@@ -160,9 +204,18 @@ def _kruskal(groups):
 
 # ---- the claims ---------------------------------------------------------------------------------
 
+CLAIM1_HIGH = ("walker2d", "humanoid")              # the robots sentence 1 names, each against the other three
+CLAIM1_LOW = ("hopper", "halfcheetah", "ant")
+CLAIM1_LOW_NAME = "Hopper, HalfCheetah, Ant"
+SNR_MARGIN = R.IV_MARGIN / 0.333                     # the IV margin in SNR (reading 9, A3)
+
+
 def _claim1(d: Data):
-    """The grouping: Walker2d and Humanoid (B) above Hopper, HalfCheetah and Ant (A), IV of
-    R-EA runs at posture 0.1, per budget at which all five robots have IV-on runs."""
+    """Sentence 1 (RULES.md A2): Walker2d and the Humanoid, each against the pooled Hopper,
+    HalfCheetah and Ant (IV of R-EA runs at posture 0.1, Holm over the two), per budget at
+    which all five robots have IV-on runs; the pooled grouping of round 2 (reading 4) and
+    every pair of robots beside. Sentence 2 (A3): the SNR of each robot the sentence names
+    against the paper's value, a claim of no difference, per budget."""
     arm = {t: _paper_arm(d.runs, t, iv=True, reward="ea", init_noise=0.1, **EXP1) for t in ROBOTS}
     parts = []
     common_steps = set.intersection(*[{r["max_steps"] for r in arm[t] if t != "humanoid"} for t in ROBOTS[:4]])
@@ -171,15 +224,34 @@ def _claim1(d: Data):
         if not hum:
             continue
         arms = {t: _at(arm[t], steps) if t != "humanoid" else hum for t in ROBOTS}
-        arms["Hopper, HalfCheetah, Ant"] = arms["hopper"] + arms["halfcheetah"] + arms["ant"]
-        arms["Walker2d, Humanoid"] = arms["walker2d"] + arms["humanoid"]
-        p = _part(1, 0, "directional", "five robots", "hopper", steps, arms,
-                  [("Hopper, HalfCheetah, Ant", "Walker2d, Humanoid", 1, R.IV_MARGIN, None)], "iv_mean")
+        arms[CLAIM1_LOW_NAME] = [r for t in CLAIM1_LOW for r in arms[t]]
+        p = _part(1, 0, "directional", "Walker2d and Humanoid, each against the other three", "hopper", steps, arms,
+                  [(CLAIM1_LOW_NAME, t, 1, R.IV_MARGIN, None) for t in CLAIM1_HIGH], "iv_mean")
+        pooled = _comparison(arms[CLAIM1_LOW_NAME], arms["walker2d"] + arms["humanoid"], "iv_mean",
+                             f"Walker2d, Humanoid vs {CLAIM1_LOW_NAME}", 1, R.IV_MARGIN)
+        _judge([pooled], "directional")
+        p["pooled"] = pooled
+        _round2(p, pooled["category"], [pooled], "A2")
+        p["pairwise"] = [_comparison(arms[a], arms[b], "iv_mean", f"{b} vs {a}", 1, R.IV_MARGIN)
+                         for i, a in enumerate(ROBOTS) for b in ROBOTS[i + 1:]]
+        p["iv_median"] = {t: float(np.median(values(arms[t], "iv_mean"))) for t in ROBOTS}
         p["snr"] = {t: _snr_summary(arms[t], paper=True) for t in ROBOTS}
+        order = sorted(ROBOTS, key=lambda t: -p["snr"][t]["median"])
+        p["snr_order"] = {"highest to lowest": order, "hopper highest": order[0] == "hopper",
+                          "humanoid lowest": order[-1] == "humanoid"}
         parts.append(p)
     if not parts:
-        parts.append(_not_run(1, 0, "directional", "five robots", "hopper", "no budget with IV-on R-EA runs of all five robots"))
+        parts.append(_not_run(1, 0, "directional", "Walker2d and Humanoid, each against the other three", "hopper",
+                              "no budget with IV-on R-EA runs of all five robots"))
+    for t in PAPER_SNR:
+        for steps in _budgets(arm[t]):
+            a = {t: _at(arm[t], steps)}
+            p = _part(1, 1, "equal", f"{t}, SNR against the paper's {100 * PAPER_SNR[t]:.0f} %", t, steps, a,
+                      [(ONE, t, PAPER_SNR[t], SNR_MARGIN, f"SNR - paper's {100 * PAPER_SNR[t]:.0f} %")], "snr_mean")
+            p["round2"] = {"category": R.NOT_JUDGED, "rule": "A3", "comparisons": []}
+            parts.append(p)
     return parts
+
 
 
 def _snr_summary(arm, paper=False):
@@ -213,7 +285,8 @@ def _claim2(d: Data):
                 a = _at(arm, steps)
                 ep = [(r["novar_length"], r["novar_distance_m"]) for r in a]
                 parts.append(_count_part(t, steps, ep, cls, label, "runs.csv, the episode without variations",
-                                         float(np.median(values(a, "posteval_mean"))), sorted({r["seed"] for r in a})))
+                                         float(np.median(values(a, "posteval_mean"))), sorted({r["seed"] for r in a}),
+                                         folders=_folders([a])))
         else:
             ls = [r for r in d.learning if r["task"] == t and r["reward"] == "rl"]
             if not ls:
@@ -226,11 +299,12 @@ def _claim2(d: Data):
                                      "docs/learning/summary.csv: one episode with the run's variations (posture 0.1), "
                                      "no episode without variations was recorded",
                                      float(np.median([r["best_posteval"] for r in ls])), sorted({r["seed"] for r in ls}),
-                                     posteval_key="best post-evaluation in training"))
+                                     posteval_key="best post-evaluation in training", folders=[P.LEARNING]))
     return parts
 
 
-def _count_part(task, steps, episodes, classes, label, source, posteval, seeds, posteval_key="post-evaluation"):
+def _count_part(task, steps, episodes, classes, label, source, posteval, seeds, posteval_key="post-evaluation",
+                folders=()):
     c = bh.counts(episodes)
     k = sum(c[x] for x in classes)
     prop = R.proportion(k, len(episodes))
@@ -238,7 +312,8 @@ def _count_part(task, steps, episodes, classes, label, source, posteval, seeds, 
             "budget": budget_label(steps), "scale": round(steps / paper_steps(task), 3), "column": "behaviour class",
             "class": label, "proportion": prop, "category": prop["category"], "behaviour": {"R-RL": c},
             "n": {"R-RL": len(episodes)}, "source": source, "posteval_median": {"R-RL": posteval},
-            "posteval_measure": posteval_key, "seeds": seeds, "comparisons": []}
+            "posteval_measure": posteval_key, "seeds": seeds, "comparisons": [], "folders": list(folders)}
+
 
 
 CLAIM3_PARTS = (("humanoid", "ea"), ("ant", "rl"), ("halfcheetah", "rl"), ("humanoid", "rl"))
@@ -343,7 +418,31 @@ def _claim5(d):
 
 
 def _claim6(d):
-    return _exp3_parts(d, 6, ("rl",), ("fixed .3",), "robust_0", behaviour=True)
+    """The paper's metric (RULES.md A4): the standard post-evaluation (posture 0.03, action
+    0.01); round 2's, the robustness test's first set (posture 0.1), beside."""
+    parts = _exp3_parts(d, 6, ("rl",), ("fixed .3",), "posteval_mean", behaviour=True)
+    for p in parts:
+        if "_arms" not in p:
+            continue
+        beside = _build(p["_arms"], p["_spec"], "robust_0")
+        _judge(beside, "directional")
+        p["robust_0"] = {"category": R.common([c["category"] for c in beside]), "comparisons": beside}
+        _round2(p, p["robust_0"]["category"], beside, "A4")
+        p["walks"] = _walk_share(p["behaviour"], "fixed .01", "fixed .3")
+    return parts
+
+
+def _walk_share(behaviour: dict, a: str, b: str) -> dict | None:
+    """The paper's mechanism sentence, beside (decides nothing here; round 3's design 1
+    pre-registers it): runs that walk in arm B against arm A, two-sided Fisher exact p."""
+    from scipy.stats import fisher_exact
+    if not (behaviour.get(a) and behaviour.get(b)):
+        return None
+    k = {n: behaviour[n][bh.WALKS] for n in (a, b)}
+    n = {x: sum(behaviour[x].values()) for x in (a, b)}
+    p = float(fisher_exact([[k[b], n[b] - k[b]], [k[a], n[a] - k[a]]]).pvalue)
+    return {"walks": k, "runs": n, "fisher_p": p}
+
 
 
 def _claim7(d):
@@ -367,7 +466,14 @@ def _claim7(d):
                 # the other reading of RULES.md's reference arm for experiment 3: fixed .01
                 alt = [_comparison(a["fixed .01"], a[x], "robustness_mean", f"{x} vs fixed .01", 1) for x in inc]
                 R.adjust(alt)
-                s1["against_fixed_01"] = {"category": R.null(alt), "comparisons": alt}
+                s1["against_fixed_01"] = {"category": R.no_gain_all(alt), "round2_category": R.null(alt),
+                                          "comparisons": alt}
+                # the paper's other panel, the standard post-evaluation (A6): beside, decides nothing
+                s1["posteval_panel"] = {}
+                for ref in ("fixed .3", "fixed .01"):
+                    pc = [_comparison(a[ref], a[x], "posteval_mean", f"{x} vs {ref}", 1) for x in inc]
+                    R.adjust(pc)
+                    s1["posteval_panel"][f"against {ref}"] = {"category": R.no_gain_all(pc), "comparisons": pc}
                 s1["kruskal_wallis"] = _kruskal([values(v, "robustness_mean") for v in shown.values()])
                 s2 = _part(7, 1, "directional", f"{t}, R-{rw.upper()}", t, steps, shown,
                            [(x, "fixed .3", 1, None, "fixed .3") for x in inc], "robustness_mean")
@@ -381,27 +487,37 @@ def _claim8(d):
     return _exp3_parts(d, 8, ("ea", "rl"), ("fixed .3", "fixed .6"), "novar_return", behaviour=True)
 
 
+CLAIM9_ARM = "fixed .6 (IV on)"
+
+
 def _claim9(d: Data):
-    """At fixed .6 (the highest impact run): evolution progresses, i.e. the final best
-    post-evaluation in training is above the first generation's; the SNR against chance
-    beside."""
+    """At fixed .6 (the highest impact condition), per reward set and budget (RULES.md A7):
+    the IV-on runs' SNR above chance at the robot's population, one-sided Wilcoxon signed
+    rank. Round 2's test beside: the final best post-evaluation in training against the
+    first generation's (it cannot fail in direction: a best-so-far never decreases)."""
     parts = []
     for t in _exp3_tasks(d) or ["hopper"]:
         for rw in ("ea", "rl"):
             arm = _exp3_arms(d, t, rw)["fixed .6"]
+            iv_on = _paper_arm(d.runs, t, iv=True, reward=rw, init_noise=0.03, episodes=1.0, **EXP3["fixed .6"])
+            chance = R.chance_snr(population(t))
             for steps in _budgets(arm):
                 a = _at(arm, steps)
+                p = _part(9, 0, "above", f"{t}, R-{rw.upper()}", t, steps, {CLAIM9_ARM: _at(iv_on, steps)},
+                          [(ONE, CLAIM9_ARM, chance, 0.0, f"SNR - chance ({100 * chance:.1f} %)")], "snr_mean")
                 first = [{"seed": r["seed"], "progress": d.curves[(r["sweep"], r["run"])][0][1]}
                          for r in a if (r["sweep"], r["run"]) in d.curves]
                 last = [{"seed": r["seed"], "progress": r["best_posteval"]} for r in a]
-                p = _part(9, 0, "directional", f"{t}, R-{rw.upper()}", t, steps,
-                          {"first generation": first, "end of training": last},
-                          [("first generation", "end of training", 1, None, None)], "progress")
-                p["snr"] = _snr_summary([r for r in a if r["iv_on"]])
+                progress = _comparison(first, last, "progress", "end of training vs first generation", 1)
+                _judge([progress], "directional")
+                p["progress"] = progress
+                _round2(p, progress["category"], [progress], "A7")
+                p["snr"] = _snr_summary(_at(iv_on, steps))
                 parts.append(p)
     if not parts:
-        parts.append(_not_run(9, 0, "directional", "hopper", "hopper", "fixed .6 not run"))
+        parts.append(_not_run(9, 0, "above", "hopper", "hopper", "fixed .6 not run"))
     return parts
+
 
 
 def _claim10(d: Data):
@@ -456,7 +572,9 @@ CLAIMS = (
            "In the experiment with the fitness function designed for evolutionary algorithms and in which the "
            "variance of variation is set to 0.1 rad the signal-to-noise ratio (SNR) ranges from 25\\%, in the case "
            "of the hopper, to 3\\% in the case of the humanoid."),
-          "IV per robot (R-EA, posture 0.1): Walker2d and Humanoid above Hopper, HalfCheetah, Ant", "iv_mean", _claim1),
+          "IV per robot (R-EA, posture 0.1): Walker2d and the Humanoid, each above the pooled Hopper, HalfCheetah, "
+          "Ant (sentence 1); SNR of the Hopper and the Humanoid against the paper's 25 % and 3 % (sentence 2, "
+          "`snr_mean`)", "iv_mean", _claim1),
     Claim(2, "R-RL runs settle on standing still",
           ("The robots evolved with the reward function designed for reinforcement learning, instead, develop a "
            "sub-optimal behavior in most of the replications which consists in quickly assuming a posture from which "
@@ -489,7 +607,9 @@ CLAIMS = (
            "post-evaluated in the latter condition (Figure \\ref{fig:perf-v0}, left). This is due to the fact that in "
            "this set of experiments, the exposure to large action perturbations also reduces the probability that the "
            "agents remain trapped in the local minima solutions which consist in standing still without moving.",),
-          "performance at posture 0.1, action 0.01 (the robustness test's first set)", "robust_0", _claim6),
+          "the standard post-evaluation (10 episodes at the training posture 0.03, action 0.01; the paper's Figure "
+          "perf-v0, left); the robustness test's first set (posture 0.1, action 0.01, `robust_0`) beside",
+          "posteval_mean", _claim6),
     Claim(7, "incremental schedules bring no gain over fixed ones; the best results are in the fixed condition",
           ("More specifically, the incremental modalities in which the variance of variations increases during the "
            "evaluation episode or across generations did not lead to better results with respect to the modality in "
@@ -507,8 +627,8 @@ CLAIMS = (
     Claim(9, "variations of very high impact are tolerated",
           ("Our results demonstrate that (i) the evolutionary algorithm can tolerate morphological  variations which "
            "have a very high impact,",),
-          "SNR at fixed .6 against chance, and evolution progressing under it (best post-evaluation in training at "
-          "the end against the first generation)", "best_posteval", _claim9),
+          "SNR of the IV-on runs at fixed .6 above chance (one-sided Wilcoxon signed-rank); the best post-evaluation "
+          "in training at the end against the first generation's beside", "snr_mean", _claim9),
     Claim(10, "action variations are tolerated better than initial-state ones",
           ("(ii) variations affecting the actions of the agent are tolerated much better than variations affecting "
            "the initial state of the agent or of the environment,",),
@@ -526,8 +646,7 @@ def _recompute(part, replace: dict | None = None, seeds=None):
         arms[n] = v
     if seeds is not None:
         arms = {n: [r for r in v if r["seed"] in seeds] for n, v in arms.items()}
-    comps = [_comparison(arms[a], arms[b], part["column"], f"{b} vs {a}", s, mabs, arms[ref] if ref else None)
-             for a, b, s, mabs, ref in part["_spec"]]
+    comps = _build(arms, part["_spec"], part["column"])
     if not comps:
         return R.TOO_WEAK, comps
     return _judge(comps, part["kind"]), comps
@@ -619,14 +738,38 @@ def _causes(part, parts, d: Data) -> dict:
             if alt and all(alt.values()):
                 hidden = sorted({int(r["hidden"]) for v in alt.values() for r in v})
                 cat = _redo(part, alt)
-                out["Humanoid settings"] = (f"{_explains(cat)} (with alive 1.0, no stall term, hidden "
-                                            f"{'/'.join(map(str, hidden))}: {cat})")
+                text = f"{_explains(cat)} (with alive 1.0, no stall term, hidden {'/'.join(map(str, hidden))}: {cat}"
+                if part["claim"] == 3 and cat == R.AGREES:
+                    text = _common_ground(part, alt, cat, hidden)
+                out["Humanoid settings"] = text + ")"
+
             else:
                 out["Humanoid settings"] = "not measured yet"
     return out
 
 
+def _common_ground(part, alt, cat, hidden) -> str:
+    """RULES.md A9: claim 3's redo with the authors' Humanoid settings on the robustness
+    test's first set too (posture 0.1, action 0.01 for both arms), with its numbers and the
+    redo's behaviour counts; "explains the metric only" unless both agree."""
+    arms = {n: alt.get(n, v) for n, v in part["_arms"].items()}
+    metric = _build(arms, part["_spec"], part["column"])
+    ground = _build(arms, part["_spec"], "robust_0")
+    gcat = _judge(ground, "directional")
+    _judge(metric, "directional")
+    beh = "; ".join(f"{n} {bh.short(_behaviour(v))}" for n, v in arms.items() if _behaviour(v))
+    verdict = "explains it" if gcat == R.AGREES else "explains the metric only"
+    return (f"{verdict} (with alive 1.0, no stall term, hidden {'/'.join(map(str, hidden))}: post-evaluation "
+            f"{cat}, Δ {_fmt(metric[0])}; robustness set 1, posture 0.1: {gcat}, Δ {_fmt(ground[0])}; "
+            f"walks/stands/falls/dives {beh}")
+
+
+def _fmt(c: dict) -> str:
+    return f"{c['delta']:+.0f} [{c['low']:.0f}, {c['high']:.0f}], p {c['p_holm']:.2g}"
+
+
 def _cause_summary(causes: dict) -> str:
+
     named = [f"{k} {v.split(' (')[0]}" for k, v in causes.items() if v.startswith(("explains", "decided"))]
     if named:
         return "; ".join(named)
@@ -718,8 +861,9 @@ FIRST_SEEDS = frozenset(range(5))   # round 1's seeds; the sample-size cause com
 
 
 def _compact(c: dict) -> dict:
-    return {k: c[k] for k in ("label", "n", "margin", "delta", "low", "high", "percent", "p", "p_holm", "category")
-            if k in c}
+    return {k: c[k] for k in ("label", "n", "margin", "reference", "delta", "low", "high", "percent", "p", "p_holm",
+                              "p_greater", "p_less", "category") if k in c}
+
 
 
 def sample_size(parts) -> list:
@@ -777,9 +921,46 @@ def _overall(parts, statement):
     return {k: {"verdict": R.common(list(v.values())), "parts": v} for k, v in by_budget.items()}
 
 
+def _judged_by(part: dict, prov: dict | None) -> None:
+    """Which rules judge the part (round 2's sections 1-5, or the round-3 amendment where
+    one of its rules applies) and which of the part's folders were committed before them."""
+    rules = P.ROUND3 if "round2" in part else P.ROUND2
+    part["judged_by"] = rules
+    if part["category"] != R.NOT_RUN:
+        part["folders_before_rules"] = P.before(prov, part.get("folders", []), rules)
+
+
+def _round2_view(part: dict) -> dict:
+    return dict(part, category=part["round2"]["category"]) if "round2" in part else part
+
+
+def changed(claims_out) -> list:
+    """Every part whose verdict the round-3 amendment changes, its round-2 verdict beside."""
+    rows = []
+    for c in claims_out:
+        several = len(c["verdict"]) > 1
+        for p in c["parts"]:
+            if "round2" in p and p["round2"]["category"] != p["category"]:
+                rows.append({"claim": c["number"], "statement": p["statement"],
+                             "label": R.part_label(p["part"], p["statement"], several), "budget": p["budget"],
+                             "rule": p["round2"]["rule"], "round2": p["round2"], "round3": {
+                                 "category": p["category"], "comparisons": [_compact(x) for x in p["comparisons"]]}})
+    return rows
+
+
+def on_earlier_data(claims_out) -> list:
+    """Every judged part resting on a folder committed before the rules that judge it."""
+    return [{"claim": c["number"], "label": R.part_label(p["part"], p["statement"], len(c["verdict"]) > 1),
+             "budget": p["budget"], "category": p["category"], "judged_by": p["judged_by"],
+             "folders": p["folders_before_rules"]}
+            for c in claims_out for p in c["parts"] if p.get("folders_before_rules")]
+
+
 def derive(docs: pathlib.Path) -> dict:
-    """Every claim's verdicts from the committed data under `docs`, as a JSON-able dict."""
+    """Every claim's verdicts from the committed data under `docs`, as a JSON-able dict:
+    the verdicts (round 3: sections 1-5 with the amendment) and, beside them, round 2's."""
     d = Data.load(docs)
+    prov = P.load(docs / "reproduction")
     claims_out, seeds = [], []
     for c in CLAIMS:
         parts = c.parts(d)
@@ -787,13 +968,17 @@ def derive(docs: pathlib.Path) -> dict:
             if p["category"] not in (R.AGREES, R.NOT_RUN):
                 p["causes"] = _causes(p, parts, d)
                 p["cause"] = _cause_summary(p["causes"])
+            _judged_by(p, prov)
         seeds += sample_size(parts)
         statements = sorted({p["statement"] for p in parts})
         claims_out.append({"number": c.number, "title": c.title, "paper": list(c.paper), "metric": c.metric,
                            "column": c.column,
                            "verdict": {str(s): _overall(parts, s) for s in statements},
+                           "verdict_round2": {str(s): _overall([_round2_view(p) for p in parts], s) for s in statements},
                            "parts": [_public(p) for p in parts]})
     return {"rules": "docs/reproduction/RULES.md", "claims": claims_out,
+            "amendment": {"changed": changed(claims_out), "provenance": prov,
+                          "on_earlier_data": on_earlier_data(claims_out) if prov else None},
             "causes": {"posture_distribution": posture_distribution(d), "humanoid_settings": humanoid_settings(d),
                        "budget": budgets(d, claims_out), "sample_size": seeds},
             "runs": len(d.runs)}

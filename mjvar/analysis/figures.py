@@ -1,18 +1,32 @@
-"""The figures of REPRODUCTION.md, drawn from the committed results alone."""
+"""The figures of REPRODUCTION.md, drawn from the committed results alone, at DPI dots per
+inch. A box is drawn only for an arm of at least BOX_MIN runs; smaller arms are their runs
+as points with the median marked. Every panel names its runs per arm."""
 from __future__ import annotations
 
 import pathlib
 
 import numpy as np
 
-from .descriptive import EXP3, EXP3_LABEL, ROBOTS, _vals, read_runs, read_with_more_seeds
-from .rules import chance_snr
+from .descriptive import EXP3, EXP3_LABEL, ROBOTS, _vals, read_curves, read_runs, read_with_more_seeds
+from .rules import chance_iv
+
+DPI = 150
+BOX_MIN = 5
+
 
 def _boxes(ax, data, labels):
-    """Box plots with every run as a dot."""
-    ax.boxplot(data, tick_labels=labels, widths=0.6)
+    """Every run as a dot; a box (quartiles, whiskers 1.5 IQR) for arms of BOX_MIN runs or
+    more, a median bar for smaller ones; n under each label."""
+    big = [k for k, d in enumerate(data) if len(d) >= BOX_MIN]
+    if big:
+        ax.boxplot([data[k] for k in big], positions=[k + 1.0 for k in big], widths=0.6, showfliers=False,
+                   medianprops={"color": "C1", "lw": 1.5})
     for k, d in enumerate(data):
-        ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=4, alpha=0.7)
+        if d and len(d) < BOX_MIN:
+            ax.plot([k + 0.7, k + 1.3], [np.median(d)] * 2, color="C1", lw=1.5)
+        ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=5, alpha=0.7)
+    ax.set_xticks(range(1, len(data) + 1), [f"{lab}\n(n={len(d)})" for lab, d in zip(labels, data)])
+    ax.set_xlim(0.4, len(data) + 0.6)
 
 
 def _save(fig, axes, ylabel, path):
@@ -21,7 +35,7 @@ def _save(fig, axes, ylabel, path):
         ax.grid(alpha=0.3)
     axes[0, 0].set_ylabel(ylabel)
     fig.tight_layout()
-    fig.savefig(path, dpi=72)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
@@ -31,22 +45,27 @@ def figures(c: dict, out: pathlib.Path, docs: pathlib.Path):
     import matplotlib.pyplot as plt
     if "iv_order" in c:
         iv = read_runs(docs, "iv_order_short")
-        fig, ax = plt.subplots(figsize=(6, 3.2))
+        fig, ax = plt.subplots(figsize=(6.4, 3.8))
         for i, t in enumerate(ROBOTS):
-            v = [100 * x for x in _vals(iv, "snr_mean", task=t)]
-            ax.bar(i, np.mean(v) if v else 0, color="C0", alpha=0.5)
-            ax.plot([i] * len(v), v, "k.", ms=5)
-        ax.plot([0, 4], [25, 3], "rx", ms=9, label="paper (Hopper 25%, Humanoid 3%)")
-        ax.axhline(0, color="k", lw=0.6)
-        for i, t in enumerate(ROBOTS):      # SNR of a ranking by chance at the robot's population
-            ax.plot([i - 0.4, i + 0.4], [100 * chance_snr(500 if t == "humanoid" else 40)] * 2, "r-", lw=1.2,
-                    label="chance (-2.6 %, Humanoid -0.3 %)" if i == 0 else None)
-        ax.set_xticks(range(5), ROBOTS)
-        ax.set_ylabel("SNR % (mean over generations)")
-        ax.set_title("R-EA, posture 0.1, action 0.01: 1 M steps, 3 seeds", fontsize=9)
-        ax.legend(fontsize=8)
+            v = _vals(iv, "iv_mean", task=t)
+            high = t in ("walker2d", "humanoid")
+            ax.plot([i] * len(v), v, "o", color="C3" if high else "C0", ms=6, alpha=0.8,
+                    label=None if t not in ("hopper", "walker2d") else
+                    ("Walker2d, Humanoid (the paper: higher IV)" if high else "Hopper, HalfCheetah, Ant"))
+            if v:
+                ax.plot([i - 0.25, i + 0.25], [np.median(v)] * 2, "k-", lw=1.5, label="median" if i == 0 else None)
+            pop = 500 if t == "humanoid" else 40     # IV of a ranking by chance at the robot's population
+            ax.plot([i - 0.4, i + 0.4], [chance_iv(pop)] * 2, "k:", lw=1.2,
+                    label="chance ((s+1)/3s: 0.342, Humanoid 0.334)" if i == 0 else None)
+        n = sorted({len(_vals(iv, "iv_mean", task=t)) for t in ROBOTS})
+        ax.set_xticks(range(5), [f"{t}\n(n={len(_vals(iv, 'iv_mean', task=t))})" for t in ROBOTS])
+        ax.set_ylabel("IV, mean over generations")
+        ax.set_title(f"Claim 1's metric: IV per robot (R-EA, posture 0.1, action 0.01; 1 M steps, "
+                     f"{'/'.join(map(str, n))} seeds)", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower right")
         fig.tight_layout()
-        fig.savefig(out / "iv_order.png", dpi=80)
+        fig.savefig(out / "iv_order.png", dpi=DPI)
         plt.close(fig)
     if "action_noise_hopper" in c:
         ex3 = [r for r in read_with_more_seeds(docs, "action_noise_small") if r["task"] == "hopper"]
@@ -60,31 +79,33 @@ def figures(c: dict, out: pathlib.Path, docs: pathlib.Path):
                                               ("novar_return", "without variations"), ("snr_mean", "SNR % over generations"))):
                 ax = axes[i, j]
                 data = [[(100 * x if key == "snr_mean" else x) for x in _vals(rr, key, noise=cn)] for cn in EXP3]
-                ax.boxplot(data, tick_labels=[EXP3_LABEL[cn] for cn in EXP3], widths=0.6)
-                for k, d in enumerate(data):
-                    ax.plot(np.full(len(d), k + 1.0), d, "k.", ms=3, alpha=0.6)
-                ax.tick_params(axis="x", labelsize=7, rotation=30)
+                _boxes(ax, data, [EXP3_LABEL[cn] for cn in EXP3])
+                ax.tick_params(axis="x", labelsize=7)
                 ax.set_title(f"R-{reward.upper()}: {title}", fontsize=9)
                 ax.grid(alpha=0.3)
         fig.suptitle(f"Experiment 3 on Hopper (5 M steps per run, {per} seeds per condition; SNR: IV-on runs)",
                      fontsize=10)
         fig.tight_layout()
-        fig.savefig(out / "action_noise_hopper.png", dpi=72)
+        fig.savefig(out / "action_noise_hopper.png", dpi=DPI)
         plt.close(fig)
-        fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), sharey=False)
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=False)
         levels = np.round(0.01 + 0.06 * np.arange(10), 2)
         for ax, reward in zip(axes, ("ea", "rl")):
             rr = [r for r in ex3 if r["reward"] == reward]
-            for cn in EXP3:
-                m = [np.mean([r[f"robust_{i}"] for r in rr if r["noise"] == cn]) for i in range(10)]
-                ax.plot(levels, m, marker=".", label=EXP3_LABEL[cn])
+            for k, cn in enumerate(EXP3):
+                ys = np.array([[r[f"robust_{i}"] for i in range(10)] for r in rr if r["noise"] == cn])
+                if not len(ys):
+                    continue
+                q1, med, q3 = np.percentile(ys, [25, 50, 75], axis=0)
+                ax.plot(levels, med, marker=".", color=f"C{k}", label=f"{EXP3_LABEL[cn]} (n={len(ys)})")
+                ax.fill_between(levels, q1, q3, color=f"C{k}", alpha=0.12, lw=0)
             ax.set_xlabel("action noise in the robustness test (posture 0.1)")
-            ax.set_ylabel("mean return")
+            ax.set_ylabel("return: median over runs (band: quartiles)")
             ax.set_title(f"Hopper, R-{reward.upper()}", fontsize=9)
             ax.grid(alpha=0.3)
         axes[0].legend(fontsize=7)
         fig.tight_layout()
-        fig.savefig(out / "robustness_hopper.png", dpi=72)
+        fig.savefig(out / "robustness_hopper.png", dpi=DPI)
         plt.close(fig)
     if "posture_other" in c:
         post = read_runs(docs, "posture_small")
@@ -122,16 +143,18 @@ def budget_figure(docs: pathlib.Path, out: pathlib.Path, small="action_noise_sma
     rep = docs / "reproduction"
     if not (rep / paper / "curves.csv").exists():
         return False
+    from .descriptive import more_seeds
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.4), squeeze=False, sharey="row")
     for j, folder in enumerate((small, paper)):
-        with open(rep / folder / "runs.csv") as f:
-            cond = {r["run"]: r for r in csv.DictReader(f)}
+        folders = (folder,) + more_seeds(docs, folder)      # the 5 M panels: seeds 0-4 and the added seeds
+        cond, curves = {}, {}
+        for name in folders:
+            with open(rep / name / "runs.csv") as f:
+                cond.update({(name, r["run"]): r for r in csv.DictReader(f)})
+            for r in read_curves(docs, name):
+                curves.setdefault((name, r["run"]), []).append((r["steps"] / 1e6, r["best_posteval"]))
         if j == 0:
             cond0 = cond
-        curves = {}
-        with open(rep / folder / "curves.csv") as f:
-            for r in csv.DictReader(f):
-                curves.setdefault(r["run"], []).append((int(r["steps"]) / 1e6, float(r["best_posteval"])))
         for i, reward in enumerate(("ea", "rl")):
             ax = axes[i, j]
             for k, noise in enumerate(("a001", "a03")):
@@ -141,7 +164,9 @@ def budget_figure(docs: pathlib.Path, out: pathlib.Path, small="action_noise_sma
                     ax.plot(x, y, color=f"C{k}", lw=1, alpha=0.8,
                             label=f"{EXP3_LABEL[noise]} ({len(runs)} runs)" if n == runs[0] else None)
             steps = {float(c["max_steps"]) for c in cond.values()}
-            ax.set_title(f"Hopper, R-{reward.upper()}: {max(steps) / 1e6:g} M steps per run", fontsize=9)
+            seeds = sorted({int(float(c["seed"])) for c in cond.values() if c["reward"] == reward})
+            ax.set_title(f"Hopper, R-{reward.upper()}: {max(steps) / 1e6:g} M steps per run, seeds "
+                         f"{seeds[0]}-{seeds[-1]} ({', '.join(folders)})", fontsize=9)
             if j == 1:
                 ax.axvline(max(float(c["max_steps"]) for c in cond0.values()) / 1e6, color="k", lw=0.8, ls=":")
             ax.set_xlabel("environment steps (M)")
@@ -150,6 +175,6 @@ def budget_figure(docs: pathlib.Path, out: pathlib.Path, small="action_noise_sma
         axes[0, 0].set_ylabel("best post-evaluation in training")
         axes[1, 0].set_ylabel("best post-evaluation in training")
     fig.tight_layout()
-    fig.savefig(out / "budget_hopper.png", dpi=72)
+    fig.savefig(out / "budget_hopper.png", dpi=DPI)
     plt.close(fig)
     return True

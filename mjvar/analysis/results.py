@@ -154,15 +154,17 @@ def unpark(archive: pathlib.Path, sweep: pathlib.Path):
 
 def write_claims(docs: pathlib.Path, out: pathlib.Path, doc: pathlib.Path) -> dict:
     """Verdicts (mjvar.analysis.claims), data tables, figures; REPRODUCTION.md's blocks."""
-    from mjvar.analysis import claims as cl, descriptive, figures, tables
+    from mjvar.analysis import claims as cl, descriptive, figures, provenance, tables
+    provenance.write(docs.parent, out)     # from git; without a full history the committed file stays
     c = cl.derive(docs)
     (out / "claims.json").write_text(json.dumps(c, indent=1))
     (out / "claims.md").write_text(tables.claims_md(c))
     numbers = descriptive.numbers(docs)
     figures.figures(numbers, out, docs)
     figures.budget_figure(docs, out)
-    t = {"glance": tables.glance(c), "verdicts": tables.verdict_table(c), "causes": tables.causes_table(c),
-         **descriptive.data_tables(numbers)}
+    t = {"glance": tables.glance(c), "amendment": tables.amendment_table(c), "provenance": tables.provenance_table(c),
+         "verdicts": tables.verdict_table(c), "causes": tables.causes_table(c), "ten_seeds": tables.ten_seeds(c),
+         "claim6": tables.claim6_prose(c), "claim1": tables.iv_prose(c), **descriptive.data_tables(numbers)}
     (out / "tables.md").write_text("\n\n".join(f"## {k}\n\n{v}" for k, v in t.items()) + "\n")
     if doc.exists():
         tables.fill(doc, t)

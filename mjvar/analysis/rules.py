@@ -63,13 +63,17 @@ def moses_rank(m: int, n: int, alpha: float = ALPHA) -> int:
     """The largest k >= 1 with P(U <= k-1) <= alpha/2 under the null (0 when none): the
     interval [D_(k), D_(mn+1-k)] of the sorted pairwise differences covers the shift with
     probability 1 - 2 P(U <= k-1) >= 1 - alpha for continuous data."""
-    counts = mwu_null_counts(m, n)
-    total = math.comb(m + n, m)
+    return _lower_rank(mwu_null_counts(m, n), math.comb(m + n, m), alpha)
+
+
+def _lower_rank(counts, total: int, alpha: float) -> int:
+    """The largest k >= 1 with P(S <= k-1) <= alpha/2 for a null distribution given as
+    counts of S = 0, 1, ... out of `total` (0 when none)."""
     cum, k = 0, 0
-    for u, c in enumerate(counts):
+    for s, c in enumerate(counts):
         cum += c
         if cum / total <= alpha / 2:
-            k = u + 1
+            k = s + 1
         else:
             break
     return k
@@ -240,3 +244,135 @@ def part_label(part: str, statement: int, several: bool) -> str:
     """A verdict part's name in the tables, with its sentence (1-based) where the claim has
     several statements."""
     return part + (f" (sentence {statement + 1})" if several else "")
+
+
+# ---- the round-3 amendment (RULES.md, A3, A5, A7) ------------------------------------------------
+
+def no_gain(c: dict) -> str:
+    """Category of one comparison for a "no gain" claim (RULES.md A5, one-sided): a gain is
+    Delta > 0; a significant loss agrees."""
+    if not _enough(c):
+        return TOO_WEAK
+    d, m, p = c["delta"], c["margin"], c["p_holm"]
+    if p < ALPHA and d > 0:
+        return DISAGREES
+    if c["high"] < m:
+        return AGREES
+    if d >= m:
+        return DISAGREES_DIR
+    if d <= -m:
+        return AGREES_DIR
+    return TOO_WEAK
+
+
+def no_gain_all(comparisons: list) -> str:
+    """A "no gain" part over several comparisons (A5): any disagreement decides, then any
+    disagreement in direction; agrees when all agree, in direction only when each agrees
+    at least in direction; else too weak. Sets each comparison's `category`."""
+    if not comparisons:
+        return TOO_WEAK
+    cats = []
+    for c in comparisons:
+        c["category"] = no_gain(c)
+        cats.append(c["category"])
+    for cat in (DISAGREES, DISAGREES_DIR):
+        if cat in cats:
+            return cat
+    if all(x == AGREES for x in cats):
+        return AGREES
+    if all(x in (AGREES, AGREES_DIR) for x in cats):
+        return AGREES_DIR
+    return TOO_WEAK
+
+
+@lru_cache(maxsize=None)
+def signed_rank_null_counts(n: int) -> tuple:
+    """Number of subsets of the ranks 1..n with each sum T = 0 .. n(n+1)/2."""
+    out = [1]
+    for r in range(1, n + 1):
+        new = out + [0] * r
+        for t, c in enumerate(out):
+            new[t + r] += c
+        out = new
+    return tuple(out)
+
+
+def signed_rank_rank(n: int, alpha: float = ALPHA) -> int:
+    """The largest k >= 1 with P(T <= k-1) <= alpha/2 under the signed-rank null (0 when
+    none): [W_(k), W_(N+1-k)] of the sorted Walsh averages covers the centre with
+    probability >= 1 - alpha for continuous symmetric data."""
+    return _lower_rank(signed_rank_null_counts(n), 2 ** n, alpha)
+
+
+def _walsh(x: np.ndarray) -> np.ndarray:
+    i, j = np.triu_indices(x.shape[-1])
+    return (x[..., i] + x[..., j]) / 2
+
+
+def _hl1_stat(x, axis=-1):
+    x = np.moveaxis(np.asarray(x), axis, -1)
+    return np.median(_walsh(x), axis=-1)
+
+
+def hodges_lehmann_one(x: Sequence[float], alpha: float = ALPHA) -> dict:
+    """One-sample Hodges-Lehmann estimate (median of the Walsh averages) with its interval:
+    exact from the signed-rank distribution where one exists (6 or more values), otherwise a
+    percentile bootstrap (10 000 resamples, seed 0)."""
+    x = _arr(x)
+    if not len(x):
+        raise ValueError("the one-sample Hodges-Lehmann estimate needs at least one value, got none")
+    w = np.sort(_walsh(x))
+    delta = float(np.median(w))
+    k = signed_rank_rank(len(x), alpha)
+    if k >= 1:
+        return {"delta": delta, "low": float(w[k - 1]), "high": float(w[len(w) - k]), "method": "exact"}
+    if len(x) < 2 or np.ptp(x) == 0:
+        return {"delta": delta, "low": delta, "high": delta, "method": "bootstrap"}
+    from scipy.stats import bootstrap
+    r = bootstrap((x,), _hl1_stat, n_resamples=BOOTSTRAP_RESAMPLES, method="percentile", vectorized=True,
+                  confidence_level=1 - alpha, rng=np.random.default_rng(0))
+    return {"delta": delta, "low": float(r.confidence_interval.low), "high": float(r.confidence_interval.high),
+            "method": "bootstrap"}
+
+
+def wilcoxon_p(x: Sequence[float], alternative: str = "two-sided") -> float:
+    """Wilcoxon signed-rank p of x against 0: exact without zeros and ties, otherwise the
+    normal approximation; 1.0 when every value is 0."""
+    from scipy.stats import wilcoxon
+    x = _arr(x)
+    if not np.any(x != 0):
+        return 1.0
+    exact = np.all(x != 0) and len(np.unique(np.abs(x))) == len(x)
+    return float(wilcoxon(x, alternative=alternative, method="exact" if exact else "approx").pvalue)
+
+
+def one_sample(x: Sequence[float], reference: float, m: float) -> dict:
+    """x against a fixed value: n, median, the one-sample HL estimate of x - reference with
+    its interval, the two-sided and both one-sided Wilcoxon p (`p` two-sided; `p_holm`
+    filled by `adjust`)."""
+    x = _arr(x)
+    out = {"n": [int(len(x))], "margin": float(m), "reference": float(reference),
+           "median": [float(np.median(x)) if len(x) else None]}
+    if len(x) < 2:
+        return dict(out, delta=None, low=None, high=None, method=None, p=None, p_holm=None, p_greater=None,
+                    p_less=None)
+    d = x - reference
+    out.update(hodges_lehmann_one(d), p=wilcoxon_p(d), p_greater=wilcoxon_p(d, "greater"),
+               p_less=wilcoxon_p(d, "less"))
+    out["p_holm"] = out["p"]
+    return out
+
+
+def above(c: dict) -> str:
+    """Category of a one-sample comparison for "above the reference" (claim 9 against
+    chance, A7): one-sided Wilcoxon at ALPHA, else the sign of the HL estimate; no margin."""
+    if c.get("delta") is None or c["n"][0] < MIN_RUNS:
+        return TOO_WEAK
+    if c["p_greater"] < ALPHA:
+        return AGREES
+    if c["p_less"] < ALPHA:
+        return DISAGREES
+    return AGREES_DIR if c["delta"] > 0 else DISAGREES_DIR if c["delta"] < 0 else TOO_WEAK
+
+
+NOT_JUDGED = "not judged"   # round 2's verdict of a sentence no rule judged (claim 1's SNR sentence)

@@ -25,9 +25,11 @@ def _p(p):
 
 
 def effect(c: dict, column: str) -> str:
-    """"Delta [low, high] (pct %)" of one comparison."""
+    """"Delta [low, high] (pct %)" of one comparison (SNR in percentage points)."""
     if c.get("delta") is None:
         return "-"
+    if column == "snr_mean":
+        return f"{100 * c['delta']:+.1f} [{100 * c['low']:+.1f}, {100 * c['high']:+.1f}] pp"
     s = f"{_num(c['delta'], column)} [{_num(c['low'], column)}, {_num(c['high'], column)}]"
     if c.get("percent") is not None and column not in IV_COLUMNS:
         s += f" ({c['percent']:+.0f} %)"
@@ -58,25 +60,64 @@ def _ns(p, c) -> str:
     return " / ".join(str(x) for x in c["n"])
 
 
+def _verdict_text(verdict: dict, bold=True, several=None) -> str:
+    """A claim's verdicts per sentence and budget, a mixed verdict with its parts."""
+    b = "**" if bold else ""
+    several = len(verdict) > 1 if several is None else several
+    texts = []
+    for s, v in verdict.items():
+        lead = f"sentence {int(s) + 1}: " if several else ""
+        bits = []
+        for budget, x in v.items():
+            if budget == "not run":
+                bits.append("not run: " + "; ".join(x["parts"]))
+            elif x["verdict"] == R.MIXED:
+                bits.append(f"{b}mixed{b} at {budget} (" + "; ".join(f"{k}: {cat}" for k, cat in x["parts"].items()) + ")")
+            else:
+                bits.append(f"{b}{x['verdict']}{b} at {budget}")
+        texts.append(lead + "; ".join(bits))
+    return "<br>".join(texts)
+
+
+def _beside(c: dict) -> str:
+    """What the claim shows beside its verdict and decides nothing: claim 1's pooled
+    grouping (round 2's reading 4), claim 6's robustness-test set 1 (round 2's metric),
+    claim 7's post-evaluation panel, claim 9's progress test (round 2's) and two-sided p."""
+    bits = []
+    several = len({p["part"] for p in c["parts"]}) > 1 and c["number"] != 1
+    for p in c["parts"]:
+        tag = (f"{p['part']}, " if several else "") + str(p["budget"])
+        if "pooled" in p:
+            x = p["pooled"]
+            bits.append(f"round 2's pooled grouping, {tag}: Δ {effect(x, 'iv_mean')}, p {_p(x['p'])}, {x['category']}")
+        if "robust_0" in p:
+            bits.append(f"round 2's metric (robustness set 1, posture 0.1), {tag}: " + "; ".join(
+                f"Δ {effect(x, '')}, p {_p(x['p_holm'])}" for x in p["robust_0"]["comparisons"])
+                + f", {p['robust_0']['category']}")
+        if "posteval_panel" in p:
+            x = p["posteval_panel"]["against fixed .3"]
+            bits.append(f"the post-evaluation panel, {tag}: {x['category']} (" + "; ".join(
+                f"{y['label'].split(' vs ')[0]} {effect(y, '')}, p (Holm) {_p(y['p_holm'])}" for y in x["comparisons"]) + ")")
+        if "progress" in p:
+            x = p["progress"]
+            bits.append(f"round 2's progress test (cannot fail in direction), {tag}: Δ {effect(x, '')}, p {_p(x['p'])}; "
+                        f"SNR against chance two-sided p {_p(p['comparisons'][0]['p'])}")
+    return "<br>".join(bits)
+
+
 def glance(out: dict) -> str:
-    """One line per claim: its sentences' verdicts per budget, a mixed verdict with its
-    parts, and the parts not run."""
-    rows = ["| # | claim | verdict (by step budget) |", "|---|---|---|"]
+    """One line per claim: its sentences' verdicts per budget (round 3: RULES.md with its
+    amendment), a mixed verdict with its parts, the parts not run; round 2's verdict where
+    the amendment changes it; what is shown beside and decides nothing."""
+    rows = ["| # | claim | verdict (by step budget) | round 2's verdict, where the amendment changes it | "
+            "beside (decides nothing) |", "|---|---|---|---|---|"]
     for c in out["claims"]:
-        texts = []
-        for s, v in c["verdict"].items():
-            lead = f"sentence {int(s) + 1}: " if len(c["verdict"]) > 1 else ""
-            bits = []
-            for budget, x in v.items():
-                if budget == "not run":
-                    bits.append("not run: " + "; ".join(x["parts"]))
-                elif x["verdict"] == R.MIXED:
-                    bits.append(f"**mixed** at {budget} (" + "; ".join(f"{k}: {cat}" for k, cat in x["parts"].items()) + ")")
-                else:
-                    bits.append(f"**{x['verdict']}** at {budget}")
-            texts.append(lead + "; ".join(bits))
-        rows.append(f"| {c['number']} | {c['title']} | {'<br>'.join(texts)} |")
+        old = c.get("verdict_round2", c["verdict"])
+        r2 = "" if old == c["verdict"] else _verdict_text(
+            {s: v for s, v in old.items() if v != c["verdict"].get(s)}, bold=False, several=len(old) > 1)
+        rows.append(f"| {c['number']} | {c['title']} | {_verdict_text(c['verdict'])} | {r2} | {_beside(c)} |")
     return "\n".join(rows)
+
 
 
 def verdict_table(out: dict) -> str:
@@ -125,8 +166,9 @@ def verdict_table(out: dict) -> str:
                         label = cm["label"]
                         if p["kind"] == "directional" and p.get("claim") == 7:
                             label += " (Δ = fixed .3 - incremental)"
+                        pv = _p_shown(cm)
                         row = (f"| {_label(c, p) if first else ''} | {_budget(p) if first else ''} | {label} | {_ns(p, cm)} | "
-                               f"{effect(cm, p['column'])} | {_p(cm['p_holm'])} | {cat} |")
+                               f"{effect(cm, p['column'])} | {pv} | {cat} |")
                     row += (f" {p['category'] if first else ''} | {_behaviour(p) if first else ''} | "
                             f"{p.get('cause', '') if first else ''} |")
                     lines.append(row)
@@ -140,8 +182,9 @@ def _notes(c) -> list:
     for p in c["parts"]:
         tag = f"{_label(c, p)}, {p['budget']}"
         if p.get("kind") == "null" and c["number"] == 7:
-            out.append(f"- {tag}: null claim, equivalence within ±{_num(p['comparisons'][0]['margin'])} ("
-                       f"10 % of fixed .3's median): {p['category']}. Against fixed .01 instead (margin "
+            out.append(f"- {tag}: \"no gain\" claim, one-sided (RULES.md A5), margin {_num(p['comparisons'][0]['margin'])} ("
+                       f"10 % of fixed .3's median): {p['category']} (round 2's two-sided rule: "
+                       f"{p['round2']['category']}). Against fixed .01 instead (margin "
                        f"±{_num(p['against_fixed_01']['comparisons'][0]['margin'])}): "
                        f"{p['against_fixed_01']['category']} ("
                        + "; ".join(f"{x['label']} {effect(x, '')}, p (Holm) {_p(x['p_holm'])}"
@@ -153,8 +196,38 @@ def _notes(c) -> list:
             if sig:
                 out.append(f"- {tag}: the significant differences: " + "; ".join(
                     f"{x['label']}: B {'above' if x['delta'] > 0 else 'below'} A" for x in sig)
-                    + (" (a loss, not a gain: RULES.md's null rule counts a difference in either direction)"
-                       if all(x["delta"] < 0 for x in sig) else "") + ".")
+                    + (" (a loss, not a gain: under A5 it agrees with \"no gain\"; round 2's two-sided rule counted "
+                       "it against the claim)" if all(x["delta"] < 0 for x in sig) else "") + ".")
+        if p.get("posteval_panel"):
+            for ref, x in p["posteval_panel"].items():
+                out.append(f"- {tag}: the paper's other panel, the standard post-evaluation {ref} (A6, decides "
+                           f"nothing): {x['category']} (margin {_num(x['comparisons'][0]['margin'])}; " + "; ".join(
+                               f"{y['label']} {effect(y, '')}, p (Holm) {_p(y['p_holm'])}, {y['category']}"
+                               for y in x["comparisons"]) + ").")
+        if p.get("pooled"):
+            x = p["pooled"]
+            out.append(f"- {tag}: round 2's reading 4, chosen after round 1's IV data were seen (beside, decides "
+                       f"nothing): {x['label']}, n {_ns(p, x)}, Δ {effect(x, 'iv_mean')}, p {_p(x['p'])}: "
+                       f"{x['category']}.")
+            out.append(f"- {tag}: every pair of robots (B vs A, Δ [95 %], p unadjusted, decides nothing): "
+                       + "; ".join(f"{x['label']} {effect(x, 'iv_mean')}, p {_p(x['p'])}" for x in p["pairwise"]) + ".")
+            o = p["snr_order"]
+            out.append(f"- {tag}: SNR from highest to lowest: {', '.join(o['highest to lowest'])} (the paper: the "
+                       f"Hopper highest, {'yes' if o['hopper highest'] else 'no'}; the Humanoid lowest, "
+                       f"{'yes' if o['humanoid lowest'] else 'no'}; beside sentence 2, decides nothing).")
+        if p.get("robust_0"):
+            out.append(f"- {tag}: round 2's metric, the robustness test's first set (posture 0.1, action 0.01; A4, "
+                       f"beside, decides nothing): " + "; ".join(
+                           f"{x['label']} {effect(x, '')}, p (Holm) {_p(x['p_holm'])}" for x in p["robust_0"]["comparisons"])
+                       + f": {p['robust_0']['category']}.")
+        if p.get("progress"):
+            x = p["progress"]
+            out.append(f"- {tag}: round 2's test (A7: it cannot fail in direction, a best-so-far never decreases; "
+                       f"beside, decides nothing): {x['label']}, n {_ns(p, x)}, Δ {effect(x, '')}, p {_p(x['p'])}: "
+                       f"{x['category']}. SNR against chance two-sided: p {_p(p['comparisons'][0]['p'])} (the "
+                       f"smallest possible with {p['comparisons'][0]['n'][0]} runs is "
+                       f"{_p(2 / 2 ** p['comparisons'][0]['n'][0])}).")
+
         if p.get("snr"):
             snrs = p["snr"] if c["number"] == 1 else {p["part"]: p["snr"]}
             bits = [f"{k} {100 * v['median']:.1f} % ({v['above_chance']}/{v['n']} runs above chance "
@@ -293,5 +366,125 @@ def fill(path: pathlib.Path, t: dict) -> None:
 def claims_md(out: dict) -> str:
     return ("# Verdicts behind REPRODUCTION.md\n\nWritten by `python scripts/reproduction.py claims` from the committed "
             "results by `mjvar.analysis` under the rules of docs/reproduction/RULES.md.\n\n"
-            + glance(out) + "\n\n" + verdict_table(out) + "\n\n## Causes\n\n" + causes_table(out) + "\n\n```json\n"
+            + glance(out) + "\n\n## Round 3 amendment\n\n" + amendment_table(out) + "\n\n" + provenance_table(out)
+            + "\n\n" + verdict_table(out) + "\n\n## Causes\n\n" + causes_table(out) + "\n\n```json\n"
             + json.dumps(out, indent=1) + "\n```\n")
+
+
+# ---- the round-3 amendment ------------------------------------------------------------------------
+
+def _p_shown(x: dict) -> str:
+    """The p a comparison's category rests on: one-sided for claim 9's test against chance
+    (a one-sample comparison without margin, A7), else two-sided after Holm."""
+    if x.get("p_greater") is not None and x.get("margin") == 0:
+        return f"{_p(x['p_greater'])} (one-sided)"
+    return _p(x["p_holm"])
+
+
+def _comps_text(comps, column) -> str:
+    return "; ".join(f"{x['label']} {effect(x, column)}, p {_p_shown(x)}" for x in comps) or "no rule judged it"
+
+
+def amendment_table(out: dict) -> str:
+    """Every verdict the round-3 amendment changes, its round-2 verdict beside, with the
+    numbers each rests on (RULES.md, round 3 amendment)."""
+    rows = ["| claim | part | budget | rule | round 2: verdict (its numbers) | round 3: verdict (its numbers) |",
+            "|---|---|---|---|---|---|"]
+    col = {c["number"]: c for c in out["claims"]}
+    for e in out["amendment"]["changed"]:
+        part = next(p for p in col[e["claim"]]["parts"] if R.part_label(p["part"], p["statement"], len(col[e["claim"]]["verdict"]) > 1) == e["label"]
+                    and p["budget"] == e["budget"])
+        old_col = {"A2": "iv_mean", "A4": "", "A5": part["column"], "A7": ""}.get(e["rule"], part["column"])
+        rows.append(f"| {e['claim']} | {e['label']} | {e['budget']} | {e['rule']} | {e['round2']['category']} "
+                    f"({_comps_text(e['round2']['comparisons'], old_col)}) | **{e['round3']['category']}** "
+                    f"({_comps_text(e['round3']['comparisons'], part['column'])}) |")
+    n_parts = sum(1 for c in out["claims"] for p in c["parts"] if p["category"] != R.NOT_RUN)
+    same = [f"claim {c['number']} {R.part_label(p['part'], p['statement'], len(c['verdict']) > 1)}, {p['budget']} "
+            f"({p['round2']['rule']}: {p['category']})"
+            for c in out["claims"] for p in c["parts"] if "round2" in p and p["round2"]["category"] == p["category"]]
+    rows += ["", f"{len(out['amendment']['changed'])} of {n_parts} judged parts change verdict under the amendment. "
+             "Judged by an amendment rule with the same verdict as in round 2: " + ("; ".join(same) or "none") + "."]
+    return "\n".join(rows)
+
+
+def provenance_table(out: dict) -> str:
+    """When each results folder and each version of the rules was first committed, and every
+    verdict that rests on data committed before the rules that judge it (RULES.md A1)."""
+    prov = out["amendment"]["provenance"]
+    if not prov:
+        return "not measured (no docs/reproduction/provenance.json: run `python scripts/reproduction.py claims` in a full git checkout)."
+    rules = prov["rules"]
+    rows = ["| committed first | what | commit |", "|---|---|---|"]
+    items = [(v["time"], f"RULES.md, {k}", v["commit"]) for k, v in rules.items()]
+    items += [(v["time"], f"data: {'docs/learning' if k == 'learning' else k}", v["commit"]) for k, v in prov["folders"].items()]
+    for when, what, sha in sorted(items, key=lambda x: (x[0] is None, x[0] or "", x[1])):
+        rows.append(f"| {when or 'not committed yet'} | {what} | {sha[:7] if sha else '-'} |")
+    early = out["amendment"]["on_earlier_data"] or []
+    n_parts = sum(1 for c in out["claims"] for p in c["parts"] if p["category"] != R.NOT_RUN)
+    rows += ["", f"**{len(early)} of {n_parts} judged parts rest on data committed before the rules that judge them** "
+             "(round 2: RULES.md sections 1-5; round 3 amendment: where one of its rules applies):", "",
+             "| claim | part | budget | verdict | judged by | folders committed before those rules |", "|---|---|---|---|---|---|"]
+    rows += [f"| {e['claim']} | {e['label']} | {e['budget']} | {e['category']} | {e['judged_by']} | {', '.join(e['folders'])} |"
+             for e in early]
+    return "\n".join(rows)
+
+
+# ---- prose written from claims.json (RULES.md A8) ---------------------------------------------------
+
+def ten_seeds(out: dict) -> str:
+    """What the seeds beyond 0-4 change, one line per part, from the sample-size block."""
+    lines = []
+    for e in out["causes"].get("sample_size") or []:
+        five, every = e["first_seeds"], e["all_seeds"]
+        n = len(e["seeds"])
+        change = (f"{five['category']} on seeds 0-4 becomes **{every['category']}** on all {n} seeds"
+                  if five["category"] != every["category"] else
+                  f"**{every['category']}** on seeds 0-4 and on all {n} seeds")
+        comps = "; ".join(f"{ca['label']} Δ {effect(ca, e['column'])}, p (Holm) {_p(ca['p_holm'])} (seeds 0-4: "
+                          f"{effect(c5, e['column'])}, p {_p(c5['p_holm'])})"
+                          for c5, ca in zip(five["comparisons"], every["comparisons"]))
+        lines.append(f"- **Claim {e['claim']}, {e['label']}** ({e['budget']}): {change} ({comps}).")
+    return "\n".join(lines) or "No part has runs beyond seeds 0-4."
+
+
+def claim6_prose(out: dict) -> str:
+    """Claim 6 per budget: the behaviour counts, the verdict on the paper's metric with its
+    numbers, round 2's metric beside, the walk share with Fisher's p, the budget cause."""
+    from .behaviour import short
+    six = next(c for c in out["claims"] if c["number"] == 6)
+    lines = []
+    for p in six["parts"]:
+        if p["category"] == R.NOT_RUN:
+            continue
+        (x,) = p["comparisons"]
+        beh = "; ".join(f"{k} {short(v)}" for k, v in p["behaviour"].items() if v)
+        line = (f"- **{p['budget']}** (seeds {', '.join(map(str, sorted(set(x['seeds'][0]) | set(x['seeds'][1]))))}; "
+                f"walks/stands/falls/dives: {beh}): on the standard post-evaluation fixed .3 vs fixed .01 "
+                f"Δ {effect(x, '')}, p (Holm) {_p(x['p_holm'])}: **{p['category']}**")
+        r0 = p["robust_0"]["comparisons"][0]
+        line += f"; on the robustness test's first set Δ {effect(r0, '')}, p {_p(r0['p_holm'])}: {p['robust_0']['category']}"
+        w = p.get("walks")
+        if w:
+            line += (f"; walks at fixed .3 {w['walks']['fixed .3']}/{w['runs']['fixed .3']} against "
+                     f"{w['walks']['fixed .01']}/{w['runs']['fixed .01']} at fixed .01, Fisher p {_p(w['fisher_p'])}")
+        if p.get("causes"):
+            line += f". Causes: budget {p['causes']['budget']}; sample size {p['causes']['sample size']}"
+        lines.append(line + ".")
+    return "\n".join(lines)
+
+
+def iv_prose(out: dict) -> str:
+    """Claim 1 robot by robot, and its SNR sentence, from claims.json."""
+    one = next(c for c in out["claims"] if c["number"] == 1)
+    lines = []
+    for p in one["parts"]:
+        if p["category"] == R.NOT_RUN:
+            continue
+        comps = "; ".join(f"{x['label']} Δ {effect(x, p['column'])}, p {_p_shown(x)}"
+                          + (f", {x['category']}" if x.get("category") else "") for x in p["comparisons"])
+        lines.append(f"- {p['part']}, {p['budget']} ({' / '.join(f'{k} {v}' for k, v in p['n'].items() if k in ('walker2d', 'humanoid', 'Hopper, HalfCheetah, Ant') or len(p['n']) == 1)} runs): "
+                     f"{comps}: **{p['category']}**"
+                     + (f"; posture distribution: {p['causes']['posture distribution']}"
+                        if p.get("causes", {}).get("posture distribution", "").startswith(("explains", "does not", "too weak"))
+                        else "") + ".")
+    return "\n".join(lines)
