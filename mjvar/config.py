@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import re
 import os
-from typing import Any, Mapping, Optional
+from typing import Any, Dict, Mapping, Optional
 
 from omegaconf import MISSING
 
@@ -83,11 +83,17 @@ class TaskConf:
     pop_size: int = _min(2)
     max_steps: int = _min(1)
     small_steps: int = _min(1)     # scale=small's budget
+    # a robot of your own (mjvar.tasks.user): its task file's `robot` block, the MJCF's path
+    # made absolute when the file was composed (null: a built-in robot or a dm_control task)
+    robot: Optional[Dict[str, Any]] = None
 
     def __post_init__(self):
         from mjvar.tasks import get_spec
         _check_types(self, "task")
         try:
+            if self.robot is not None:
+                from mjvar.tasks import user
+                user.register(self.name, self.robot)
             get_spec(self.name)
         except ValueError as e:
             raise ValueError(f"task={self.name!r}: {e}") from None
@@ -260,7 +266,10 @@ class TrainConfig:
     def to_dict(self) -> dict:
         """The configuration in conf/config.yaml's layout, marked with its format (run.json,
         checkpoints); the noise block is :meth:`NoiseConfig.to_dict`."""
-        return {"format": RUN_FORMAT, **dataclasses.asdict(self), "noise": self.noise.to_dict()}
+        d = {"format": RUN_FORMAT, **dataclasses.asdict(self), "noise": self.noise.to_dict()}
+        if d["task"]["robot"] is None:   # a built-in robot's files keep the bytes they always had
+            del d["task"]["robot"]
+        return d
 
     def differences(self, other: "TrainConfig") -> list:
         """The keys (dotted) that decide the results and differ between the two configs.
@@ -465,6 +474,8 @@ def from_hydra(cfg) -> TrainConfig:
     from omegaconf.errors import OmegaConfBaseException
     try:
         node = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]) if "hydra" in cfg else cfg
+        from mjvar.tasks.user import composed_task
+        node = composed_task(node)   # a robot of your own: its MJCF relative to its task file
         if OmegaConf.get_type(node) is not TrainConfig:
             node = OmegaConf.merge(schema(), node)
         return OmegaConf.to_object(node)

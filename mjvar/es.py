@@ -1,4 +1,4 @@
-"""OpenAI-ES with mirrored sampling, centred ranks, weight decay and Adam (the paper's; README "Training").
+"""OpenAI-ES with mirrored sampling, centred ranks, weight decay and Adam (the paper's; docs/guide/training.md).
 
 An ask/tell strategy with explicit state. It sees parameter vectors and fitness numbers
 only; who evaluates the population, and how, is the caller's business. Arithmetic is in

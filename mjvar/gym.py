@@ -12,8 +12,10 @@ no longer loads the `gymnasium.envs` entry point that pyproject.toml declares (o
 Gymnasium and Gym did), hence the import; `gymnasium.make("mjvar.gym:mjvar/Hopper-v0")`
 imports it for you.
 
-This module imports neither dm_control nor mjvar.tasks until an environment is made, so
-registering (on import, or through the entry point) never fixes the OpenGL backend.
+This module imports dm_control only when an environment is made (mjvar.tasks's registry
+needs none), so registering (on import, or through the entry point) never fixes the
+OpenGL backend. `robot=` also takes a robot of your own, its task file
+(`LocomotionEnv(robot="DIR/task/NAME.yaml")`, mjvar.tasks.user).
 """
 from __future__ import annotations
 
@@ -25,15 +27,14 @@ import numpy as np
 from gymnasium import spaces
 
 from mjvar.rewards import check_reward_set
+from mjvar.tasks import registry
 from mjvar.variations import EPISODE_STEPS, KEYWORDS, SEED_HIGH, NoiseConfig
 
 # the keywords' defaults are NoiseConfig's (one place: mjvar.variations)
 _NOISE = NoiseConfig()
 
-# Gymnasium id -> mjvar robot
-IDS = {"mjvar/Hopper-v0": "hopper", "mjvar/Walker2d-v0": "walker2d",
-       "mjvar/HalfCheetah-v0": "halfcheetah", "mjvar/Ant-v0": "ant",
-       "mjvar/Humanoid-v0": "humanoid"}
+# Gymnasium id -> mjvar robot: the registry's paper robots by their Gymnasium titles
+IDS = {f"mjvar/{registry.title(name)}-v0": name for name in registry.names(registry.PAPER)}
 SEED_MAX = 2**32 - 1          # the task's generator (numpy RandomState) takes seeds up to this
 
 
@@ -47,7 +48,8 @@ def _seed(name: str, value, hi: int) -> int:
 class LocomotionEnv(gymnasium.Env):
     """One robot of mjvar under morphological variations, with the Gymnasium API.
 
-    robot: hopper, walker2d, halfcheetah, ant or humanoid (the registered ids set it).
+    robot: hopper, walker2d, halfcheetah, ant or humanoid (the registered ids set it), or a
+        robot of your own: its task file DIR/task/NAME.yaml (mjvar.tasks.load takes the same).
     reward: "ea" (the paper's evolution reward) or "rl" (PyBullet's, used for PPO).
     init_noise, init_dist, action_noise, schedule, action_max: the variations, as in
         `mjvar.tasks.load` (the task adds the action noise to every action it is given).

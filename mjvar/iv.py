@@ -1,4 +1,4 @@
-"""Impact of Variations (IV) and its signal-to-noise ratio (Carvalho & Nolfi; README "Training").
+"""Impact of Variations (IV) and its signal-to-noise ratio (Carvalho & Nolfi; docs/tutorials/iv-snr.md).
 
 Every generation the population is evaluated twice under independent variations; IV is
 the mean normalised displacement of each individual's rank position between the two:

@@ -33,7 +33,7 @@ WEIGHT_MAX = 10.0
 
 @dataclasses.dataclass(frozen=True)
 class RewardParams:
-    """Per-robot constants of both reward sets (README "Rewards")."""
+    """Per-robot constants of both reward sets (docs/guide/tasks.md, "Rewards")."""
 
     alive_bonus: float         # R-RL bonus when upright (the penalty when fallen is -1)
     electricity_cost: float    # R-RL weight of mean |a * 0.1 qdot|

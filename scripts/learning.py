@@ -28,6 +28,7 @@ import sys
 import numpy as np
 
 from mjvar.analysis.data import write_csv
+from mjvar.tasks import ROBOTS
 
 THIN_STEPS = 50_000
 STILL_METRES = 2.0
@@ -84,7 +85,7 @@ def read_csv(path: pathlib.Path):
         return list(csv.DictReader(f))
 
 
-ORDER = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
+ORDER = ROBOTS   # the registry's paper robots, in the paper's order
 
 
 def figure(curves, path: pathlib.Path):

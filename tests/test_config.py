@@ -20,6 +20,7 @@ from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 
 from mjvar.config import TrainConfig, from_hydra
+from mjvar.tasks import ROBOTS
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 CONF = REPO / "conf"
@@ -28,7 +29,7 @@ STARTUP_CPU_S = 12.0   # CPU s a refused start may use (test_cli_exits_2_...: me
 
 # override -> fragments the message must contain: the key, the bad value, what is allowed
 CASES = {
-    "task.name=foo": ["task", "'foo'", "hopper", "walker2d", "halfcheetah", "ant", "humanoid"],
+    "task.name=foo": ["task", "'foo'", *ROBOTS],
     "reward.name=foo": ["reward", "'foo'", "ea", "rl"],
     "es.sigma=-0.1": ["es.sigma", "-0.1", "> 0"],
     "es.pop_size=5": ["es.pop_size", "5", "even"],
@@ -77,9 +78,9 @@ CLI_CASES = [o for o in CASES if o not in ("noise.init_dist=foo", "es.max_steps=
 ALL_CASES = {**CASES, **TYPE_CASES}
 # config-group options that do not exist: rejected before Hydra composes, listing the options
 GROUP_CASES = {
-    "task=foo": ["task/foo", "ant", "halfcheetah", "hopper", "humanoid", "walker2d"],
+    "task=foo": ["task/foo", *ROBOTS],
     "reward=foo": ["reward/foo", "ea", "rl"],
-    "task=hopper,foo": ["task/foo", "ant", "halfcheetah", "hopper", "humanoid", "walker2d"],
+    "task=hopper,foo": ["task/foo", *ROBOTS],
     "+experiment=foo": ["experiment/foo", "action_noise", "episodes", "posture"],
 }
 
@@ -133,6 +134,8 @@ def test_the_schema_is_conf_config_yaml_every_key_of_every_file_a_field():
         for f in (CONF / group).glob("*.yaml"):
             package = "" if f.read_text().startswith("# @package _global_") else group + "."
             walk(OmegaConf.to_container(OmegaConf.load(f)) or {}, package)
+    for f in (REPO / "examples").glob("*/task/*.yaml"):   # robots of one's own: task.robot (a free-form block)
+        seen.update(f"task.{k}" for k in OmegaConf.load(f))
     assert seen - {"experiment"} == set(keys), sorted(set(keys) ^ seen)
     cfg = compose_cfg("noise.init=0")
     assert OmegaConf.get_type(cfg) is TrainConfig and cfg.noise.init == 0.0 and isinstance(cfg.noise.init, float)

@@ -13,7 +13,7 @@ from mjvar.evaluation.evaluator import PopulationEvaluator
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
 
-ROBOTS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid"]
+ROBOTS = list(T.ROBOTS)   # the registry's paper robots (mjvar.tasks.registry)
 FALLING = ["hopper", "walker2d", "humanoid"]  # fall within 1000 steps under random control
 HIDDEN = 8
 MAX_STEPS = 200  # evaluator cap and env-loop cap: keeps every episode short

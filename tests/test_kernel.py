@@ -21,7 +21,7 @@ from mjvar.policy import MLPPolicy
 from mjvar.tasks import robots
 from mjvar.tasks.base import make_physics
 
-ROBOTS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid"]
+ROBOTS = list(T.ROBOTS)   # the registry's paper robots (mjvar.tasks.registry)
 TOL = dict(rtol=1e-12, atol=1e-12)
 
 

@@ -199,7 +199,8 @@ def test_the_wheel_carries_models_configs_reference_data_and_the_built_kernel(tm
     assert res.returncode == 0, res.stdout + res.stderr
     (wheel,) = (tmp_path / "dist").glob("mjvar-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    for robot in ("hopper", "walker2d", "halfcheetah", "ant", "humanoid"):
+    from mjvar.tasks import ROBOTS
+    for robot in ROBOTS:
         assert f"mjvar/assets/{robot}.xml" in names
     conf = {f"mjvar/conf/{p.relative_to(REPO / 'conf')}" for p in (REPO / "conf").rglob("*.yaml")}
     assert "mjvar/conf/config.yaml" in conf and conf <= names        # every config group, every option

@@ -19,6 +19,7 @@ import pytest
 from mjvar.apps import presets
 from mjvar.analysis import sweep as S
 from mjvar.config import compared
+from mjvar.tasks import ROBOTS
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 E = "outputs/experiments"
@@ -58,7 +59,7 @@ FIXED, INC = ("a001", "a03", "a06"), ("inc_ep036", "inc_ep055", "inc_gen055")
 EXPECTED = {
     "round1_iv_order_short": (f"{E}/iv_order_short", [0, 1, 2],
                               {f"{t}_ea_seed{{s}}": row(t, "ea", 0.1, budget=M, iv=True)
-                               for t in ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")}),
+                               for t in ROBOTS}),
     "round1_action_noise_hopper_fixed": (f"{E}/action_noise_small", list(range(5)), action_noise(FIXED, iv=True)),
     "round1_action_noise_hopper_inc": (f"{E}/action_noise_small", list(range(5)), action_noise(INC, iv=False)),
     "round1_posture_hopper": (f"{E}/posture_small", list(range(5)), posture("hopper", ("ea", "rl"), ("0.1",), True)),

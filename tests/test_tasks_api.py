@@ -8,7 +8,7 @@ from dm_env import test_utils
 
 import mjvar.tasks as T
 
-ROBOTS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid"]
+ROBOTS = list(T.ROBOTS)   # the registry's paper robots (mjvar.tasks.registry)
 
 
 # ---- dm_env conformance, with dm_env's own test mixin ------------------------------------

@@ -1,4 +1,4 @@
-"""The five robots compile, have README "Robots"'s sizes and are numerically stable."""
+"""The five robots compile, have docs/guide/robots.md's sizes and are numerically stable."""
 import mujoco
 import numpy as np
 import pytest

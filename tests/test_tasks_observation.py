@@ -7,7 +7,7 @@ import mjvar.tasks as T
 from conftest import floor_position
 from mjvar.tasks import robots
 
-ROBOTS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid"]
+ROBOTS = list(T.ROBOTS)   # the registry's paper robots (mjvar.tasks.registry)
 PLANAR = ["hopper", "walker2d", "halfcheetah"]
 FREE = ["ant", "humanoid"]
 CONTACT_PARTS = {  # README "Observation": contact-tracked parts

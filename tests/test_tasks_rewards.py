@@ -7,7 +7,7 @@ import mjvar.tasks as T
 from conftest import floor_position, pybullet_parts
 from mjvar import rewards as R
 
-ROBOTS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid"]
+ROBOTS = list(T.ROBOTS)   # the registry's paper robots (mjvar.tasks.registry)
 PLANAR = ["hopper", "walker2d", "halfcheetah"]
 DT = 0.0165
 # README "Rewards", R-RL: (alive bonus, electricity weight, stall weight, ends when fallen)

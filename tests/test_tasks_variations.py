@@ -5,7 +5,7 @@ import pytest
 
 import mjvar.tasks as T
 
-ROBOTS = ["hopper", "walker2d", "halfcheetah", "ant", "humanoid"]
+ROBOTS = list(T.ROBOTS)   # the registry's paper robots (mjvar.tasks.registry)
 MAD_TO_STD = 1.0 / 0.6744897501960817  # std of a Gaussian = median(|x|) / 0.6745
 
 

@@ -26,7 +26,7 @@ from . import provenance as P
 from . import rules as R
 from .data import load_curves, load_learning, load_runs, paper_steps, replications, select, values
 
-ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
+from mjvar.tasks import ROBOTS   # the registry's paper robots, in the paper's order
 POP = {"humanoid": 500}
 AUTHORS = {"alive": 1.0, "stall": 0.0, "hidden": 64}   # the authors' code's Humanoid R-EA
 PAPER_SNR = {"hopper": 0.25, "humanoid": 0.03}

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import behaviour as bh
 
-ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
+from mjvar.tasks import ROBOTS   # the registry's paper robots, in the paper's order
 EXP3 = ("a001", "a03", "a06", "inc_ep036", "inc_ep055", "inc_gen055")
 EXP3_LABEL = {"a001": "fixed .01", "a03": "fixed .3", "a06": "fixed .6", "inc_ep036": "inc-ep .36",
               "inc_ep055": "inc-ep .55", "inc_gen055": "inc-gen .55"}

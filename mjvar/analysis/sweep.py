@@ -15,7 +15,7 @@ import numpy as np
 from mjvar.config import upgrade
 from mjvar.evaluation.protocol import EvalSettings, EvaluationError, check_run, evaluate_run, find_runs
 
-TASK_ORDER = ("hopper", "halfcheetah", "ant", "walker2d", "humanoid")   # the paper's figures
+from mjvar.tasks.registry import FIGURE_ORDER as TASK_ORDER   # the paper's figures
 REWARD_ORDER = ("ea", "rl")
 REWARD_LABEL = {"ea": "R-EA", "rl": "R-RL"}
 AXIS_KEYS = ("task", "reward", "es.seed")

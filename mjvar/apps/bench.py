@@ -58,7 +58,7 @@ from mjvar.config import paper_task
 from mjvar.settings import UsageError, key
 from mjvar.apps.cli import about_of, check_writable_file, hydra_app
 
-ROBOTS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
+from mjvar.tasks import ROBOTS   # the registry's paper robots (mjvar.tasks.registry)
 KEYS = ("steps_per_s", "ceiling_steps_per_s", "dm_control_steps_per_s", "ratio_to_ceiling",
         "speedup_vs_dm_control", "scaling_2_workers", "peak_rss_mb")
 

@@ -34,6 +34,7 @@ import mujoco
 import numpy as np
 
 from mjvar.settings import UsageError, key
+from mjvar.tasks import ROBOTS
 from mjvar.apps.cli import about_of, check_writable_file, hydra_app
 
 REFERENCE = pathlib.Path(__file__).resolve().parents[1] / "data" / "pybullet_locomotion.json"
@@ -208,8 +209,7 @@ def format_report(results: Dict[str, dict]) -> str:
 @dataclasses.dataclass
 class FidelityConfig:
     """The command line (`python -m mjvar.fidelity --help`)."""
-    task: List[str] = key(["hopper", "walker2d", "halfcheetah", "ant", "humanoid"],
-                          "robots: task=hopper, task=hopper,ant")
+    task: List[str] = key(list(ROBOTS), "robots: task=hopper, task=hopper,ant")
     out: Optional[str] = key(None, "write the results as JSON here")
     seeds: int = key(10, "episode seeds 0..seeds-1 of each protocol", ge=1, le=10,
                       why="the reference has seeds 0-9")

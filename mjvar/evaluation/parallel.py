@@ -20,8 +20,9 @@ from mjvar.variations import NoiseConfig
 
 
 class LocalBackend:
-    """One process; the evaluator's thread pool over `workers` cores (0: all). `weights`:
-    the run's reward.alive / reward.stall (mjvar.rewards.RewardWeights; None: the robot's)."""
+    """One process; the evaluator's thread pool over `workers` cores (0: all). `task`: a
+    task name or spec (mjvar.tasks.get_spec). `weights`: the run's reward.alive /
+    reward.stall (mjvar.rewards.RewardWeights; None: the robot's)."""
 
     def __init__(self, task: str, reward: str, noise: NoiseConfig, hidden: int, workers: int = 0,
                  weights: Optional[RewardWeights] = None):
@@ -75,7 +76,8 @@ class RayBackend:
         spec = get_spec(task)
         self.policy = MLPPolicy(spec.obs_size, spec.act_size, hidden)
         remote = ray.remote(num_cpus=workers_per_actor)(_EvalActor)
-        self._new_actor = lambda: remote.remote(task, reward, noise, hidden, workers_per_actor, weights)
+        # the spec itself, not its name: an actor's process knows the built-in robots only
+        self._new_actor = lambda: remote.remote(spec, reward, noise, hidden, workers_per_actor, weights)
         self.actors = []
         self.pending = []          # (actor, its ready() reference): actors not yet running
         self.lost_actors = 0

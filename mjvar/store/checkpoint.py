@@ -149,6 +149,10 @@ def save_controller(path, controller: Controller) -> None:
                   meta=controller.meta)
     # only when set: a run without them writes the header it always wrote
     header.update({k: getattr(controller, k) for k in WEIGHT_KEYS if getattr(controller, k) is not None})
+    from mjvar.tasks import registry
+    robot = registry.definition(controller.task)
+    if robot is not None:   # a robot of your own (mjvar.tasks.user): the file says which
+        header["robot"] = robot
     norm = controller.normalizer.state_dict()
     tensors = {"params": np.ascontiguousarray(controller.params),
                **{f"normalizer.{k}": np.asarray(v) for k, v in norm.items()}}
@@ -203,6 +207,9 @@ def _controller_of(header, params: np.ndarray, norm: dict) -> Controller:
     if not isinstance(task, str):
         raise ValueError(f"has task={task!r}, which is not a task name")
     try:
+        if header.get("robot") is not None:   # a robot of your own, its definition along
+            from mjvar.tasks import user
+            user.register(task, header["robot"])
         spec = get_spec(task)
     except ValueError as e:
         raise ValueError(f"has task={task!r}: {e}") from None

@@ -1,33 +1,48 @@
-"""The five locomotion robots as ordinary dm_control environments.
+"""The robots as ordinary dm_control environments.
 
     from mjvar.tasks import load
     env = load("hopper", reward="ea", init_noise=0.1, action_noise=0.01)
     ts = env.reset()            # ts.observation["observations"]: the 15-value observation
     ts = env.step(action)       # env.task.reward_terms: the weighted reward terms
+    env = load("examples/quadruped/task/quadruped.yaml")   # a robot of your own (mjvar.tasks.user)
+    env = load("dmc:walker-walk")                           # a dm_control suite task (mjvar.tasks.dmc)
+
+Every robot is in one registry (mjvar.tasks.registry): the paper's five register in their
+modules, in the paper's order; ROBOTS is that list.
 """
 from __future__ import annotations
 
+import pathlib
 from typing import Optional
 
-from mjvar.tasks import ant, halfcheetah, hopper, humanoid, walker2d
-from mjvar.tasks.base import LocomotionTask, RobotPhysics, make_environment, make_physics
+# registered on import, in this order (the paper's)
+from mjvar.tasks import hopper, walker2d, halfcheetah, ant, humanoid  # noqa: F401,I001
+from mjvar.tasks import registry
 from mjvar.tasks.robots import RobotLayout, RobotSpec, observation_names
 from mjvar.variations import KEYWORDS, NoiseConfig
 
-SPECS = {m.SPEC.name: m.SPEC for m in (hopper, walker2d, halfcheetah, ant, humanoid)}
-ROBOTS = tuple(SPECS)
+ROBOTS = registry.names(registry.PAPER)
+SPECS = {name: registry.get(name) for name in ROBOTS}
 
 
-def get_spec(name: str) -> RobotSpec:
-    if name not in SPECS:
-        raise ValueError(f"unknown robot {name!r}; allowed: {', '.join(ROBOTS)}")
-    return SPECS[name]
+def get_spec(name) -> RobotSpec:
+    """The spec of a task: a registered name (ROBOTS, a user robot read before), a
+    dm_control suite task `dmc:<domain>-<task>`, a user robot's task file (a path ending
+    in .yaml: mjvar.tasks.user), or a RobotSpec (registered as it is)."""
+    if isinstance(name, RobotSpec):
+        from mjvar.tasks import user
+        return user.register_spec(name)
+    if isinstance(name, (str, pathlib.PurePath)) and str(name).endswith((".yaml", ".yml")):
+        from mjvar.tasks import user
+        return user.load_task_file(name)
+    return registry.get(name)
 
 
-def load(name: str, reward: str = "ea", noise: Optional[NoiseConfig] = None, *, seed=None,
+def load(name, reward: str = "ea", noise: Optional[NoiseConfig] = None, *, seed=None,
          flat_observation: bool = True, reward_alive: Optional[float] = None,
          reward_stall: Optional[float] = None, **noise_keywords):
-    """A dm_control `Environment` of robot `name` with 1000-step episodes.
+    """A dm_control `Environment` of robot `name` with 1000-step episodes: a name, a task
+    file or a spec (see `get_spec`).
 
     reward: "ea" (Pagliuca et al. 2020, the paper's evolution reward) or "rl" (PyBullet's).
     noise: the variations, a :class:`NoiseConfig` (default: `NoiseConfig()`, the paper's
@@ -49,8 +64,25 @@ def load(name: str, reward: str = "ea", noise: Optional[NoiseConfig] = None, *, 
     from mjvar import rewards as R
     R.check_reward_set(reward)
     weights = R.RewardWeights(alive=reward_alive, stall=reward_stall)
-    R.weighted_params(name, spec.rewards, reward, weights, keys=("reward_alive", "reward_stall"))
+    if spec.name.startswith(registry.DMC_PREFIX):
+        from mjvar.tasks import dmc
+        return dmc.make_environment(spec, reward, noise, seed=seed, flat_observation=flat_observation,
+                                    weights=weights)
+    R.weighted_params(spec.name, spec.rewards, reward, weights, keys=("reward_alive", "reward_stall"))
+    from mjvar.tasks.base import make_environment
     return make_environment(spec, reward, noise, seed=seed, flat_observation=flat_observation, weights=weights)
+
+
+# the dm_control task's names, imported on first use: the registry and the specs need no
+# dm_control (importing it chooses the OpenGL backend, and takes a second)
+_BASE = ("LocomotionTask", "RobotPhysics", "make_environment", "make_physics")
+
+
+def __getattr__(name):
+    if name in _BASE:
+        from mjvar.tasks import base
+        return getattr(base, name)
+    raise AttributeError(f"module 'mjvar.tasks' has no attribute {name!r}")
 
 
 def noise_of(noise: Optional[NoiseConfig], keywords: dict) -> NoiseConfig:
@@ -65,5 +97,5 @@ def noise_of(noise: Optional[NoiseConfig], keywords: dict) -> NoiseConfig:
     return noise
 
 
-__all__ = ["load", "get_spec", "SPECS", "ROBOTS", "LocomotionTask", "RobotPhysics", "RobotSpec",
+__all__ = ["load", "get_spec", "registry", "SPECS", "ROBOTS", "LocomotionTask", "RobotPhysics", "RobotSpec",
            "RobotLayout", "NoiseConfig", "make_physics", "observation_names"]

@@ -20,7 +20,7 @@ episode's generator after its posture noise) change a model as follows, always s
   MuJoCo's compiler (`mujoco.MjSpec`): a compile costs a few milliseconds (hundreds on a
   loaded machine), several times a short episode, so each condition (amplitude, draw, scope) has a pool of
   LENGTH_VARIANTS bodies compiled once per process and each episode draws one of them
-  (README "Body and surface variations" has the measured costs).
+  (docs/guide/variations.md and docs/guide/performance.md have the measured costs).
 
 Every model array a variation changes is in FIELDS; `apply` first writes back their
 nominal values, so nothing leaks from one episode into the next, and `restore` leaves

@@ -1,10 +1,11 @@
 """Hopper: one leg, three actuated hinges, foot contact; falls when z < 0.8 or |pitch| > 1."""
 from mjvar.rewards import RewardParams
+from mjvar.tasks import registry
 from mjvar.tasks.robots import RobotSpec
 
-SPEC = RobotSpec(
+SPEC = registry.add(RobotSpec(
     name="hopper", xml="hopper.xml", obs_size=15, act_size=3,
     contact_parts=("foot",), upright_z=0.8, pitch_limit=1.0, bad_contacts=(),
     rewards=RewardParams(alive_bonus=1.0, electricity_cost=2.0, stall_cost=0.1,
                          rl_ends_early=True, ea_kind="progress"),
-)
+), registry.PAPER)

@@ -202,7 +202,7 @@ OBS_GROUPS = ("height", "heading", "velocity", "roll_pitch", "joints", "contacts
 
 
 def observe_raw(q: Quantities, z0: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """The flat observation [B, obs_size] before clipping, in README "Observation"'s order:
+    """The flat observation [B, obs_size] before clipping, in the order of docs/guide/tasks.md, "Observation":
     z - z0, sin/cos of the angle to the target, VELOCITY_SCALE x torso velocity in the
     yaw frame, roll, pitch, then per joint (normalised position, JOINT_SPEED_SCALE x
     velocity), then contacts."""

@@ -16,9 +16,12 @@ import csv
 import pathlib
 import statistics
 
+from mjvar.config import paper_task
+from mjvar.tasks import ROBOTS
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-TASKS = ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")
-BUDGET = {t: 50e6 for t in TASKS} | {"humanoid": 100e6}
+TASKS = ROBOTS                                      # the registry's paper robots
+BUDGET = {t: float(paper_task(t).max_steps) for t in TASKS}   # conf/task/<t>.yaml
 SEEDS = 10
 # (tasks, reward sets, conditions, budget multiplier per condition): conf/experiment/*.yaml
 EXPERIMENTS = {
