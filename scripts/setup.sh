@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Sets up what is missing on a fresh Debian machine: Mesa's EGL/OSMesa (off-screen
-# rendering without a GPU), ffmpeg, a C compiler (for the evaluation kernel), a virtual
+# rendering without a GPU), ffmpeg, a C compiler (for the evaluation kernel), Xvfb (a
+# virtual X display: the test of `python -m mjvar.view`'s screenshot), a virtual
 # environment with the CPU build of PyTorch, mjvar with its extras (the editable install
 # compiles the kernel in place), and a check that the kernel loads. Safe to run again:
 # each step is skipped when already done.
@@ -9,7 +10,7 @@ cd "$(dirname "$0")/.."
 VENV=${VENV:-.venv}
 PYTHON=${PYTHON:-python3}
 
-debs="libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6 ffmpeg gcc libc6-dev"
+debs="libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libosmesa6 ffmpeg gcc libc6-dev xvfb"
 missing=""
 for p in $debs; do dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"; done
 if [ -n "$missing" ]; then

@@ -7,6 +7,7 @@ import csv
 import json
 import math
 import pathlib
+import re
 import shutil
 
 import numpy as np
@@ -391,6 +392,200 @@ def test_the_humanoid_settings_block_finds_a_planted_picture_and_keeps_the_setti
     from mjvar.analysis.tables import humanoid_settings_table
     text = "\n".join(humanoid_settings_table(list(hs.values())))
     assert "| authors' | 64 | 10 M | posture 0.03 | 6 | 6/0/0/0 |" in text and "not measured yet" not in text
+
+
+# ---- the round-3 amendment (RULES.md A1-A9) -----------------------------------------------------
+
+def test_no_gain_is_one_sided_a_significant_loss_agrees_and_a_gain_disagrees():
+    """A5: round 2's two-sided null rule made a significant loss disagree with "no gain";
+    the one-sided rule agrees with it, disagrees with a significant gain, and has both
+    direction-only categories."""
+    rng = np.random.default_rng(3)
+    a = 1000 + 10 * rng.standard_normal(10)
+    loss, gain = _one(a, a - 300 + rng.standard_normal(10)), _one(a, a + 300 + rng.standard_normal(10))
+    assert loss["p_holm"] < 0.05 and R.null([loss]) == R.DISAGREES       # round 2
+    assert R.no_gain(loss) == R.AGREES and R.no_gain_all([loss]) == R.AGREES
+    assert R.no_gain(gain) == R.DISAGREES
+    wide = [100.0, 900.0, 300.0, 700.0, 500.0]
+    up = _one(wide, [x + 150 for x in wide[::-1]], m=100.0)
+    down = _one(wide, [x - 150 for x in wide[::-1]], m=100.0)
+    assert up["p_holm"] >= 0.05 and R.no_gain(up) == R.DISAGREES_DIR
+    assert down["high"] >= 100 and R.no_gain(down) == R.AGREES_DIR
+    # a part: any disagreement decides; agreement needs every comparison
+    assert R.no_gain_all([_one(a, a - 300), _one(a, a + 300)]) == R.DISAGREES
+    assert R.no_gain_all([_one(a, a - 300), down]) == R.AGREES_DIR
+    assert R.no_gain_all([_one(wide, wide[::-1], m=100.0)]) == R.TOO_WEAK
+
+
+def test_signed_rank_distribution_and_the_one_sample_interval():
+    import itertools
+    for n in (1, 4, 7):
+        brute = [0] * (n * (n + 1) // 2 + 1)
+        for signs in itertools.product((0, 1), repeat=n):
+            brute[sum(r for r, s in zip(range(1, n + 1), signs) if s)] += 1
+        assert list(R.signed_rank_null_counts(n)) == brute
+    assert R.signed_rank_rank(5) == 0 and R.signed_rank_rank(6) == 1 and R.signed_rank_rank(10) == 9
+    rng = np.random.default_rng(4)
+    cover = 0
+    for _ in range(400):
+        x = 2.0 + rng.standard_normal(10)
+        c = R.hodges_lehmann_one(x)
+        assert c["method"] == "exact" and c["low"] <= c["delta"] <= c["high"]
+        cover += c["low"] <= 2.0 <= c["high"]
+    assert 0.92 <= cover / 400 <= 0.99
+    five = R.hodges_lehmann_one([1.3, 1.5, 1.9, 2.0, 1.7])
+    assert five["method"] == "bootstrap" and five == R.hodges_lehmann_one([1.3, 1.5, 1.9, 2.0, 1.7])
+
+
+def test_claim_9_can_fail_one_run_at_chance_is_enough():
+    """A7: five runs above chance agree (one-sided p = 1/32); one of them below chance and
+    the claim no longer agrees, although evolution still 'progresses' (round 2's test)."""
+    ch = R.chance_snr(40)
+    above = R.one_sample([ch + d for d in (0.01, 0.02, 0.015, 0.03, 0.025)], ch, 0.0)
+    assert above["p_greater"] == pytest.approx(1 / 32) and above["p"] == pytest.approx(1 / 16)
+    assert R.above(above) == R.AGREES
+    one_low = R.one_sample([ch + d for d in (-0.01, 0.02, 0.015, 0.03, 0.025)], ch, 0.0)
+    assert R.above(one_low) == R.AGREES_DIR
+    below = R.one_sample([ch - d for d in (0.01, 0.02, 0.015, 0.03, 0.025)], ch, 0.0)
+    assert R.above(below) == R.DISAGREES
+    assert R.above(R.one_sample([ch + 0.01, ch + 0.02], ch, 0.0)) == R.TOO_WEAK
+
+
+def _fixed06(seed, reward, snr, iv_on=True):
+    r = _run("a06", 0.6, reward, seed, 5_000_000, 500 + seed)
+    return dict(r, run=r["run"] + ("_iv" if iv_on else ""), best_posteval=900 + seed,
+                snr_mean=snr if iv_on else "", iv_mean=0.33 if iv_on else "")
+
+
+def test_claim_9_is_decided_on_snr_against_chance_beside_round_2s_progress(tmp_path):
+    rep = tmp_path / "reproduction"
+    ch = R.chance_snr(40)
+    rows = [_fixed06(s, "ea", ch + 0.01 * (s + 1)) for s in range(5)]
+    rows += [_fixed06(s, "rl", ch + (0.01 if s else -0.005) * (s + 1)) for s in range(5)]
+    rows += [_run("a03", 0.3, rw, s, 5_000_000, 700) for rw in ("ea", "rl") for s in range(5)]
+    _write(rep / "action_noise_small", rows)
+    with open(rep / "action_noise_small" / "curves.csv", "w") as f:
+        f.write("run,generation,steps,best_posteval,iv\n")
+        for r in rows:
+            f.write(f"{r['run']},1,1000,10.0,\n")
+    out = derive(tmp_path)
+    nine = {p["part"]: p for p in next(c for c in out["claims"] if c["number"] == 9)["parts"]}
+    assert nine["hopper, R-EA"]["category"] == R.AGREES and nine["hopper, R-EA"]["n"] == {"fixed .6 (IV on)": 5}
+    rl = nine["hopper, R-RL"]
+    assert rl["category"] == R.AGREES_DIR                         # one run below chance
+    assert rl["round2"]["category"] == R.AGREES and rl["progress"]["category"] == R.AGREES   # progress cannot fail
+    changed = [(e["claim"], e["label"]) for e in out["amendment"]["changed"]]
+    assert (9, "hopper, R-RL") in changed and (9, "hopper, R-EA") not in changed
+    from mjvar.analysis.tables import amendment_table, glance
+    assert "| 9 | hopper, R-RL | 5 M | A7 | agrees (" in amendment_table(out)
+    assert "agrees at 0.1x the paper's budget" in glance(out).split("| 9 |")[1].split("\n")[0]   # round 2's beside
+
+
+def _iv_run(task, seed, iv, snr=0.1):
+    return dict(run=f"{task}_ea_iv_seed{seed}", task=task, reward="ea", init_noise=0.1, action_noise=0.01,
+                schedule="fixed", episodes=1, seed=seed, max_steps=1_000_000, finished=1, steps=1_000_000,
+                best_posteval=100, iv_mean=iv, snr_mean=snr, posteval_mean=100, robustness_mean=100,
+                novar_return=100, novar_length=1000, novar_distance_m=1.0, robust_0=100)
+
+
+def test_claim_1_is_decided_robot_by_robot_and_the_pooled_grouping_is_round_2s(tmp_path):
+    """A2: Walker2d far above the other three and the Humanoid among them: pooled (round 2)
+    the grouping agrees, robot by robot it is mixed; A3: the Hopper's SNR against 25 %."""
+    iv = {"hopper": 0.20, "halfcheetah": 0.26, "ant": 0.24, "walker2d": 0.40, "humanoid": 0.25}
+    _write(tmp_path / "reproduction" / "iv_order_short",
+           [_iv_run(t, s, v + 0.003 * s, snr=0.25 + 0.2 + 0.01 * s) for t, v in iv.items() for s in range(4)])
+    out = derive(tmp_path)
+    one = next(c for c in out["claims"] if c["number"] == 1)
+    (s1,) = [p for p in one["parts"] if p["statement"] == 0]
+    cats = {c["label"].split(" vs ")[0]: c["category"] for c in s1["comparisons"]}
+    assert cats == {"walker2d": R.AGREES, "humanoid": R.TOO_WEAK} and s1["category"] == R.MIXED
+    assert s1["pooled"]["category"] == R.AGREES and s1["round2"]["category"] == R.AGREES
+    assert one["verdict_round2"]["0"] != one["verdict"]["0"]
+    hop = next(p for p in one["parts"] if p["statement"] == 1 and p["task"] == "hopper")
+    assert hop["comparisons"][0]["delta"] == pytest.approx(0.215) and hop["category"] == R.DISAGREES_DIR
+    assert hop["round2"]["category"] == R.NOT_JUDGED
+
+
+def test_claim_6_is_decided_on_the_standard_post_evaluation(tmp_path):
+    """A4: the post-evaluation (posture 0.03) says fixed .3 is better, the robustness test's
+    first set (posture 0.1) says it is worse: the verdict follows the post-evaluation, round
+    2's metric is beside."""
+    rep = tmp_path / "reproduction"
+    rows = [dict(_run("a001", 0.01, "rl", s, 5_000_000, 400 + s), robust_0=900 + s) for s in range(5)]
+    rows += [dict(_run("a03", 0.3, "rl", s, 5_000_000, 800 + s), robust_0=300 + s) for s in range(5)]
+    _write(rep / "action_noise_small", rows)
+    (six,) = next(c for c in derive(tmp_path)["claims"] if c["number"] == 6)["parts"]
+    assert six["column"] == "posteval_mean" and six["category"] == R.AGREES
+    assert six["robust_0"]["category"] == R.DISAGREES and six["round2"]["category"] == R.DISAGREES
+    assert six["walks"]["walks"] == {"fixed .01": 5, "fixed .3": 5} and six["walks"]["fisher_p"] == 1.0
+
+
+def test_which_verdicts_rest_on_data_older_than_their_rules(tmp_path):
+    """A1: a part lists the folders committed before the rules that judge it."""
+    from mjvar.analysis import provenance as P
+    prov = {"rules": {P.ROUND2: {"commit": "b", "time": "2026-12-17T12:00:00Z"},
+                      P.ROUND3: {"commit": "c", "time": "2026-12-25T12:00:00Z"}},
+            "folders": {"old": {"commit": "a", "time": "2026-12-14T00:00:00Z"},
+                        "mid": {"commit": "d", "time": "2026-12-20T00:00:00Z"},
+                        "new": {"commit": None, "time": None}}}
+    assert P.before(prov, ["old", "mid", "new"], P.ROUND2) == ["old"]
+    assert P.before(prov, ["old", "mid", "new"], P.ROUND3) == ["mid", "old"]
+    assert P.before(None, ["old"], P.ROUND2) is None
+    rep = tmp_path / "reproduction"
+    _write(rep / "old", [_run(n, a, "ea", s, 5_000_000, v + s) for n, a, v in (("a001", 0.01, 400), ("a03", 0.3, 700))
+                         for s in range(5)])
+    (rep / "provenance.json").write_text(json.dumps(prov))
+    out = derive(tmp_path)
+    five = next(p for c in out["claims"] if c["number"] == 5 for p in c["parts"])
+    assert five["judged_by"] == P.ROUND2 and five["folders_before_rules"] == ["old"]
+    assert any(e["claim"] == 5 for e in out["amendment"]["on_earlier_data"])
+
+
+def test_the_committed_provenance_is_the_historys():
+    """docs/reproduction/provenance.json is what `git log` says (a data folder committed
+    since the file was written fails here: run scripts/reproduction.py claims again)."""
+    from mjvar.analysis import provenance as P
+    now = P.from_git(ROOT)
+    if now is None:
+        pytest.skip("no full git history here (not a checkout, or a shallow clone)")
+    committed = json.loads((ROOT / "docs" / "reproduction" / "provenance.json").read_text())
+    assert now == committed, "docs/reproduction/provenance.json is stale: run scripts/reproduction.py claims"
+
+
+LABELED_SECTIONS = ("## The rules", "## Round 1's verdicts")   # where labels are defined or round 1's are quoted
+LABEL = re.compile(r"\b(agrees|disagrees|too weak|mixed)\b")
+STAT = re.compile(r"Δ\s*[−+-]?\d|\bp\s*[=<≤]?\s*[01]?\.\d|\bp\s+\d")
+
+
+def hand_prose(doc: str) -> str:
+    """REPRODUCTION.md without its generated blocks and the sections that define labels."""
+    doc = re.sub(r"<!-- claims:(\w+) -->.*?<!-- /claims:\1 -->", "", doc, flags=re.S)
+    keep, skip = [], False
+    for line in doc.splitlines():
+        if line.startswith("## "):
+            skip = line.startswith(LABELED_SECTIONS)
+        if not skip:
+            keep.append(line)
+    return "\n".join(keep)
+
+
+def test_the_prose_states_no_verdict_effect_or_p_by_hand():
+    """A8: sentences with a verdict label, an effect or a p are generated from claims.json;
+    the hand-written prose of REPRODUCTION.md has none (round 2's file had, and went stale)."""
+    prose = hand_prose((ROOT / "REPRODUCTION.md").read_text())
+    assert not LABEL.findall(prose), [m.group(0) for m in LABEL.finditer(prose)][:5]
+    assert not STAT.findall(prose), [prose[max(0, m.start() - 40):m.end() + 20] for m in STAT.finditer(prose)][:5]
+    old = "the picture is the paper's: at fixed .3, 3/5 walk (Δ +690 [-294, 1445], p 0.69), agrees (direction only)"
+    assert LABEL.findall(hand_prose(old)) and STAT.findall(hand_prose(old))
+
+
+def test_committed_figures_are_at_least_150_dpi():
+    from PIL import Image
+    pngs = sorted((ROOT / "docs" / "reproduction").glob("*.png"))
+    assert pngs
+    for png in pngs:
+        dpi = Image.open(png).info.get("dpi", (0, 0))
+        assert min(dpi) >= 149.9, f"{png.name}: {dpi} dpi"
 
 
 # ---- the committed verdicts --------------------------------------------------------------------

@@ -174,3 +174,22 @@ def test_collect_refuses_a_sweep_with_no_runs_before_writing_anything(tmp_path):
     r = _script("collect", f"sweep={tmp_path / 'empty'}", f"out={out}")
     assert r.returncode == 1 and r.stderr.strip().startswith(f"reproduction.py: no runs under {tmp_path / 'empty'} (")
     assert not out.exists()
+
+
+def test_claims_regenerates_the_committed_results_byte_for_byte(tmp_path):
+    """`claims` written to a fresh folder gives the committed claims.json, claims.md,
+    tables.md, provenance.json and every figure, byte for byte, and REPRODUCTION.md's
+    blocks as committed."""
+    out, doc = tmp_path / "reproduction", tmp_path / "REPRODUCTION.md"
+    out.mkdir()
+    shutil.copy(ROOT / "REPRODUCTION.md", doc)
+    prov = ROOT / "docs" / "reproduction" / "provenance.json"
+    shutil.copy(prov, out / "provenance.json")        # kept as committed where there is no full history
+    r = _script("claims", f"out={out}", f"doc={doc}")
+    assert r.returncode == 0, r.stderr
+    rep = ROOT / "docs" / "reproduction"
+    names = ["claims.json", "claims.md", "tables.md", "provenance.json"] + sorted(p.name for p in rep.glob("*.png"))
+    assert {p.name for p in out.iterdir()} == set(names)
+    differ = [n for n in names if (out / n).read_bytes() != (rep / n).read_bytes()]
+    assert not differ, f"regenerated differently: {differ}"
+    assert doc.read_bytes() == (ROOT / "REPRODUCTION.md").read_bytes()
