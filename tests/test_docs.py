@@ -217,3 +217,67 @@ def test_the_readme_is_a_front_door():
         if "://" not in target:
             assert (ROOT / target).exists(), f"README links to {target}, which does not exist"
     assert "make test" in text and "make test" in (ROOT / ".ci/run").read_text()
+
+
+def table_rows(page, first_cell):
+    """The cells of the markdown table rows of `page` whose first cell is `first_cell`."""
+    rows = []
+    for line in (ROOT / page).read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("|") and cells[0] == first_cell:
+            rows.append(cells)
+    return rows
+
+
+def test_the_performance_table_is_docs_bench_json():
+    """Every number of docs/guide/performance.md's throughput table is docs/bench.json's
+    (`python -m mjvar.bench`'s output), as it rounds them."""
+    import json
+    bench = json.loads((ROOT / "docs/bench.json").read_text())
+
+    def spread(r, key, digits, unit=""):
+        med, runs = r[key], r.get(f"{key}_runs")
+        if runs is None or len(runs) == 1:
+            return f"**{med:.{digits}f}{unit}**"
+        return f"**{med:.{digits}f} ({min(runs):.{digits}f}–{max(runs):.{digits}f}){unit}**"
+    labels = {name: name for name in ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")}
+    labels.update({f"{n}_evolved": f"{n}, evolved (5 M-step R-EA run, seed 0), 1 run" for n in ("hopper", "halfcheetah")})
+    for key, label in labels.items():
+        r = bench[key]
+        expected = [label, str(r["pop_size"]), spread(r, "ratio_to_ceiling", 2), spread(r, "speedup_vs_dm_control", 1, "×"),
+                    spread(r, "scaling_2_workers", 2, "×"), f"{r['steps_per_s']:,.0f}", f"{r['ceiling_steps_per_s']:,.0f}",
+                    f"{r['dm_control_steps_per_s']:,.0f}", f"{r['peak_rss_mb']:.0f}", f"{r['physics_share']:.2f}",
+                    f"{r['physics_bound_speedup_vs_dm_control']:.1f}×", f"{r['mean_episode_length']:.0f}"]
+        rows = table_rows("docs/guide/performance.md", label)
+        assert expected in rows, f"performance.md's row {label!r} is not docs/bench.json's: {rows} vs {expected}"
+
+
+def test_the_fidelity_table_is_docs_fidelity_json():
+    """The measured columns of docs/guide/robots.md's fidelity table are docs/fidelity.json's
+    (`python -m mjvar.fidelity`'s output): episode length, R-RL return per step and floor
+    displacement, ours and PyBullet's."""
+    import json
+    fid = json.loads((ROOT / "docs/fidelity.json").read_text())
+    for robot, data in fid.items():
+        rows = {r[1]: r for r in table_rows("docs/guide/robots.md", robot) if len(r) == 8}
+        for protocol, p in data["protocols"].items():
+            v = p["verdict"]
+            row = rows[protocol]
+            assert row[2].endswith(f"**{v['length'][0]:.1f}**") and row[3] == f"{v['length'][1]:.1f}", (robot, protocol, row)
+            assert row[4].endswith(f"**{v['return_per_step'][0]:.2f}**") and row[5] == f"{v['return_per_step'][1]:.2f}", (robot, protocol, row)
+            assert row[6] == f"{v['dx'][0]:.2f}" and row[7] == f"{v['dx'][1]:.2f}", (robot, protocol, row)
+
+
+def test_the_core_hours_of_one_run_are_core_hours_py():
+    """full-scale.md's cost of one run (the console block above it is run by the slow test)
+    follows from scripts/cluster/core_hours.py's measured speeds."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("core_hours", ROOT / "scripts/cluster/core_hours.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    speeds, _ = module.speeds()
+    hours = {t: s * module.BUDGET[t] / 1e6 / 3600 for t, (s, _) in speeds.items()}
+    assert min(hours, key=hours.get) == "hopper" and max(hours, key=hours.get) == "humanoid"
+    text = " ".join((ROOT / "docs/tutorials/full-scale.md").read_text().split())
+    assert (f"One run is then {hours['hopper']:.1f} core-hours (Hopper, 50 M) to {hours['humanoid']:.1f} "
+            f"(Humanoid, 100 M)") in text
