@@ -60,8 +60,9 @@ def _ns(p, c) -> str:
     return " / ".join(str(x) for x in c["n"])
 
 
-def _verdict_text(verdict: dict, bold=True, several=None) -> str:
-    """A claim's verdicts per sentence and budget, a mixed verdict with its parts."""
+def _verdict_text(verdict: dict, bold=True, several=None, parts=()) -> str:
+    """A claim's verdicts per sentence and budget, a mixed verdict with its parts (a part
+    that is mixed by itself with its comparisons' categories, from `parts`)."""
     b = "**" if bold else ""
     several = len(verdict) > 1 if several is None else several
     texts = []
@@ -72,11 +73,21 @@ def _verdict_text(verdict: dict, bold=True, several=None) -> str:
             if budget == "not run":
                 bits.append("not run: " + "; ".join(x["parts"]))
             elif x["verdict"] == R.MIXED:
-                bits.append(f"{b}mixed{b} at {budget} (" + "; ".join(f"{k}: {cat}" for k, cat in x["parts"].items()) + ")")
+                inner = {k: [c for p in parts if p["part"] == k and str(p["statement"]) == s and p["budget"] and
+                             _scale_key(p) == budget for c in p["comparisons"]] for k, cat in x["parts"].items()}
+                bits.append(f"{b}mixed{b} at {budget} (" + "; ".join(
+                    f"{k}: {cat}" if cat != R.MIXED or len(x["parts"]) > 1 or not inner[k] else
+                    "; ".join(f"{c['label']}: {c['category']}" for c in inner[k])
+                    for k, cat in x["parts"].items()) + ")")
             else:
                 bits.append(f"{b}{x['verdict']}{b} at {budget}")
         texts.append(lead + "; ".join(bits))
     return "<br>".join(texts)
+
+
+def _scale_key(p: dict) -> str:
+    """The budget key of claims.derive's verdicts for a part."""
+    return "the paper's budget" if p["scale"] >= 1 else f"{p['scale']:g}x the paper's budget"
 
 
 def _beside(c: dict) -> str:
@@ -115,7 +126,8 @@ def glance(out: dict) -> str:
         old = c.get("verdict_round2", c["verdict"])
         r2 = "" if old == c["verdict"] else _verdict_text(
             {s: v for s, v in old.items() if v != c["verdict"].get(s)}, bold=False, several=len(old) > 1)
-        rows.append(f"| {c['number']} | {c['title']} | {_verdict_text(c['verdict'])} | {r2} | {_beside(c)} |")
+        rows.append(f"| {c['number']} | {c['title']} | {_verdict_text(c['verdict'], parts=c['parts'])} | {r2} | "
+                    f"{_beside(c)} |")
     return "\n".join(rows)
 
 
