@@ -6,6 +6,8 @@
 - `<!-- keys: MODULE:CLASS -->` in a page becomes the table of that tool's keys, made from
   its schema (mjvar.settings: each key's help line, rule and default, as `--help` prints
   them), so the reference cannot drift from the command line.
+- The docstrings' Sphinx roles (`:class:` before a name in backticks) are dropped from the
+  API pages' HTML, leaving the name as code.
 Nothing else is rewritten: every other line of a page is what its file says."""
 import dataclasses
 import importlib
@@ -15,6 +17,7 @@ import re
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 INCLUDED = {"reproduction.md": "REPRODUCTION.md"}   # site page -> file at the root it shows
 KEYS = re.compile(r"^<!-- keys: ([\w.]+):(\w+) -->$", re.M)
+ROLE = re.compile(r":(?:class|func|meth|mod|attr|data|exc):(?=<code>)")
 
 
 def keys_table(module: str, name: str) -> str:
@@ -34,3 +37,7 @@ def on_page_markdown(markdown, page, config, files):
     if source is not None:
         return (ROOT / source).read_text(encoding="utf-8").replace("](docs/", "](")
     return KEYS.sub(lambda m: keys_table(m.group(1), m.group(2)), markdown)
+
+
+def on_page_content(html, page, config, files):
+    return ROLE.sub("", html)
