@@ -1,17 +1,27 @@
 """The build steps pyproject.toml cannot declare: the compiled kernel and the data folders.
 
-* `mjvar/kernel/kernel.c` becomes the extension `mjvar/kernel/_lib*.so` (a plain shared library
+* `mjvar/kernel/kernel.c` becomes the extension `mjvar/kernel/_lib.so` (a plain shared library
   that mjvar loads with ctypes), compiled against the headers of the `mujoco` build
   requirement with `mjvar/kernel/build.py`'s recipe. Without a C compiler the build
   stops with one line saying what to install.
+* The wheel is tagged for what it needs (:class:`WheelTag`): `py3-none` (the library uses
+  no CPython ABI, so one wheel serves every Python 3 that mjvar supports) and the
+  manylinux platform of the newest glibc symbol version the library links
+  (`manylinux_2_<N>_<arch>`, read with binutils' `readelf`; `scripts/smoke_wheel.sh` checks
+  it against `auditwheel show`).
 * The checkout's top-level `assets/` and `conf/` are copied into the package, as
   `mjvar/assets` and `mjvar/conf` (mjvar.resources finds either place).
 """
 import importlib.util
 import pathlib
+import platform
+import re
 import shutil
+import subprocess
+import sys
 
 from setuptools import Extension, setup
+from setuptools.command.bdist_wheel import bdist_wheel
 from setuptools.command.build_ext import build_ext
 from setuptools.command.build_py import build_py
 from setuptools.errors import PlatformError
@@ -50,6 +60,39 @@ class BuildKernel(build_ext):
     def get_export_symbols(self, ext):
         return ext.export_symbols   # a ctypes library, not a Python module: no PyInit_ to export
 
+    def get_ext_filename(self, fullname):
+        # one file name for every Python (build.LIBRARY); get_ext_fullpath asks with the last part
+        recipe = _recipe()
+        if fullname in (recipe.EXTENSION, recipe.EXTENSION.rpartition(".")[2]):
+            return str(pathlib.Path(*fullname.split(".")[:-1], recipe.LIBRARY))
+        return super().get_ext_filename(fullname)
+
+
+def glibc_tag(library: pathlib.Path) -> str:
+    """The manylinux platform tag of `library`: the newest GLIBC_2.N symbol version it links
+    (at least 2.17, manylinux's oldest PEP 600 tag); `linux_<arch>` without readelf."""
+    arch = platform.machine()
+    try:
+        out = subprocess.run(["readelf", "-V", "--wide", str(library)], capture_output=True, text=True,
+                             check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as e:
+        print(f"mjvar: cannot read the kernel's glibc versions ({e}); tagging the wheel linux_{arch}",
+              file=sys.stderr)
+        return f"linux_{arch}"
+    minor = max([17] + [int(m) for m in re.findall(r"GLIBC_2\.(\d+)", out)])
+    return f"manylinux_2_{minor}_{arch}"
+
+
+class WheelTag(bdist_wheel):
+    """py3-none-<the kernel's manylinux platform>: see the module's docstring."""
+
+    def get_tag(self):
+        impl, abi, plat = super().get_tag()
+        if not plat.startswith("linux"):
+            return impl, abi, plat   # macOS: its own platform tag, set by the build
+        library = pathlib.Path(self.get_finalized_command("build_ext").get_ext_fullpath(_recipe().EXTENSION))
+        return "py3", "none", glibc_tag(library) if library.is_file() else plat
+
 
 class BuildPyWithData(build_py):
     def run(self):
@@ -67,5 +110,5 @@ recipe = _recipe()
 setup(
     ext_modules=[Extension(recipe.EXTENSION, sources=["mjvar/kernel/kernel.c"], libraries=["m"],
                            extra_compile_args=recipe.COMPILE_FLAGS, depends=["mjvar/kernel/kernel.c"])],
-    cmdclass={"build_ext": BuildKernel, "build_py": BuildPyWithData},
+    cmdclass={"build_ext": BuildKernel, "build_py": BuildPyWithData, "bdist_wheel": WheelTag},
 )

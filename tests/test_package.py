@@ -205,6 +205,11 @@ def test_the_wheel_carries_models_configs_reference_data_and_the_built_kernel(tm
     conf = {f"mjvar/conf/{p.relative_to(REPO / 'conf')}" for p in (REPO / "conf").rglob("*.yaml")}
     assert "mjvar/conf/config.yaml" in conf and conf <= names        # every config group, every option
     assert "mjvar/data/pybullet_locomotion.json" in names
+    from mjvar import zoo   # the pretrained controllers and their provenance
+    assert {f"mjvar/zoo/{r}.npz" for r in zoo.names()} | {"mjvar/zoo/provenance.json"} <= names
+    # tagged for what it needs: any Python 3 (a ctypes library, no CPython ABI), the kernel's glibc
+    import platform
+    assert re.fullmatch(rf"mjvar-0\.1\.0-py3-none-manylinux_2_\d+_{platform.machine()}\.whl", wheel.name), wheel.name
     (kernel,) = [n for n in names if n.startswith("mjvar/kernel/_lib") and n.endswith(".so")]
     assert not [n for n in names if n.endswith(".c")]                # nothing an install could compile
     # the shipped library is the kernel this mjvar expects: its structs and this MuJoCo

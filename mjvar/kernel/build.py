@@ -14,9 +14,11 @@ import importlib.util
 import pathlib
 
 SOURCE = pathlib.Path(__file__).with_name("kernel.c")
-# the extension's module name: mjvar/kernel/_lib<EXT_SUFFIX> in the package (a shared
-# library loaded with ctypes, not a Python module: it defines no PyInit)
+# the extension's module name, and its file in the package: a shared library loaded with
+# ctypes, not a Python module (it defines no PyInit and calls no Python C API), so one
+# file name for every Python, not _lib<EXT_SUFFIX> (the wheel is py3-none: setup.py)
 EXTENSION = "mjvar.kernel._lib"
+LIBRARY = "_lib.so"
 COMPILE_FLAGS = ["-O3", "-ffp-contract=off", "-fno-fast-math", "-std=c99"]
 
 

@@ -1,6 +1,6 @@
 """The compiled kernel (`kernel.c`), loaded with ctypes.
 
-An installed mjvar carries the kernel built with the package (`mjvar/kernel/_lib*.so`, a
+An installed mjvar carries the kernel built with the package (`mjvar/kernel/_lib.so`, a
 setuptools extension compiled by `pip install` / `pip wheel`): no compiler is needed at
 run time. A checkout (the source beside this file) uses the built library while it was
 built from that very source against this MuJoCo, and otherwise compiles `kernel.c` on
@@ -30,7 +30,6 @@ import shutil
 import stat
 import subprocess
 import sys
-import sysconfig
 import tempfile
 import threading
 
@@ -41,7 +40,7 @@ from mjvar.kernel import build
 
 PACKAGE = pathlib.Path(__file__).resolve().parent
 SOURCE = build.SOURCE
-BUILT = PACKAGE / (build.EXTENSION.rpartition(".")[2] + sysconfig.get_config_var("EXT_SUFFIX"))
+BUILT = PACKAGE / build.LIBRARY
 CFLAGS = [*build.COMPILE_FLAGS, "-fPIC", "-shared"]
 
 class KernelError(RuntimeError):
