@@ -429,7 +429,28 @@ def _claim6(d):
         p["robust_0"] = {"category": R.common([c["category"] for c in beside]), "comparisons": beside}
         _round2(p, p["robust_0"]["category"], beside, "A4")
         p["walks"] = _walk_share(p["behaviour"], "fixed .01", "fixed .3")
+        p["runs"] = _run_details(d, p["_arms"], ("fixed .01", "fixed .3"))
     return parts
+
+
+def _run_details(d: Data, arms: dict, names) -> dict:
+    """Each run of the named arms: seed, post-evaluation, behaviour class and distance in
+    the episode without variations, and the first step at which its best post-evaluation in
+    training passed every run of the first arm's final best (leaving that arm's plateau;
+    None if it never did)."""
+    ceiling = max((r["best_posteval"] for r in arms[names[0]]), default=None)
+    out = {}
+    for n in names:
+        rows = []
+        for r in sorted(arms[n], key=lambda r: r["seed"]):
+            curve = d.curves.get((r["sweep"], r["run"]), [])
+            passed = next((s for s, b in curve if ceiling is not None and b > ceiling), None)
+            rows.append({"seed": r["seed"], "posteval": r["posteval_mean"], "distance_m": r["novar_distance_m"],
+                         "class": bh.classify(r["novar_length"], r["novar_distance_m"]),
+                         "passes_first_arm_at": passed})
+        out[n] = rows
+    return {"ceiling": ceiling, "arms": out}
+
 
 
 def _walk_share(behaviour: dict, a: str, b: str) -> dict | None:

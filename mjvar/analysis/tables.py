@@ -482,7 +482,40 @@ def claim6_prose(out: dict) -> str:
         if p.get("causes"):
             line += f". Causes: budget {p['causes']['budget']}; sample size {p['causes']['sample size']}"
         lines.append(line + ".")
+        lines += _walkers(p)
     return "\n".join(lines)
+
+
+def _walkers(p: dict) -> list:
+    """Claim 6's runs that walk at fixed .3, against the fixed-.01 runs: post-evaluation,
+    distance, and when each left the fixed-.01 plateau; the fixed-.3 runs that do not walk."""
+    from .behaviour import WALKS
+    runs = p.get("runs")
+    if not runs:
+        return []
+    low, high = runs["arms"]["fixed .01"], runs["arms"]["fixed .3"]
+    walk = [r for r in high if r["class"] == WALKS]
+    rest = [r for r in high if r["class"] != WALKS]
+    lo = [r["posteval"] for r in low]
+    if not walk:
+        return [f"  - {p['budget']}: no fixed-.3 run walks."]
+    seeds = ", ".join(str(r["seed"]) for r in walk)
+    dist = ", ".join(f"{r['distance_m']:.1f}" for r in walk)
+    post = ", ".join(f"{r['posteval']:.0f}" for r in walk)
+    text = (f"  - {p['budget']}: {'the fixed-.3 runs that walk' if len(walk) > 1 else 'the fixed-.3 run that walks'} "
+            f"(seed{'s' if len(walk) > 1 else ''} {seeds}) move{'' if len(walk) > 1 else 's'} {dist} m without variations "
+            f"and post-evaluate{'' if len(walk) > 1 else 's'} {post} (fixed .01: {min(lo):.0f}-{max(lo):.0f})")
+    passed = [r["passes_first_arm_at"] for r in walk]
+    if all(x is not None for x in passed):
+        when = ", ".join(f"{x / 1e6:.1f}" for x in passed)
+        text += (f"; {'their' if len(walk) > 1 else 'its'} best post-evaluation in training first passes every "
+                 f"fixed-.01 run's final best "
+                 f"({runs['ceiling']:.0f}) at {when} M steps")
+    if rest:
+        others = ", ".join(f"{r['posteval']:.0f}" for r in rest)
+        below = ", below every fixed-.01 run" if max(r["posteval"] for r in rest) < min(lo) else ""
+        text += f"; the other {len(rest)} fixed-.3 runs post-evaluate {others}{below}"
+    return [text + "."]
 
 
 def iv_prose(out: dict) -> str:
