@@ -596,8 +596,10 @@ def test_committed_verdicts_follow_from_the_committed_data():
     committed = json.loads((ROOT / "docs" / "reproduction" / "claims.json").read_text())
     assert json.loads(json.dumps(derive(ROOT / "docs"))) == committed
     doc = (ROOT / "REPRODUCTION.md").read_text()
-    from mjvar.analysis.tables import causes_table, glance, verdict_table
-    for table in (glance, verdict_table, causes_table):
+    from mjvar.analysis.tables import (amendment_table, causes_table, claim6_prose, glance, iv_prose,
+                                       provenance_table, ten_seeds, verdict_table)
+    for table in (glance, amendment_table, provenance_table, verdict_table, causes_table, ten_seeds, claim6_prose,
+                  iv_prose):
         assert table(committed) in doc, f"REPRODUCTION.md's {table.__name__} is stale: run scripts/reproduction.py claims"
 
 
