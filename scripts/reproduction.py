@@ -7,6 +7,7 @@
     python scripts/reproduction.py park sweep=outputs/experiments/action_noise_50m \
         out=docs/reproduction/action_noise_50m       # unfinished runs -> docs/reproduction/parked/
     python scripts/reproduction.py unpark sweep=outputs/experiments/action_noise_50m
+    python scripts/reproduction.py provenance        # docs/reproduction/provenance.json from git (claims does it too)
 
 `claims` reads only the committed results (docs/reproduction/*/runs.csv, curves.csv,
 evaluations/*.json and docs/learning/summary.csv) and calls mjvar.analysis: every claim's
@@ -32,6 +33,12 @@ finished run of the sweep that has no evaluation yet, then writes to `out`:
 Runs still training are listed with `finished=0` and not evaluated. The rows of runs that
 `out` holds and the sweep does not (seeds trained on another machine, whose outputs/ is
 gone) are kept, in run order.
+
+`provenance` writes docs/reproduction/provenance.json (or `out=DIR`): the first commit of
+every results folder and of each version of RULES.md, from `git log`
+(mjvar.analysis.provenance), which the verdicts read to say which of them rest on data that
+predate their rules (RULES.md, round 3 amendment A1). `claims` writes it first; without a
+full history (a shallow clone) both keep the committed file and `provenance` says so.
 
 `park` packs the resumable state of every run of the sweep that `out` holds no evaluation
 of (mjvar.store.parking) into docs/reproduction/parked/<sweep>.tar.gz (or `archive=`), a
@@ -61,8 +68,9 @@ def _kv(argv):
 
 
 USAGE = ("usage: python scripts/reproduction.py collect sweep=DIR out=DIR [workers=N] | claims [out=DIR] [doc=FILE]"
-         " | park sweep=DIR out=DIR [archive=FILE] | unpark sweep=DIR [archive=FILE]")
-REQUIRED = {"collect": ("sweep", "out"), "claims": (), "park": ("sweep", "out"), "unpark": ("sweep",)}
+         " | park sweep=DIR out=DIR [archive=FILE] | unpark sweep=DIR [archive=FILE] | provenance [out=DIR]")
+REQUIRED = {"collect": ("sweep", "out"), "claims": (), "park": ("sweep", "out"), "unpark": ("sweep",),
+            "provenance": ()}
 
 
 def parked_archive(sweep: pathlib.Path) -> pathlib.Path:
@@ -91,6 +99,13 @@ def _run(cmd, kv):
              pathlib.Path(kv.get("archive", parked_archive(kv["sweep"]))))
     elif cmd == "unpark":
         unpark(pathlib.Path(kv.get("archive", parked_archive(kv["sweep"]))), pathlib.Path(kv["sweep"]))
+    elif cmd == "provenance":
+        from mjvar.analysis import provenance
+        out = pathlib.Path(kv.get("out", DOCS / "reproduction"))
+        if provenance.write(DOCS.parent, out) is None:
+            raise SystemExit(f"reproduction.py provenance: {DOCS.parent} has no full git history (not a checkout, "
+                             "or a shallow clone): the committed provenance.json is kept")
+        print(f"{out / 'provenance.json'}: first commits of the results folders and of RULES.md's versions")
     else:
         out = pathlib.Path(kv.get("out", DOCS / "reproduction"))
         out.mkdir(parents=True, exist_ok=True)

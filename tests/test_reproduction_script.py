@@ -193,3 +193,16 @@ def test_claims_regenerates_the_committed_results_byte_for_byte(tmp_path):
     differ = [n for n in names if (out / n).read_bytes() != (rep / n).read_bytes()]
     assert not differ, f"regenerated differently: {differ}"
     assert doc.read_bytes() == (ROOT / "REPRODUCTION.md").read_bytes()
+
+
+def test_provenance_writes_the_historys_first_commits(tmp_path):
+    from mjvar.analysis import provenance
+    r = _script("provenance", f"out={tmp_path}")
+    if provenance.from_git(ROOT) is None:
+        assert r.returncode != 0 and r.stderr.strip().count("\n") == 0 and "no full git history" in r.stderr
+        return
+    assert r.returncode == 0, r.stderr
+    written = (tmp_path / "provenance.json").read_text()
+    assert written == (ROOT / "docs" / "reproduction" / "provenance.json").read_text()
+    rules = __import__("json").loads(written)["rules"]
+    assert rules["round 2"]["time"] < rules["round 3 amendment"]["time"]
