@@ -12,6 +12,14 @@ same part's verdict at another budget), the sample size (the verdict on seeds 0-
 the verdict on all seeds), the posture distribution (the verdict with the Gaussian arm in
 place of the uniform one) and the Humanoid's settings (with the authors' 64 hidden units),
 each "not measured yet" where no such runs exist.
+
+The verdicts apply RULES.md's sections 1-5 with its round-3 amendment (A1-A9): claim 1
+robot by robot and its SNR sentence against the paper's values, claim 6 on the standard
+post-evaluation, one-sided "no gain" claims, claim 9 on SNR above chance. A part one of the
+amendment's rules applies to keeps its round-2 verdict, and the comparisons it rested on,
+under `round2`; `derive` gives each claim's round-2 verdict beside (`verdict_round2`), the
+parts whose verdict changes (`amendment.changed`), and the parts resting on data committed
+before the rules that judge them (`amendment.on_earlier_data`, from provenance.json).
 """
 from __future__ import annotations
 
