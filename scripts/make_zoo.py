@@ -61,10 +61,19 @@ def _trained_here(robot: str) -> dict:
     if not (run / "run.json").is_file():
         return {}
     overrides = json.loads((run / "run.json").read_text())["overrides"]
-    commit = (REPO / "outputs" / "zoo" / "commit.txt").read_text().strip()[:7]
+    # outputs/zoo/status_at_start_<robot>.txt: time, HEAD and `git status --short` when the run started
+    status = REPO / "outputs" / "zoo" / f"status_at_start_{robot}.txt"
+    if status.is_file():
+        _, head, *changed = status.read_text().splitlines()
+        code = sorted({ln.split()[-1] for ln in changed if ln[:2].strip() == "M" and ln.split()[-1].startswith("mjvar/")})
+    else:   # the first run (walker2d): HEAD saved beside it, no mjvar/ file modified then
+        head, code = (REPO / "outputs" / "zoo" / "commit.txt").read_text().strip(), []
+    note = f"trained for the zoo (issue 33) on {head[:7]}"
+    if code:
+        note += (" with other sessions' uncommitted edits in the shared checkout (" + ", ".join(code) +
+                 "; mostly refactors committed soon after, not traced to the byte)")
     return dict(path=f"outputs/zoo/{robot}/best.npz", command="python -m mjvar.train " + " ".join(overrides),
-                commit=commit, commit_note=f"trained for the zoo (issue 33) on the build of {commit}",
-                short=True)
+                commit=head[:7], commit_note=note, short=True)
 
 
 CANDIDATES = {
