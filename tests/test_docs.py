@@ -107,7 +107,7 @@ def environment():
 
 
 def sandbox(tmp):
-    for name in ("docs", "scripts", "conf"):
+    for name in ("docs", "scripts", "conf", "examples"):
         shutil.copytree(ROOT / name, tmp / name, ignore=shutil.ignore_patterns("parked", "__pycache__"))
     return tmp
 
@@ -240,7 +240,8 @@ def test_the_performance_table_is_docs_bench_json():
         if runs is None or len(runs) == 1:
             return f"**{med:.{digits}f}{unit}**"
         return f"**{med:.{digits}f} ({min(runs):.{digits}f}–{max(runs):.{digits}f}){unit}**"
-    labels = {name: name for name in ("hopper", "walker2d", "halfcheetah", "ant", "humanoid")}
+    from mjvar.tasks import ROBOTS
+    labels = {name: name for name in ROBOTS}
     labels.update({f"{n}_evolved": f"{n}, evolved (5 M-step R-EA run, seed 0), 1 run" for n in ("hopper", "halfcheetah")})
     for key, label in labels.items():
         r = bench[key]
