@@ -282,3 +282,25 @@ def test_the_core_hours_of_one_run_are_core_hours_py():
     text = " ".join((ROOT / "docs/tutorials/full-scale.md").read_text().split())
     assert (f"One run is then {hours['hopper']:.1f} core-hours (Hopper, 50 M) to {hours['humanoid']:.1f} "
             f"(Humanoid, 100 M)") in text
+
+
+def test_the_api_reference_documents_every_public_name():
+    """docs/reference/api.md renders every name of `mjvar.__all__` (mkdocstrings' `::: module.name`,
+    the very object `mjvar.name` is), and names every sub-package."""
+    import importlib
+    import types
+    import mjvar
+    page = (ROOT / "docs/reference/api.md").read_text()
+    rendered = {}
+    for path in re.findall(r"^::: ([\w.]+)$", page, re.M):
+        module, _, name = path.rpartition(".")
+        rendered.setdefault(name, []).append(getattr(importlib.import_module(module), name))
+    missing = []
+    for name in mjvar.__all__:
+        obj = getattr(mjvar, name)
+        if isinstance(obj, types.ModuleType):
+            if f"`mjvar.{name}`" not in page:
+                missing.append(name)
+        elif name != "__version__" and not any(r is obj for r in rendered.get(name, ())):
+            missing.append(name)
+    assert not missing, f"names of mjvar.__all__ that api.md does not render: {missing}"
