@@ -8,7 +8,7 @@ import pathlib
 import numpy as np
 
 from .descriptive import EXP3, EXP3_LABEL, ROBOTS, _vals, read_curves, read_runs, read_with_more_seeds
-from .rules import chance_iv
+from .rules import chance_iv, chance_snr
 
 DPI = 150
 BOX_MIN = 5
@@ -71,7 +71,7 @@ def figures(c: dict, out: pathlib.Path, docs: pathlib.Path):
         ex3 = [r for r in read_with_more_seeds(docs, "action_noise_small") if r["task"] == "hopper"]
         counts = [len([r for r in ex3 if r["reward"] == rw and r["noise"] == cn]) for rw in ("ea", "rl") for cn in EXP3]
         per = f"{min(counts)}" if min(counts) == max(counts) else f"{min(counts)}-{max(counts)}"
-        fig, axes = plt.subplots(2, 4, figsize=(15, 6.4))
+        fig, axes = plt.subplots(2, 4, figsize=(19, 7.4))
         for i, reward in enumerate(("ea", "rl")):
             rr = [r for r in ex3 if r["reward"] == reward]
             for j, (key, title) in enumerate((("posteval_mean", "post-evaluation (posture .03, action .01)"),
@@ -80,7 +80,10 @@ def figures(c: dict, out: pathlib.Path, docs: pathlib.Path):
                 ax = axes[i, j]
                 data = [[(100 * x if key == "snr_mean" else x) for x in _vals(rr, key, noise=cn)] for cn in EXP3]
                 _boxes(ax, data, [EXP3_LABEL[cn] for cn in EXP3])
-                ax.tick_params(axis="x", labelsize=7)
+                ax.tick_params(axis="x", labelsize=7.5)
+                if key == "snr_mean":     # claim 9: SNR of a ranking by chance at population 40
+                    ax.axhline(100 * chance_snr(40), color="k", ls=":", lw=1, label="chance (-2.6 %)")
+                    ax.legend(fontsize=7, loc="upper right")
                 ax.set_title(f"R-{reward.upper()}: {title}", fontsize=9)
                 ax.grid(alpha=0.3)
         fig.suptitle(f"Experiment 3 on Hopper (5 M steps per run, {per} seeds per condition; SNR: IV-on runs)",
