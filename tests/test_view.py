@@ -135,7 +135,8 @@ def test_the_screenshot_shows_the_robot_where_the_physics_puts_it(xvfb, tmp_path
     steps = 80
     r = _view(tmp_path, "controller=zoo:hopper", "screenshot=shot.png", f"steps={steps}", "seed=2",
               env=dict(ENV, DISPLAY=xvfb))
-    assert r.returncode == 0, r.stderr
+    # a clean exit: the viewer's thread ended before GLFW was terminated (no X error, no crash)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
     assert "mjvar.view: wrote shot.png" in r.stdout and f"{steps} control steps" in r.stdout
     image = np.asarray(Image.open(tmp_path / "shot.png").convert("RGB"))
     h, w, _ = image.shape

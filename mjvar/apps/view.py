@@ -213,8 +213,18 @@ def run(cfg: ViewConfig) -> int:
             next_t = max(next_t + CONTROL_DT, time.perf_counter() - 0.25)   # real time, no catching up
             time.sleep(max(0.0, next_t - time.perf_counter()))
     finally:
-        handle.close()
+        close(handle)
     return 0
+
+
+def close(handle, timeout: float = 10.0):
+    """Close the viewer and wait for its thread to end: at exit mujoco.viewer's atexit hook
+    terminates GLFW, which under a still-drawing viewer thread is an X error and a crash."""
+    import threading
+    handle.close()
+    for t in threading.enumerate():
+        if t is not threading.current_thread() and "_launch_internal" in t.name:
+            t.join(timeout)
 
 
 def _screenshot(handle, player: Player, given: str, steps: int, out: pathlib.Path) -> int:
