@@ -127,6 +127,21 @@ def entry(robot: str, cand: dict, m: dict) -> dict:
     return out
 
 
+def table(controllers: dict) -> str:
+    """docs/reference/zoo.md's table of provenance.json's controllers (tests/test_zoo.py
+    holds the page to it)."""
+    rows = ["| robot | post-evaluation (10 episodes) | robustness (100) | behaviour | budget (paper's) | seed | from |",
+            "|---|---|---|---|---|---|---|"]
+    for robot, e in controllers.items():
+        sc, be = e["score"], e["behaviour"]
+        budget = f"{e['budget_steps'] / 1e6:g} M ({e['paper_budget_steps'] / 1e6:g} M)"
+        short = ", for the zoo" if "trained for the zoo" in e["commit_note"] else ""
+        rows.append(f"| `zoo:{robot}` | {sc['posteval_mean']:.2f} ± {sc['posteval_std']:.2f} | "
+                    f"{sc['robustness_mean']:.2f} | {be['class']} ({be['distance_m']:.1f} m in {be['length']} steps) | "
+                    f"{budget}{short} | {e['seed']} | `{e['source']}` ({e['commit']}) |")
+    return "\n".join(rows) + "\n"
+
+
 def main(argv):
     robots = argv or list(CANDIDATES)
     old = json.loads(PROVENANCE.read_text())["controllers"] if PROVENANCE.is_file() else {}
@@ -150,7 +165,8 @@ def main(argv):
     doc = {"about": "mjvar's pretrained controllers (mjvar.zoo); written by scripts/make_zoo.py",
            "controllers": {r: result[r] for r in order}}
     PROVENANCE.write_text(json.dumps(doc, indent=1) + "\n")
-    print(f"make_zoo: wrote {PROVENANCE} ({', '.join(order)})")
+    print(f"make_zoo: wrote {PROVENANCE} ({', '.join(order)}); docs/reference/zoo.md's table:\n")
+    print(table(doc["controllers"]))
 
 
 if __name__ == "__main__":
