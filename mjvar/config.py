@@ -42,10 +42,13 @@ def _min(lo: int, default=MISSING):
     return dataclasses.field(default=default, metadata={"min": lo})
 
 
+INT_MAX = 2 ** 63 - 1   # an integer key's largest value (numpy's int64: steps, seeds and budgets are counted in it)
+
+
 def allowed(kind, lo=None) -> str:
     """What a key of this type (and least value) allows, in the words of the errors."""
     if kind is int:
-        return "an integer" + ("" if lo is None else f" >= {lo}")
+        return "an integer" + ("" if lo is None else f" >= {lo}") + f" and <= {INT_MAX}"
     return {float: "a number", bool: "true or false", str: "a name (a string)"}.get(kind, str(kind))
 
 
@@ -57,7 +60,7 @@ def _check_types(section, prefix: str) -> None:
     for f in dataclasses.fields(section):
         kind, value, key = hints[f.name], getattr(section, f.name), f"{prefix}.{f.name}"
         if kind is int and (isinstance(value, bool) or not isinstance(value, int)
-                            or value < f.metadata.get("min", value)):
+                            or value < f.metadata.get("min", value) or value > INT_MAX):
             raise ValueError(f"{key}={value!r} is not allowed: it must be {allowed(int, f.metadata.get('min'))}")
         if kind is bool and not isinstance(value, bool):
             raise ValueError(f"{key}={value!r} is not allowed: it must be {allowed(bool)}")
@@ -141,6 +144,9 @@ class ESConf:
         _check_types(self, "es")
         self.strategy   # noqa: B018 (the strategy's own rules: even population, sigma and lr > 0, ...)
         _one_of("es.posteval_seeds", self.posteval_seeds, POSTEVAL_SEEDS)
+        if self.max_steps * self.episodes > INT_MAX:
+            raise ValueError(f"es.max_steps={self.max_steps} with es.episodes={self.episodes} is a budget of "
+                             f"{self.max_steps * self.episodes} steps; allowed: es.max_steps x es.episodes <= {INT_MAX}")
         if self.pop_size > self.max_steps:
             # every member takes at least one step per episode: the first generation alone
             # would overrun the budget (es.pop_size=10000000 would compute for hours first)
@@ -246,9 +252,14 @@ class TrainConfig:
                                  f"{n.amplitude_max!r}]; allowed: a start amplitude within the bounds")
         self._check_population_fits()
 
+    @property
+    def num_params(self) -> int:
+        """The controller's parameter count (mjvar.policy's layout), without importing it."""
+        spec, hidden = self.task.spec, self.task.hidden
+        return spec.obs_size * hidden + hidden + hidden * spec.act_size + spec.act_size
+
     def _check_population_fits(self) -> None:
-        spec, hidden, pop_size = self.task.spec, self.task.hidden, self.es.pop_size
-        n = spec.obs_size * hidden + hidden + hidden * spec.act_size + spec.act_size
+        hidden, pop_size, n = self.task.hidden, self.es.pop_size, self.num_params
         need = POPULATION_COPIES * pop_size * n * 8
         try:
             have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")

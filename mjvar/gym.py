@@ -130,7 +130,15 @@ class LocomotionEnv(gymnasium.Env):
         """The wrapped dm_control Environment."""
         return self._env
 
+    _closed = False   # close() freed the physics (it had rendered): nothing of it can be used
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError("this environment was closed (its physics freed); make a new one, or copy it "
+                               "before close()")
+
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        self._check_open()
         if seed is not None:
             seed = _seed("seed", seed, SEED_MAX)
         super().reset(seed=seed)
@@ -149,11 +157,16 @@ class LocomotionEnv(gymnasium.Env):
         return self._obs.copy(), {"episode_seed": self.task.episode_seed}
 
     def step(self, action):
+        self._check_open()
         if self._needs_reset:
             raise RuntimeError("step() before reset(), or after the episode ended: call reset()")
         from dm_control.rl.control import PhysicsError
+        raw = np.asarray(action)
+        if raw.dtype.kind not in "biuf" or raw.shape != self.action_space.shape:
+            raise ValueError(f"action of dtype {raw.dtype} and shape {raw.shape} is not allowed: it must be "
+                             f"{self.action_space.shape[0]} real numbers")
         try:
-            ts = self._env.step(np.asarray(action, dtype=np.float64))
+            ts = self._env.step(raw.astype(np.float64))
         except PhysicsError as e:
             # the evaluator ends a diverged episode with the return earned before it
             self._needs_reset = True
@@ -185,6 +198,7 @@ class LocomotionEnv(gymnasium.Env):
     # copy.deepcopy and pickle (vectorised-env libraries copy environments): everything but
     # the renderer, whose GL context belongs to this environment; a copy makes its own
     def __getstate__(self):
+        self._check_open()   # a freed physics has no state to copy
         state = dict(self.__dict__)
         state["_camera"] = None
         state.pop("_gl", None)
@@ -200,6 +214,7 @@ class LocomotionEnv(gymnasium.Env):
         if self._camera is not None:
             self._camera = None
             self._env.physics.free()   # the GL contexts now, not at exit
+            self._closed = True
 
 
 def make_env(controller=None, **kwargs) -> LocomotionEnv:

@@ -9,6 +9,6 @@ if __name__ == "__main__":
     # the command line first (about a second), then the trainer's imports (torch, MuJoCo,
     # dm_control: several seconds), so a refused command does not wait for them
     from mjvar.apps.preflight import preflight
-    preflight(sys.argv[1:])
+    sys.argv += preflight(sys.argv[1:])
     from mjvar.apps.train import main
     sys.exit(main(checked=True))

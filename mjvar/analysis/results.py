@@ -21,8 +21,56 @@ def sweep_runs(sweep: pathlib.Path):
     return sorted(rj.parent for rj in sweep.rglob("run.json") if (rj.parent / "progress.jsonl").exists())
 
 
+ROW_NUMBERS = ("generation", "steps", "wall_s", "best_posteval", "iv", "snr")   # what collect reads of a row
+
+
 def _rows(d: pathlib.Path):
-    return [json.loads(x) for x in (d / "progress.jsonl").read_text().splitlines() if x.strip()]
+    """The run's progress rows; ResultsError naming the line that is not one mjvar.train writes."""
+    from mjvar.store.fileio import loads_json
+    path = d / "progress.jsonl"
+    rows = []
+    for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            r = loads_json(line, f"{path} line {n}")
+        except ValueError as e:
+            raise ResultsError(str(e)) from None
+        if not isinstance(r, dict) or any(isinstance(r.get(k), bool) or not isinstance(r.get(k), (int, float))
+                                          for k in ROW_NUMBERS):
+            raise ResultsError(f"{path} line {n} is not a row mjvar.train writes (numbers {', '.join(ROW_NUMBERS)}); "
+                               "restore the run's progress.jsonl or leave the run out of the sweep")
+        rows.append(r)
+    return rows
+
+
+def _config(d: pathlib.Path) -> dict:
+    from mjvar.config import upgrade   # imports torch (seconds): not for park / unpark
+    from mjvar.store.fileio import read_json
+    try:
+        return upgrade(read_json(d / "run.json"))   # conf/config.yaml's layout, old runs too
+    except ValueError as e:
+        raise ResultsError(f"{' '.join(str(e).split())}; restore the run's run.json") from None
+
+
+def _committed(out: pathlib.Path, name: str) -> list:
+    """The rows of the committed table out/<name> ([] when there is none); ResultsError for
+    one that is not a table of runs (no `run` column, a field over csv's limit)."""
+    import csv
+    path = out / name
+    if not path.exists():
+        return []
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            rows = list(reader)
+            if "run" not in (reader.fieldnames or []):
+                raise ResultsError(f"{path} has no run column; it must be the table collect writes: restore it, "
+                                   "or give another out=")
+    except (csv.Error, UnicodeDecodeError) as e:
+        raise ResultsError(f"{path} cannot be read as a table ({' '.join(str(e).split())[:200]}); restore it, or "
+                           "give another out=") from None
+    return rows
 
 
 def _noise_choice(overrides):
@@ -47,18 +95,18 @@ def without_variations(run: pathlib.Path) -> dict:
 
 def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
     from mjvar.analysis.data import write_csv
-    from mjvar.config import upgrade   # imports torch (seconds): not for park / unpark
     from mjvar.evaluation.protocol import EvalSettings, evaluate_run
     runs = sweep_runs(sweep) if sweep.is_dir() else []
     if not runs:   # before anything is written
         raise ResultsError(f"no runs under {sweep} (a sweep directory holds run directories, each with "
                            f"run.json and progress.jsonl)" if sweep.is_dir() else f"{sweep}: no such sweep directory")
+    read = {d: (_config(d), _rows(d)) for d in runs}   # every run's files, and the committed tables: before
+    committed = (_committed(out, "runs.csv"), _committed(out, "curves.csv"))   # anything is written
     out.mkdir(parents=True, exist_ok=True)
     (out / "evaluations").mkdir(exist_ok=True)
     table, curves = [], []
     for d in runs:
-        cfg = upgrade(json.loads((d / "run.json").read_text()))   # conf/config.yaml's layout, old runs too
-        rows = _rows(d)
+        cfg, rows = read[d]
         done = _finished(cfg, rows)
         ev_path = d / "evaluation.json"
         if done and (not ev_path.exists() or ev_path.stat().st_mtime < (d / "best.npz").stat().st_mtime):
@@ -104,29 +152,23 @@ def collect(sweep: pathlib.Path, out: pathlib.Path, workers: int = 0):
                                    best_posteval=round(r["best_posteval"], 2),
                                    iv="" if not np.isfinite(r["iv"]) else round(r["iv"], 5)))
                 last = r["steps"]
-    table, curves, kept = _merged(out, table, curves)
+    table, curves, kept = _merged(committed, table, curves)
     write_csv(out / "runs.csv", table)
     write_csv(out / "curves.csv", curves)
     print(f"{out}: {len(table)} runs, {sum(int(r['finished']) for r in table)} finished"
           + (f" ({kept} of them kept from the committed results: not in {sweep})" if kept else ""))
 
 
-def _merged(out: pathlib.Path, table, curves):
-    """The committed rows of runs the sweep does not hold (seeds trained on another machine,
-    whose outputs/ is gone) kept beside the sweep's own, in run order; the sweep's rows
-    replace the committed ones of the same run."""
-    import csv
-    if not (out / "runs.csv").exists():
-        return table, curves, 0
+def _merged(committed, table, curves):
+    """The committed rows (`committed`: runs.csv's and curves.csv's, read by _committed) of
+    runs the sweep does not hold (seeds trained on another machine, whose outputs/ is gone)
+    kept beside the sweep's own, in run order; the sweep's rows replace the committed ones
+    of the same run."""
     new = {r["run"] for r in table}
-    with open(out / "runs.csv", newline="") as f:
-        old = [r for r in csv.DictReader(f) if r["run"] not in new]
+    old = [r for r in committed[0] if r["run"] not in new]
     if not old:
         return table, curves, 0
-    old_curves = []
-    if (out / "curves.csv").exists():
-        with open(out / "curves.csv", newline="") as f:
-            old_curves = [r for r in csv.DictReader(f) if r["run"] not in new]
+    old_curves = [r for r in committed[1] if r.get("run") not in new]
     order = {name: i for i, name in enumerate(sorted(new | {r["run"] for r in old}))}
     table = sorted(old + table, key=lambda r: order[r["run"]])
     curves = sorted(old_curves + curves, key=lambda r: order[r["run"]])   # stable: generations stay in order

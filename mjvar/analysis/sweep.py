@@ -13,6 +13,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from mjvar.config import upgrade
+from mjvar.store.fileio import read_json
 from mjvar.evaluation.protocol import EvalSettings, EvaluationError, check_run, evaluate_run, find_runs
 
 from mjvar.tasks.registry import FIGURE_ORDER as TASK_ORDER   # the paper's figures
@@ -143,14 +144,23 @@ def _read_progress(run: Run, warnings: List[str]):
     if not path.is_file():
         warn(f"{run.path} has no progress.jsonl: left out of the IV figures", warnings)
         return
+    from mjvar.store.fileio import loads_json
     rows = []
-    for n, line in enumerate(path.read_text().splitlines(), 1):
+    for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
         if not line.strip():
             continue
         try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            warn(f"{path} line {n} is not JSON (a run still writing?): ignored", warnings)
+            row = loads_json(line, f"{path} line {n}")
+        except ValueError as e:
+            warn(f"{e} (a run still writing?): ignored", warnings)
+            continue
+        if not isinstance(row, dict) or not all(
+                isinstance(row.get(k), (int, float)) and not isinstance(row.get(k), bool) or (k == "iv" and row.get(k) is None)
+                for k in ("steps", "iv")):
+            warn(f"{path} line {n} is not a row mjvar.train writes (steps and iv numbers): the run is left out of "
+                 "the IV figures", warnings)
+            return
+        rows.append(row)
     if not rows:
         warn(f"{path} is empty: left out of the IV figures", warnings)
         return
@@ -181,7 +191,7 @@ def load_runs(sweeps: Sequence, evaluate: bool, settings: EvalSettings, warnings
             continue
         seen.add(path.resolve())
         try:
-            config = upgrade(json.loads((path / "run.json").read_text()))
+            config = upgrade(read_json(path / "run.json"))
             if not all(isinstance(config.get(k), dict) and "name" in config[k] for k in ("task", "reward")) \
                     or not isinstance(config.get("es"), dict):
                 raise ValueError("it lacks task/reward")
@@ -201,7 +211,7 @@ def load_runs(sweeps: Sequence, evaluate: bool, settings: EvalSettings, warnings
                 warn(f"cannot evaluate {path}: {e}; left out of the performance figures", warnings)
         if eval_path.is_file():
             try:
-                run.evaluation = json.loads(eval_path.read_text())
+                run.evaluation = read_json(eval_path)
                 _check_evaluation(run.evaluation)
             except (ValueError, KeyError, TypeError) as e:
                 run.evaluation = None

@@ -396,6 +396,9 @@ def ray_wide(task: str, address: str, repeats: int = 5, seed: int = 0, reward: s
 def check_config(cfg: BenchConfig) -> None:
     from mjvar.rewards import check_reward_set
     from mjvar.tasks import get_spec
+    if not cfg.task:
+        raise UsageError(f"task=[] names no robot; give one or more: task=hopper, task=hopper,ant (default: "
+                         f"{','.join(ROBOTS)})")
     try:
         for t in cfg.task:
             get_spec(t)

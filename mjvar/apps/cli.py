@@ -97,6 +97,9 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
             raise UsageError(f"unknown key {name!r}; allowed keys: {allowed}")
         if o.is_delete():
             raise UsageError(f"{arg!r}: keys cannot be removed; give {name}=<value>")
+        if o.is_add() or o.is_force_add():
+            raise UsageError(f"{arg!r}: {name} already exists (+ adds a key, and these tools take only their own); "
+                             f"give {arg.lstrip('+')}")
         listed = is_list(hints[name])
         if name in choices and not listed:
             raise UsageError(f"key {name!r} given twice")
@@ -285,9 +288,9 @@ def run_guarded(prog: str, fn: Callable[[], int], prefix: str = "error: ",
         # OpenGL backend would fix PyOpenGL's platform too early (mjvar.render's fallback)
         from mjvar.kernel.native import KernelError
         from mjvar.store.checkpoint import CheckpointError
-        from mjvar.store.fileio import WRITE_ERRORS, RunDirBusy
+        from mjvar.store.fileio import WRITE_ERRORS, RunDirError
         from mjvar.store.runlog import RunLogError
-        if isinstance(e, (KernelError, CheckpointError, RunDirBusy, RunLogError)):
+        if isinstance(e, (KernelError, CheckpointError, RunDirError, RunLogError)):
             print(f"{prog}: {prefix}{e}", file=sys.stderr)
             return 2
         if isinstance(e, OSError) and e.errno in WRITE_ERRORS:

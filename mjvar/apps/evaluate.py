@@ -116,7 +116,18 @@ def plan(cfg: EvaluateConfig):
         out, controller = check_controller(value)
         runs.append(out)
         controllers.append(controller)
-    return cfg.settings(), runs, controllers
+    settings = cfg.settings()
+    from mjvar.variations import NoiseConfig
+    for run, controller in zip(runs, controllers):
+        # the post-evaluation's noise, held to the rules of the controller's own (its posture
+        # distribution) before any episode runs
+        init = controller.noise.init if settings.init_noise is None else settings.init_noise
+        try:
+            NoiseConfig(init=float(init), init_dist=controller.noise.init_dist, action=float(settings.action_noise),
+                        schedule="fixed", action_max=None)
+        except ValueError as e:
+            raise EvaluationError(f"{run}: {' '.join(str(e).split())}".replace("noise.init=", "init_noise=")) from None
+    return settings, runs, controllers
 
 
 def check_controller(value: str):

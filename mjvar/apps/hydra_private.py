@@ -15,10 +15,18 @@ ConfigStore, callbacks) are public.
 """
 from __future__ import annotations
 
-from typing import List, Sequence
+from typing import List, Optional, Sequence
 
 # the sweeper whose job order split_sweeps reproduces (the default of hydra-core 1.3)
 BASIC_SWEEPER = "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"
+# the launchers mjvar is tested with (hydra/launcher=<name>) and their classes, the only ones a
+# composed config may name (preflight.check_hydra_config)
+LAUNCHERS = {
+    "basic": "hydra._internal.core_plugins.basic_launcher.BasicLauncher",
+    "joblib": "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher",
+    "submitit_local": "hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher",
+    "submitit_slurm": "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher",
+}
 TESTED = "1.3"   # the Hydra series these calls are tested against (pyproject pins it)
 
 
@@ -32,9 +40,34 @@ def split_sweeps(lines: Sequence[str]) -> List[List[str]]:
     """Each job's overrides of the override lines `lines` (sweeps such as `a=1,2` expanded
     and combined), in the order Hydra's basic sweeper launches them."""
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    [jobs] = BasicSweeper.split_arguments(OverridesParser.create().parse_overrides(list(lines)), None)
+    # the config loader of an initialised Hydra lists a group's options for glob(): task=glob(*)
+    gh = GlobalHydra.instance()
+    loader = gh.config_loader() if gh.is_initialized() else None
+    [jobs] = BasicSweeper.split_arguments(OverridesParser.create(config_loader=loader).parse_overrides(list(lines)), None)
     return jobs
+
+
+def initialize_with_config_dir(conf_dir: str, extra_dir: Optional[str], job_name: str):
+    """`hydra.initialize_config_dir(conf_dir)` with a `--config-dir` searched as
+    `@hydra.main` searches it (after mjvar's conf and Hydra's, before the structured
+    configs), for composing what `python -m mjvar.train --config-dir DIR` will compose."""
+    import contextlib
+    from hydra import initialize_config_dir
+    from hydra.core.config_search_path import SearchPathQuery
+    from hydra.core.global_hydra import GlobalHydra
+
+    @contextlib.contextmanager
+    def ctx():
+        with initialize_config_dir(config_dir=conf_dir, version_base="1.3", job_name=job_name):
+            if extra_dir is not None:
+                loader = GlobalHydra.instance().config_loader()
+                loader.config_search_path.prepend(provider="command-line", path=f"file://{extra_dir}",
+                                                  anchor=SearchPathQuery(provider="schema"))
+                loader.repository.initialize_sources(loader.config_search_path)
+            yield
+    return ctx()
 
 
 def apply_overrides(parsed, cfg) -> None:

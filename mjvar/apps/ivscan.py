@@ -119,7 +119,8 @@ def _load(cfg: IvscanConfig):
         run_cfg = None
         if (run_dir / "run.json").is_file():
             try:
-                run_cfg = TrainConfig.from_dict(json.loads((run_dir / "run.json").read_text()))
+                from mjvar.store.fileio import read_json
+                run_cfg = TrainConfig.from_dict(read_json(run_dir / "run.json"))
             except ValueError as e:
                 raise UsageError(f"{run_dir / 'run.json'}: {' '.join(str(e).split())}") from None
         return controller, {"run": str(run_dir), "controller": str(run_dir / "best.npz")}, run_cfg

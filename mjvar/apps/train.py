@@ -25,7 +25,7 @@ from mjvar.apps.cli import run_guarded
 from mjvar.apps.cluster import CheckpointOnSignal
 from mjvar.apps.preflight import preflight, refused_in_one_line
 from mjvar.es import OpenAIES
-from mjvar.store.fileio import RunDirLock, atomic_write
+from mjvar.store.fileio import RunDirLock, atomic_write, check_run_dir
 from mjvar.iv import impact_of_variations, snr
 from mjvar.evaluation.parallel import BackendLost, make_backend
 from mjvar.policy import MLPPolicy, Normalizer
@@ -103,6 +103,7 @@ class Trainer:
         self.cfg = cfg
         self.dir = pathlib.Path(run_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
+        check_run_dir(self.dir)                # no link out of it, no folder where a file belongs
         self._lock = RunDirLock(self.dir)      # one writer per run directory
         self.backend = None
         try:
@@ -190,15 +191,26 @@ class Trainer:
         state = ckpt.load_checkpoint(self.dir / "checkpoint.pt")
         if state is None:
             return False
-        saved = TrainConfig.from_dict(state["config"])
+        path = self.dir / "checkpoint.pt"
+        try:
+            saved = TrainConfig.from_dict(state["config"])
+        except (KeyError, TypeError, ValueError, AttributeError) as e:
+            raise ckpt.CheckpointError(f"{path} holds a configuration mjvar cannot use ({' '.join(str(e).split())}); "
+                                       "start a fresh run in another directory, or resume from an intact copy") from None
         changed = saved.differences(self.cfg)
         if changed:
             raise ckpt.CheckpointError(f"{self.dir}/checkpoint.pt was written with another configuration "
                                        f"({', '.join(changed)} differ); resume it with its own (python -m "
                                        "mjvar.train resume=DIR), or give this run another directory")
-        self.es.load_state_dict(state["es"])
-        self.normalizer.load_state_dict(state["normalizer"])
-        self.rng.bit_generator.state = state["rng"]
+        # the whole state checked before any of it is used, and before the run log is rewritten
+        ckpt.check_state(path, state, self.cfg)
+        try:
+            self.es.load_state_dict(state["es"])
+            self.normalizer.load_state_dict(state["normalizer"])
+            self.rng.bit_generator.state = state["rng"]
+        except (ValueError, TypeError, RuntimeError) as e:
+            raise ckpt.CheckpointError(f"{path}: {' '.join(str(e).split())}; the checkpoint was altered: start a "
+                                       "fresh run in another directory, or resume from an intact copy") from None
         for key in _COUNTERS:
             setattr(self, key, state[key])
         if self.amplitude is not None:
@@ -391,7 +403,7 @@ def main(checked: bool = False):
 
     conf_dir = str(resource("conf"))
     if not checked:
-        preflight(sys.argv[1:])
+        sys.argv += preflight(sys.argv[1:])
 
     @hydra.main(config_path=conf_dir, config_name="config", version_base="1.3")
     def _main(cfg):

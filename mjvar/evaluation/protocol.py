@@ -31,6 +31,7 @@ import numpy as np
 
 from mjvar.store import checkpoint as ckpt
 from mjvar.settings import UsageError, check_values, key
+from mjvar.variations import INIT_MAX
 from mjvar.store.fileio import atomic_write
 from mjvar.variations import BODY_KINDS, SEED_HIGH, NoiseConfig
 
@@ -50,14 +51,16 @@ class EvaluationError(UsageError):
     """Bad input a user can fix: the message names the path and what is wrong."""
 
 
+
+MAX_EPISODES = 1_000_000   # post-evaluation episodes (their seeds are drawn up front: 10^12 would be 7 TiB)
 @dataclasses.dataclass
 class EvalSettings:
     """How the two tests run (the keys of the command line but `run` and `sweep`; also
     the library's argument to :func:`evaluate_run`): each key's rule stated once, here,
     and checked on construction."""
-    episodes: int = key(POSTEVAL_EPISODES, "post-evaluation episodes", ge=1)
+    episodes: int = key(POSTEVAL_EPISODES, "post-evaluation episodes", ge=1, le=MAX_EPISODES)
     init_noise: Optional[float] = key(None, "post-evaluation posture noise, rad (null: the run's noise.init)",
-                                      ge=0)
+                                      ge=0, le=INIT_MAX)
     action_noise: float = key(POSTEVAL_ACTION_NOISE, "post-evaluation action-noise sigma", ge=0)
     seed: int = key(0, "episode seeds (the same for every run: common random numbers)", ge=0)
     workers: int = key(0, "physics threads (0 = all cores)", ge=0)

@@ -38,7 +38,7 @@ import numpy as np
 import safetensors
 import safetensors.numpy
 
-from mjvar.store.fileio import atomic_write
+from mjvar.store.fileio import atomic_write, loads_json, read_json
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.variations import NoiseConfig
 
@@ -75,7 +75,15 @@ class Controller:
     def act(self, observation: np.ndarray) -> np.ndarray:
         """Action for one raw observation (as `mjvar.tasks` environments return it)."""
         policy = self.policy
-        obs = np.asarray(observation, dtype=np.float64).reshape(1, -1)
+        raw = np.asarray(observation)
+        if raw.dtype.kind not in "biuf" or raw.size != policy.obs_size:
+            raise ValueError(f"observation of dtype {raw.dtype} and shape {raw.shape} is not allowed: it must be "
+                             f"{policy.obs_size} real numbers ({self.task}'s observation)")
+        obs = raw.astype(np.float64).reshape(1, -1)
+        if not np.all(np.isfinite(obs)):
+            bad = np.flatnonzero(~np.isfinite(obs[0])).tolist()
+            raise ValueError(f"observation holds NaN or inf (at {bad[:5]}): the controller's action would be NaN; "
+                             "it must be finite (a diverged simulation: reset the environment)")
         return policy.act(policy.unflatten(self.params), self.normalizer(obs))[0]
 
     def environment(self, noise: Optional[NoiseConfig] = None, **overrides):
@@ -116,17 +124,16 @@ def _unsealed(data: bytes, what: str) -> Tuple[Dict[str, Any], Dict[str, np.ndar
         tensors = safetensors.numpy.load(data)
         size = int.from_bytes(data[:8], "little")   # the format: 8 bytes of header length, the header
         raw = data[8:8 + size]
-        text = json.loads(raw).get("__metadata__", {}).get(META_KEY)
+        text = loads_json(raw, "its safetensors header").get("__metadata__", {}).get(META_KEY)
     except (safetensors.SafetensorError, ValueError, TypeError, AttributeError, OverflowError) as e:
         raise ValueError(f"{what} is damaged or truncated (not a readable safetensors file: "
                          f"{' '.join(str(e).split())})") from None
     if not isinstance(text, str):
         raise ValueError(f"{what} carries no {META_KEY!r} header: it is not an mjvar file")
     try:
-        header = json.loads(text)
+        header = loads_json(text, "its header")
     except ValueError as e:
-        raise ValueError(f"{what} has a header that is not JSON ({e}); it must be a JSON object with its "
-                         "SHA-256") from None
+        raise ValueError(f"{what}: {e}; it must be a JSON object with its SHA-256") from None
     if not isinstance(header, dict):
         raise ValueError(f"{what} has a header that is not a JSON object (a {type(header).__name__}); it must "
                          "be a JSON object with its SHA-256")
@@ -297,10 +304,9 @@ def check_belongs_to_run(controller: Controller, path, run_dir) -> Controller:
     if not run_json.is_file():
         return controller
     try:
-        run = json.loads(run_json.read_text())
-    except (ValueError, UnicodeDecodeError) as e:
-        raise ValueError(f"{run_json} is not JSON ({' '.join(str(e).split())}); it must be the run's "
-                         "configuration as mjvar.train wrote it") from None
+        run = read_json(run_json)
+    except ValueError as e:
+        raise ValueError(f"{e}; it must be the run's configuration as mjvar.train wrote it") from None
     if not isinstance(run, dict):
         raise ValueError(f"{run_json} is not a JSON object (it holds a {type(run).__name__}); it must be the "
                          "run's configuration as mjvar.train wrote it")
@@ -346,10 +352,14 @@ def load_checkpoint(path) -> Optional[Dict[str, Any]]:
     (another format, a truncated or altered file, non-finite numbers) is a CheckpointError
     naming the file."""
     path = pathlib.Path(path)
+    fix = "start a fresh run in another directory, or resume from an intact copy"
     if not path.is_file():
+        if os.path.lexists(path):   # a folder, a dangling link: not "no checkpoint", or a fresh run would
+            # train its whole budget and then fail to write it, over the directory's other files
+            raise CheckpointError(f"{path} is {'a folder' if path.is_dir() else 'not a regular file'}, not a "
+                                  f"checkpoint; {fix}")
         return None
     data = path.read_bytes()
-    fix = "start a fresh run in another directory, or resume from an intact copy"
     if data.startswith(_V1_MAGIC):
         raise CheckpointError(f"{path} is an MJVAR-CHECKPOINT-1 checkpoint (mjvar 0.1's format, now "
                               f"{CHECKPOINT_FORMAT}); {_convert_hint(path)}, then resume")
@@ -397,7 +407,7 @@ def _read_v1_checkpoint(path, data: bytes) -> Dict[str, Any]:
         raise ValueError(f"{path} is damaged or truncated (its SHA-256 does not match)")
     n = len(_V1_MAGIC)
     size = int.from_bytes(body[n:n + 8], "little")
-    header = json.loads(body[n + 8:n + 8 + size])
+    header = loads_json(body[n + 8:n + 8 + size], f"{path}: its header")
     blobs, at = [], n + 8 + size
     for length in header["lengths"]:
         blobs.append(body[at:at + length])
@@ -423,7 +433,7 @@ def _read_v1_controller(path, data: bytes) -> Controller:
     if hashlib.sha256(data[:-64]).hexdigest().encode() != data[-64:]:
         raise ValueError(f"controller file {path} is damaged: its SHA-256 does not match its content")
     with np.load(io.BytesIO(data), allow_pickle=False) as z:
-        header = json.loads(str(z["header"]))
+        header = loads_json(str(z["header"]), f"controller file {path}: its header")
         params = z["params"].copy()
         norm = {k.split(".", 1)[1]: z[k].copy() for k in z.files if k.startswith("normalizer.")}
     if not isinstance(header, dict) or header.get("format") != "mjvar-controller-1":
@@ -448,7 +458,9 @@ def _read_v1(path):
         raise ValueError(f"{path} is an mjvar 0.1 file with an unreadable layout ({e!r})") from None
     try:
         header, _ = _unsealed(data, str(path))
-    except ValueError:
+    except ValueError as e:
+        if "nests deeper" in str(e):   # an mjvar container whose header is not one mjvar writes
+            raise
         header = {}
     if header.get("format") in (CHECKPOINT_FORMAT, CONTROLLER_FORMAT):
         return None
@@ -509,3 +521,116 @@ def main(argv=None) -> int:
         print(f"mjvar.checkpoint: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
     return 0
+
+
+# -- a checkpoint's whole state, held to the run it continues ---------------------------------------
+TORCH_RNG_BYTES = 5056   # torch's CPU generator state (mt19937): tests/test_hostile_round4.py holds it to torch
+_STATE_KEYS = ("config", "es", "normalizer", "rng", "generation", "steps", "iv_steps", "diverged", "best_posteval",
+               "wall_s")
+_ES_KEYS = ("num_params", "config", "center", "adam_m", "adam_v", "adam_t", "generation", "rng_state",
+            "pending_eps", "last_grad")
+_NORMALIZER_KEYS = ("count", "sum", "sumsq", "std_floor", "clip")
+INT64_MAX = 2 ** 63 - 1
+
+
+def check_state(path, state, cfg) -> None:
+    """CheckpointError (one line, naming the file and the part) unless the checkpoint's
+    `state` is one the trainer of `cfg` (the run's TrainConfig) writes: every key there,
+    none else; the counters integers in [0, 2^63) (best_posteval a number, wall_s a
+    finite one); the ES state of this network and population (centre, Adam moments,
+    gradient: float vectors of the network's size; pending noise none or [pop/2, size];
+    its config the run's; its generation the run's; its generator state torch's); the
+    normaliser of the robot's observation; the episode-seed generator a PCG64 state.
+    Checked before any of it is used or any file is rewritten: torch-free (the preflight
+    runs it), the trainer runs it again."""
+    fix = "the checkpoint was altered: start a fresh run in another directory, or resume from an intact copy"
+
+    def bad(part, why):
+        return CheckpointError(f"{path} has {part} {why}; {fix}")
+
+    def integer(part, v, lo=0, hi=INT64_MAX):
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise bad(f"{part}={v!r}", f"where it must be an integer in [{lo}, {hi}]")
+        return v
+
+    def number(part, v, finite=True):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or (finite and not np.isfinite(v)) \
+                or (not finite and np.isnan(v)):
+            raise bad(f"{part}={v!r}", "where it must be a " + ("finite " if finite else "") + "number")
+        return float(v)
+
+    def vector(part, v, shape, kinds="f"):
+        found = _array_of(v)
+        if found is None:
+            raise bad(f"{part}={str(v)[:40]!r}", f"where it must be an array of shape {shape}")
+        arr = found[1]
+        if arr.shape != shape or arr.dtype.kind not in kinds:
+            raise bad(part, f"of shape {arr.shape} and dtype {arr.dtype}, where it must be of shape {shape} "
+                            f"({'float' if kinds == 'f' else 'bytes'})")
+
+    def keys(part, d, names, optional=()):
+        if not isinstance(d, dict):
+            raise bad(part or "a state", f"that is a {type(d).__name__}, not the trainer's mapping")
+        missing = [k for k in names if k not in d]
+        extra = sorted(set(d) - set(names) - set(optional))
+        if missing:
+            raise bad(f"no {part + '.' if part else ''}{missing[0]}", "(the trainer always writes it)")
+        if extra:
+            raise bad(f"{part + '.' if part else ''}{extra[0]}", "(a key the trainer never writes)")
+
+    iv_target = cfg.noise.schedule == "iv_target"
+    keys("", state, _STATE_KEYS + (("noise_amplitude",) if iv_target else ()))
+    generation = integer("generation", state["generation"])
+    for k in ("steps", "iv_steps", "diverged"):
+        integer(k, state[k])
+    best = number("best_posteval", state["best_posteval"], finite=False)
+    if best == np.inf or (best == -np.inf and generation > 0):
+        raise bad(f"best_posteval={best!r}", "where a run with generations must have a finite one")
+    if number("wall_s", state["wall_s"]) < 0:
+        raise bad(f"wall_s={state['wall_s']!r}", "where it must be >= 0")
+    if iv_target:
+        a = number("noise_amplitude", state["noise_amplitude"])
+        if not cfg.noise.amplitude_min <= a <= cfg.noise.amplitude_max:
+            raise bad(f"noise_amplitude={a!r}", f"outside [{cfg.noise.amplitude_min}, {cfg.noise.amplitude_max}]")
+    n, pop = cfg.num_params, cfg.es.pop_size
+    es = state["es"]
+    keys("es", es, _ES_KEYS)
+    if es["num_params"] != n or isinstance(es["num_params"], bool):
+        raise bad(f"es.num_params={es['num_params']!r}", f"where the run's network has {n} parameters")
+    import dataclasses as dc
+    strategy = dc.asdict(cfg.es.strategy)
+    if es["config"] != strategy:
+        raise bad(f"es.config={es['config']!r}", f"where the run's strategy is {strategy}")
+    for k in ("center", "adam_m", "adam_v"):
+        vector(f"es.{k}", es[k], (n,))
+    if es["last_grad"] is not None:
+        vector("es.last_grad", es["last_grad"], (n,))
+    if es["pending_eps"] is not None:
+        vector("es.pending_eps", es["pending_eps"], (pop // 2, n))
+    integer("es.adam_t", es["adam_t"])
+    if integer("es.generation", es["generation"]) != generation:
+        raise bad(f"es.generation={es['generation']}", f"where the run is at generation {generation}")
+    vector("es.rng_state", es["rng_state"], (TORCH_RNG_BYTES,), kinds="u")
+    norm = state["normalizer"]
+    keys("normalizer", norm, _NORMALIZER_KEYS)
+    obs = cfg.task.spec.obs_size
+    for k in ("sum", "sumsq"):
+        vector(f"normalizer.{k}", norm[k], (obs,))
+    if number("normalizer.count", norm["count"]) < 0:
+        raise bad(f"normalizer.count={norm['count']!r}", "where it must be >= 0")
+    for k in ("std_floor", "clip"):
+        if number(f"normalizer.{k}", norm[k]) <= 0:
+            raise bad(f"normalizer.{k}={norm[k]!r}", "where it must be > 0")
+    rng = state["rng"]
+    keys("rng", rng, ("bit_generator", "state", "has_uint32", "uinteger"))
+    if rng["bit_generator"] != "PCG64":
+        raise bad(f"rng.bit_generator={rng['bit_generator']!r}", "where the run's episode seeds come from PCG64")
+    keys("rng.state", rng["state"], ("state", "inc"))
+    for k in ("state", "inc"):
+        integer(f"rng.state.{k}", rng["state"][k], hi=2 ** 128 - 1)
+    integer("rng.has_uint32", rng["has_uint32"], hi=1)
+    integer("rng.uinteger", rng["uinteger"], hi=2 ** 32 - 1)
+    try:
+        np.random.PCG64().state = rng
+    except (ValueError, TypeError) as e:
+        raise bad("an rng state", f"numpy does not take ({' '.join(str(e).split())})") from None

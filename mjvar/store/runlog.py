@@ -12,7 +12,7 @@ import math
 import pathlib
 from typing import Dict, Optional
 
-from mjvar.store.fileio import atomic_write, remove_stale_temporaries
+from mjvar.store.fileio import append_text, atomic_write, check_run_dir, loads_json, remove_stale_temporaries
 
 # JSONL/CSV key -> TensorBoard tag
 TAGS = {
@@ -66,6 +66,7 @@ class RunLog:
         self.jsonl = self.dir / "progress.jsonl"
         self.csv = self.dir / "progress.csv"
         self.rows = []
+        check_run_dir(self.dir)   # nothing below writes through a link out of the directory
         remove_stale_temporaries(self.dir, ("progress.jsonl", "progress.csv", "checkpoint.pt", "best.npz", "run.json"))
         if resume_generation is not None and self.jsonl.exists():
             # a resumed run repeats the generations after its checkpoint: drop their rows
@@ -100,14 +101,14 @@ class RunLog:
     def log(self, row: Dict[str, float]) -> None:
         row = {k: (float(v) if isinstance(v, float) else v) for k, v in row.items()}
         self.rows.append(row)
-        with self.jsonl.open("a") as f:
-            f.write(json.dumps(row) + "\n")
-        new = not self.csv.exists()
-        with self.csv.open("a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=csv_columns(row), extrasaction="ignore")
-            if new:
-                w.writeheader()
-            w.writerow(row)
+        import io
+        append_text(self.jsonl, json.dumps(row) + "\n")
+        buf = io.StringIO(newline="")
+        w = csv.DictWriter(buf, fieldnames=csv_columns(row), extrasaction="ignore")
+        if not self.csv.exists():
+            w.writeheader()
+        w.writerow(row)
+        append_text(self.csv, buf.getvalue())
         if self.writer is not None:
             self._write_scalars(row)
             self.writer.flush()
@@ -120,23 +121,7 @@ class RunLog:
                 self.writer.add_scalar(tag, v, step)
 
     def _kept_rows(self, resume_generation: int) -> list:
-        """The rows of generations 1 .. resume_generation. A last line cut short (a kill
-        while appending it) is dropped: its generation came after the checkpoint."""
-        lines = [x for x in self.jsonl.read_text().splitlines() if x.strip()]
-        rows = []
-        for i, line in enumerate(lines):
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError:
-                if i == len(lines) - 1:
-                    break
-                raise RunLogError(f"{self.jsonl}: line {i + 1} is not JSON; the run log was altered") from None
-            if row["generation"] <= resume_generation:
-                rows.append(row)
-        if [r["generation"] for r in rows] != list(range(1, resume_generation + 1)):
-            raise RunLogError(f"{self.jsonl} holds generations {[r['generation'] for r in rows][:3]}... but the "
-                             f"checkpoint is at generation {resume_generation}: the log does not belong to it")
-        return rows
+        return kept_rows(self.jsonl, resume_generation)
 
     def _rewrite(self):
         # written whole beside the old file, then renamed over it: a kill keeps one or the other
@@ -155,3 +140,42 @@ class RunLog:
         if self.writer is not None:
             self.writer.close()
             self.writer = None
+
+
+def kept_rows(jsonl, resume_generation: int) -> list:
+    """The rows of generations 1 .. resume_generation of the run log `jsonl` (what a
+    resume keeps; checked whole before anything is rewritten, by the preflight too). A
+    last line cut short (a kill while appending it) is dropped: its generation came after
+    the checkpoint. RunLogError for a line that is not a JSON object of numbers whose
+    generation is an integer, or generations that do not run 1 .. resume_generation."""
+    jsonl = pathlib.Path(jsonl)
+    try:
+        text = jsonl.read_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        raise RunLogError(f"{jsonl} is not UTF-8 text; the run log was altered") from None
+    lines = [x for x in text.splitlines() if x.strip()]
+    rows = []
+    for i, line in enumerate(lines):
+        try:
+            row = loads_json(line, f"{jsonl}: line {i + 1}")
+        except ValueError as e:
+            if i == len(lines) - 1 and "is not JSON" in str(e):
+                break
+            raise RunLogError(f"{e}; the run log was altered") from None
+        if not isinstance(row, dict):
+            raise RunLogError(f"{jsonl}: line {i + 1} is a JSON {type(row).__name__}, not an object of the "
+                              "generation's numbers; the run log was altered")
+        g = row.get("generation")
+        if isinstance(g, bool) or not isinstance(g, int):
+            raise RunLogError(f"{jsonl}: line {i + 1} has generation={g!r}, which is not an integer; the run log "
+                              "was altered")
+        bad = sorted(k for k, v in row.items() if isinstance(v, bool) or not isinstance(v, (int, float)))
+        if bad:
+            raise RunLogError(f"{jsonl}: line {i + 1} has {bad[0]}={row[bad[0]]!r}, which is not a number; the "
+                              "run log was altered")
+        if g <= resume_generation:
+            rows.append(row)
+    if [r["generation"] for r in rows] != list(range(1, resume_generation + 1)):
+        raise RunLogError(f"{jsonl} holds generations {[r['generation'] for r in rows][:3]}... but the "
+                          f"checkpoint is at generation {resume_generation}: the log does not belong to it")
+    return rows

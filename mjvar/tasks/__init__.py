@@ -59,6 +59,8 @@ def load(name, reward: str = "ea", noise: Optional[NoiseConfig] = None, *, seed=
     and weight of mean(a^2), as training's reward.alive / reward.stall; None keeps the
     robot's own (R-EA has them on ant and humanoid only, R-RL on every robot).
     """
+    if type(flat_observation) is not bool:   # "no" would be truthy
+        raise ValueError(f"flat_observation={flat_observation!r} is not allowed: it must be True or False")
     spec = get_spec(name)
     noise = noise_of(noise, noise_keywords)
     from mjvar import rewards as R
