@@ -50,6 +50,8 @@ def test_a_display_that_cannot_be_opened_is_one_line(tmp_path):
     (["controller=zoo:hopper", "screenshot=a.jpg"], "screenshot=a.jpg is not allowed: it must end in .png"),
     (["controller=missing.npz"], "controller file missing.npz does not exist"),
     (["controller=zoo:hopper", "steps=0"], "steps"),
+    (["run=" + str(REPO / "tests/data/run_f375f64")], "is an mjvar-controller-1 .npz"),   # said before the display
+    (["controller=zoo:hopper", "mass=-1"], "mass"),
 ])
 def test_bad_input_is_one_line_before_anything_loads(tmp_path, args, message):
     r = _view(tmp_path, *args)
@@ -157,3 +159,15 @@ def test_the_screenshot_shows_the_robot_where_the_physics_puts_it(xvfb, tmp_path
     assert robot[:, cols].sum() == 0
     # the panel is on the screen with the keys
     assert image[:140, :380].std() > 20
+
+
+def test_a_run_directory_plays_its_best_controller(xvfb, tmp_path):
+    train = subprocess.run([sys.executable, "-m", "mjvar.train", "es.max_steps=20000", "es.pop_size=8", "task.hidden=8",
+                            "log.console=false", f"hydra.run.dir={tmp_path / 'run'}"], cwd=tmp_path, env=ENV,
+                           capture_output=True, text=True, timeout=300)
+    assert train.returncode == 0, train.stderr
+    r = _view(tmp_path, f"run={tmp_path / 'run'}", "screenshot=run.png", "steps=5", env=dict(ENV, DISPLAY=xvfb))
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert f"run={tmp_path / 'run'}, episode seed 0, 5 control steps" in r.stdout
+    from PIL import Image
+    assert _robot_pixels(np.asarray(Image.open(tmp_path / "run.png").convert("RGB"))).sum() > 500   # a robot in view

@@ -174,6 +174,15 @@ def _show(handle, player: Player, given: str):
 def run(cfg: ViewConfig) -> int:
     path = check_config(cfg)
     given = f"run={cfg.run}" if cfg.run is not None else f"controller={cfg.controller}"
+    from mjvar.store.checkpoint import check_belongs_to_run, load_controller
+    from mjvar.render.camera import fit_view, noise_overrides
+    try:   # a file that cannot be played is said first, display or not (it loads no MuJoCo)
+        controller = load_controller(path)
+        if cfg.run is not None:
+            check_belongs_to_run(controller, path, pathlib.Path(cfg.run).expanduser())
+        controller.noise.with_keywords(**noise_overrides(cfg))
+    except (ValueError, FileNotFoundError) as e:
+        raise UsageError(" ".join(str(e).split())) from None
     why = display_problem()
     if why is not None:
         print(NO_DISPLAY.format(why=why, given=given), file=sys.stderr)
@@ -181,15 +190,6 @@ def run(cfg: ViewConfig) -> int:
     # dm_control renders nothing here (the viewer draws with its own GLFW context)
     os.environ["MUJOCO_GL"] = "disable"
     os.environ.pop("PYOPENGL_PLATFORM", None)
-    from mjvar.store.checkpoint import check_belongs_to_run, load_controller
-    from mjvar.render.camera import fit_view, noise_overrides
-    try:
-        controller = load_controller(path)
-        if cfg.run is not None:
-            check_belongs_to_run(controller, path, pathlib.Path(cfg.run).expanduser())
-        controller.noise.with_keywords(**noise_overrides(cfg))
-    except (ValueError, FileNotFoundError) as e:
-        raise UsageError(" ".join(str(e).split())) from None
     import mujoco.viewer
     from mjvar.tasks.robots import CONTROL_DT
     player = Player(controller, cfg)
