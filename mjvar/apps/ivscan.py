@@ -75,7 +75,8 @@ class IvscanConfig:
     seed: int = key(0, "seeds the populations and the episode seeds", ge=0)
     workers: int = key(0, "physics threads (0 = all cores)", ge=0)
     out: Optional[str] = key(None, "JSON path (null: <run>/ivscan_<variation>.json or "
-                                   "<controller dir>/<stem>_ivscan_<variation>.json); the figure beside it")
+                                   "<controller dir>/<stem>_ivscan_<variation>.json; zoo:NAME: "
+                                   "./zoo_NAME_ivscan_<variation>.json); the figure beside it")
     figure: bool = key(True, "also write the figure (<out stem>.png)")
 
     def __post_init__(self):

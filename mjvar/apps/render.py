@@ -44,7 +44,7 @@ class RenderTarget:
     controller: Optional[str] = key(None, "controller file (.npz) to render instead of run=, or zoo:NAME "
                                           "(a pretrained controller, mjvar.zoo)")
     out: Optional[str] = key(None, "MP4 path (null: <run>/videos/<task>_seed<seed>.mp4, "
-                                   "or <controller dir>/<stem>_<task>_seed<seed>.mp4)")
+                                   "or <controller dir>/<stem>_<task>_seed<seed>.mp4; zoo:NAME: ./zoo_NAME_...)")
     gif: bool = key(False, "also write an animated GIF beside the MP4")
     tensorboard: bool = key(False, "also add the clip to <run>/tb, or tb/ beside controller=")
     fps: Optional[float] = key(None, "playback frames/s (null: real time, 1/(0.0165*every))")
