@@ -12,7 +12,7 @@ before a block may say
   and with the exit status N expected instead of 0.
 The site's pages run in nav order in one working folder, as a reader follows them (a later
 tutorial uses the first one's run); the README runs in a folder of its own. Each folder
-holds copies of the checkout's docs/, scripts/ and conf/, so no command writes into the
+holds copies of the checkout's docs/, scripts/, conf/ and examples/, so no command writes into the
 checkout."""
 import os
 import pathlib
@@ -108,7 +108,8 @@ def environment():
 
 def sandbox(tmp):
     for name in ("docs", "scripts", "conf", "examples"):
-        shutil.copytree(ROOT / name, tmp / name, ignore=shutil.ignore_patterns("parked", "__pycache__"))
+        if (ROOT / name).is_dir():
+            shutil.copytree(ROOT / name, tmp / name, ignore=shutil.ignore_patterns("parked", "__pycache__"))
     return tmp
 
 
