@@ -305,3 +305,15 @@ def test_the_api_reference_documents_every_public_name():
         elif name != "__version__" and not any(r is obj for r in rendered.get(name, ())):
             missing.append(name)
     assert not missing, f"names of mjvar.__all__ that api.md does not render: {missing}"
+
+
+def test_the_scripts_print_what_the_pages_show(tmp_path):
+    """The console blocks that show a script's output (`$ python scripts/...`: measured
+    numbers derived from committed data, e.g. the core-hours of the full scale) are current,
+    without the slow test's training: a new run in the data changes them."""
+    cwd = sandbox(tmp_path)
+    shown = [b for page in PAGES for b in blocks(page)
+             if b.lang == "console" and b.mark != "not run" and b.text.startswith("$ python scripts/")]
+    assert shown, "no page shows a script's output"
+    for i, b in enumerate(shown):
+        run_block(b, cwd, i)
