@@ -238,6 +238,8 @@ class TrainConfig:
     def __post_init__(self):
         from mjvar.rewards import weighted_params
         weighted_params(self.task.name, self.task.spec.rewards, self.reward.name, self.reward.weights)
+        from mjvar.tasks import check_noise
+        check_noise(self.task.spec, self.noise)   # the variations the task has (a dm_control task: no body kinds)
         if self.noise.schedule == "iv_target" and not self.iv.enabled:
             raise ValueError("noise.schedule=iv_target is not allowed with iv.enabled=false: it adapts the "
                              f"amplitude of noise.scheduled={self.noise.scheduled} from the SNR measured every "
@@ -400,6 +402,10 @@ def _paper_settings(task: str) -> dict:
     """conf/task/<task>.yaml's keys; {} for a name without a file (the schema refuses it)."""
     from omegaconf import OmegaConf
     from mjvar.resources import resource
+    if task.startswith("dmc:"):   # a dm_control suite task: mjvar.tasks.dmc's settings
+        from mjvar.tasks import dmc
+        dmc.parse(task)
+        return {"name": task, **dmc.SETTINGS}
     path = resource("conf") / "task" / f"{task}.yaml"
     if not path.is_file():
         return {}

@@ -20,6 +20,7 @@ from typing import Dict, Optional
 import numpy as np
 
 REWARD_SETS = ("ea", "rl")
+SUITE_KIND = "suite"   # a dm_control suite task's RewardParams.ea_kind: its own reward, no formula of these
 EA_WEIGHTED = ("ant", "humanoid")   # the robots whose R-EA has an alive bonus and a stall cost
 JOINT_LIMIT = 0.99  # |normalised position| above this counts as "at the limit"
 LIMIT_COST = 0.1       # weight of the number of joints at their limit (both reward sets)
@@ -78,6 +79,11 @@ def weighted_params(robot: str, params: RewardParams, reward: str, weights: Rewa
     Walker2d and HalfCheetah has neither an alive bonus nor a stall cost."""
     check_reward_set(reward)
     alive, stall = (check_weight(k, v) for k, v in zip(keys, (weights.alive, weights.stall)))
+    if params.ea_kind == SUITE_KIND:
+        if reward != "ea" or alive is not None or stall is not None:
+            raise ValueError(f"task={robot} has the dm_control suite's own reward: allowed reward=ea (the default, "
+                             f"standing for it) without {keys[0]} or {keys[1]}")
+        return params
     if reward == "rl":
         return dataclasses.replace(params, alive_bonus=params.alive_bonus if alive is None else alive,
                                    stall_cost=params.stall_cost if stall is None else stall)

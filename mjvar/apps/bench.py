@@ -60,7 +60,7 @@ from mjvar.apps.cli import about_of, check_writable_file, hydra_app
 
 from mjvar.tasks import ROBOTS   # the registry's paper robots (mjvar.tasks.registry)
 KEYS = ("steps_per_s", "ceiling_steps_per_s", "dm_control_steps_per_s", "ratio_to_ceiling",
-        "speedup_vs_dm_control", "scaling_2_workers", "peak_rss_mb")
+        "speedup_vs_dm_control", "scaling_2_workers", "peak_rss_mb", "generic_to_kernel")
 
 
 @dataclasses.dataclass
@@ -203,6 +203,24 @@ def _dm_control_rate(task, reward, policy, params, norm, steps: int, seed: int) 
     return n / (time.perf_counter() - t0)
 
 
+def _generic_rates(spec, reward, noise, policy, norm, calls, nthread: int, kernel) -> dict:
+    """The generic evaluation path (mjvar.evaluation.generic: the task's dm_control
+    environment stepped in Python, a thread pool) on `calls` (a generation of this run),
+    against the kernel evaluator `kernel` on the very same calls, both on `nthread`
+    threads; and the generic path on 2 threads against 1."""
+    from mjvar.evaluation.generic import GenericEvaluator
+    rates = {}
+    for n in sorted({1, 2, nthread}):
+        gen = GenericEvaluator(spec, reward, noise, policy, workers=n)
+        _time_evaluator(gen, norm, calls[:1])   # warm-up: each thread's environment is made on first use
+        s, t = _time_evaluator(gen, norm, calls)
+        rates[n] = s / t
+        gen.close()
+    s, t = _time_evaluator(kernel, norm, calls)
+    return {"generic_steps_per_s": rates[nthread], "generic_kernel_steps_per_s": s / t,
+            "generic_to_kernel": rates[nthread] / (s / t), "generic_scaling_2_workers": rates[2] / rates[1]}
+
+
 def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int = 4000,
               seed: int = 0, reward: str = "ea", iv: bool = True, controller=None) -> dict:
     from mjvar.evaluation.evaluator import PopulationEvaluator
@@ -241,7 +259,8 @@ def bench_one(task: str, workers: int = 0, min_steps: int = 40000, dm_steps: int
     s2, t2 = _time_evaluator(two, norm, calls)
 
     dm_rate = _dm_control_rate(task, reward, policy, params, norm, dm_steps, seed)
-    return {
+    generic = _generic_rates(spec, reward, noise, policy, norm, calls[:2], nthread, ev)
+    return {**generic,
         "task": task, "controller": controller, "pop_size": len(params), "generations": gens, "iv": iv,
         "threads": nthread, "steps": steps,
         "steps_per_s": rate, "ceiling_steps_per_s": ceiling, "dm_control_steps_per_s": dm_rate,
@@ -422,14 +441,15 @@ def check_config(cfg: BenchConfig) -> None:
 def _table(results) -> str:
     head = (f"{'robot':12s} {'pop':>4s} {'a/b ceiling':>11s} {'a/c per core':>12s} {'2w/1w':>6s} "
             f"{'a steps/s':>10s} {'b ceiling':>10s} {'c dm_control':>12s} {'peak MB':>8s} "
-            f"{'physics share':>13s} {'bound a/c':>9s}")
+            f"{'physics share':>13s} {'bound a/c':>9s} {'generic/a':>9s}")
     lines = [head, "-" * len(head)]
     for r in results:
         lines.append(f"{r['task']:12s} {r['pop_size']:4d} {r['ratio_to_ceiling']:11.2f} "
                      f"{r['speedup_vs_dm_control']:12.1f} {r['scaling_2_workers']:6.2f} "
                      f"{r['steps_per_s']:10.0f} {r['ceiling_steps_per_s']:10.0f} "
                      f"{r['dm_control_steps_per_s']:12.0f} {r['peak_rss_mb']:8.0f} "
-                     f"{r['physics_share']:13.2f} {r['physics_bound_speedup_vs_dm_control']:9.1f}")
+                     f"{r['physics_share']:13.2f} {r['physics_bound_speedup_vs_dm_control']:9.1f} "
+                     f"{r.get('generic_to_kernel', float('nan')):9.3f}")
     return "\n".join(lines)
 
 

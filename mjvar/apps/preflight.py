@@ -770,8 +770,9 @@ def train_jobs(args: Sequence[str], multirun: bool, validate: bool = True,
     hydra_args = [o.input_line for o in parsed if o.is_hydra_override()]
     hydra_keys = [o.key_or_group for o in parsed if o.is_hydra_override()]
     jobs: List[Job] = []
+    from mjvar.tasks.dmc import hydra_options   # task=dmc:<domain>-<task> while composing
     with hydra_private.initialize_with_config_dir(str(conf_dir), None if config_dir is None else str(config_dir),
-                                                  JOB_NAME):
+                                                  JOB_NAME), hydra_options():
         pristine = _compose([])
         launcher = [a for a in hydra_args if a.startswith("hydra/launcher=")]
         if any(k.startswith("hydra.launcher.") for k in hydra_keys):   # its keys, before they are composed

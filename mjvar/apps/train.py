@@ -446,4 +446,6 @@ def main(checked: bool = False):
               f"{out['best_posteval']:.2f}; run directory {run_dir}")
         return out["best_posteval"]
 
-    _main()
+    from mjvar.tasks.dmc import hydra_options
+    with hydra_options():   # task=dmc:<domain>-<task>: the suite's tasks as options of `task`
+        _main()

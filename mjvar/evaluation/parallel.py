@@ -25,10 +25,11 @@ class LocalBackend:
     reward.stall (mjvar.rewards.RewardWeights; None: the robot's)."""
 
     def __init__(self, task: str, reward: str, noise: NoiseConfig, hidden: int, workers: int = 0,
-                 weights: Optional[RewardWeights] = None):
+                 weights: Optional[RewardWeights] = None, generic: bool = False):
         spec = get_spec(task)
         self.policy = MLPPolicy(spec.obs_size, spec.act_size, hidden)
-        self.evaluator = PopulationEvaluator(spec, reward, noise, self.policy, workers=workers, weights=weights)
+        self.evaluator = evaluator_for(spec, generic)(spec, reward, noise, self.policy, workers=workers,
+                                                      weights=weights)
 
     def evaluate(self, params, normalizer: Normalizer, seeds, progress: float = 0.0,
                  noise: Optional[NoiseConfig] = None, record_obs: bool = False) -> EvalResult:
@@ -37,6 +38,17 @@ class LocalBackend:
 
     def close(self):
         self.evaluator.close()
+
+
+def evaluator_for(spec, generic: bool = False):
+    """The evaluator of a task: the compiled kernel's (PopulationEvaluator) for the robots
+    of its family, the generic path (GenericEvaluator: the task's dm_control environment
+    stepped in Python) for a dm_control suite task, or for any task with `generic`."""
+    from mjvar.tasks.robots import RobotSpec
+    if generic or not isinstance(spec, RobotSpec):
+        from mjvar.evaluation.generic import GenericEvaluator
+        return GenericEvaluator
+    return PopulationEvaluator
 
 
 class BackendLost(RuntimeError):

@@ -171,7 +171,11 @@ class TrackCamera:
         fit_view(physics.model, width, height)
         self._first = True
         try:
-            self._camera = dm_mujoco.Camera(physics, height=height, width=width, camera_id=CAMERA)
+            # a dm_control suite task's model has no "track" camera: its first camera (free without one)
+            model = physics.model.ptr
+            camera = CAMERA if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, CAMERA) >= 0 else \
+                (0 if model.ncam else -1)
+            self._camera = dm_mujoco.Camera(physics, height=height, width=width, camera_id=camera)
             flags = self._camera.scene.flags
             flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(shadows)
             if not reflections:

@@ -32,6 +32,9 @@ def get_spec(name) -> RobotSpec:
     if isinstance(name, RobotSpec):
         from mjvar.tasks import user
         return user.register_spec(name)
+    if not isinstance(name, (str, pathlib.PurePath)) and isinstance(getattr(name, "name", None), str) \
+            and name.name.startswith(registry.DMC_PREFIX):   # a DmcSpec (a Ray actor's task)
+        return registry.add(name, "dmc")
     if isinstance(name, (str, pathlib.PurePath)) and str(name).endswith((".yaml", ".yml")):
         from mjvar.tasks import user
         return user.load_task_file(name)
@@ -85,6 +88,14 @@ def __getattr__(name):
         from mjvar.tasks import base
         return getattr(base, name)
     raise AttributeError(f"module 'mjvar.tasks' has no attribute {name!r}")
+
+
+def check_noise(spec, noise: NoiseConfig) -> None:
+    """ValueError where the task cannot have `noise`'s variations (a dm_control suite task
+    has no body kinds: mjvar.tasks.dmc)."""
+    if spec.name.startswith(registry.DMC_PREFIX):
+        from mjvar.tasks import dmc
+        dmc.check_noise(spec, noise)
 
 
 def noise_of(noise: Optional[NoiseConfig], keywords: dict) -> NoiseConfig:
