@@ -33,7 +33,8 @@ exclude_docs: |
   *.pt
   reproduction/parked/
   reproduction/*/evaluations/
-  reproduction/*/report/report.md
+  *.pdf
+  reproduction/*/report/
   readme_figures/report.md
   variations/runs/
   learning/summary.md
