@@ -75,6 +75,25 @@ class EvalResult:
         return int(self.lengths.sum())
 
 
+def batch(params, seeds, record_obs, num_params: int):
+    """An evaluation call's arguments checked and shaped: (params [P, D] float64, seeds
+    [P, k] int64, the rows whose observations are recorded [P] bool); ValueError naming
+    the shape that does not fit. Both evaluators' (this one and mjvar.evaluation.generic)."""
+    params = np.ascontiguousarray(np.atleast_2d(np.asarray(params, dtype=np.float64)))
+    seeds = np.asarray(seeds, dtype=np.int64)
+    if seeds.ndim == 1:
+        seeds = seeds[:, None]
+    P = seeds.shape[0]
+    if params.shape != (P, num_params):
+        raise ValueError(f"params has shape {params.shape}, expected ({P}, {num_params}) for {P} rows of seeds")
+    if isinstance(record_obs, (bool, np.bool_)):
+        return params, seeds, np.full(P, bool(record_obs))
+    rows = np.asarray(record_obs, dtype=bool)
+    if rows.shape != (P,):
+        raise ValueError(f"record_obs must be a bool or a mask of {P} rows, got shape {rows.shape}")
+    return params, seeds, rows
+
+
 class PopulationEvaluator:
     """Evaluate [P, D] controller parameters on [P, k] episode seeds; `weights`
     (mjvar.rewards.RewardWeights, None: the robot's own) set the reward set's alive bonus
@@ -148,20 +167,8 @@ class PopulationEvaluator:
         simulation), simulation e*P + i being episode e of individual i. `recorder`: an
         instrument's hook (`Recorder`), None in training.
         """
-        params = np.ascontiguousarray(np.atleast_2d(np.asarray(params, dtype=np.float64)))
-        seeds = np.asarray(seeds, dtype=np.int64)
-        if seeds.ndim == 1:
-            seeds = seeds[:, None]
+        params, seeds, record_rows = batch(params, seeds, record_obs, self.policy.num_params)
         P, k = seeds.shape
-        if params.shape != (P, self.policy.num_params):
-            raise ValueError(f"params has shape {params.shape}, expected ({P}, {self.policy.num_params}) "
-                             f"for {P} rows of seeds")
-        if isinstance(record_obs, (bool, np.bool_)):
-            record_rows = np.full(P, bool(record_obs))
-        else:
-            record_rows = np.asarray(record_obs, dtype=bool)
-            if record_rows.shape != (P,):
-                raise ValueError(f"record_obs must be a bool or a mask of {P} rows, got shape {record_rows.shape}")
         noise = self.noise if noise is None else noise
         T = self.max_steps
         owner = np.tile(np.arange(P), k)          # simulation e*P + i: episode e of individual i

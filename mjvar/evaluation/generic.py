@@ -27,7 +27,7 @@ from typing import Optional
 
 import numpy as np
 
-from mjvar.evaluation.evaluator import EvalResult
+from mjvar.evaluation.evaluator import EvalResult, batch
 from mjvar.policy import MLPPolicy, Normalizer
 from mjvar.rewards import RewardWeights
 from mjvar.variations import EPISODE_STEPS, NoiseConfig
@@ -93,16 +93,8 @@ class GenericEvaluator:
         instruments) must be None: there is no kernel here."""
         if recorder is not None:
             raise ValueError("the generic evaluation path has no kernel recorder; measure it without one")
-        params = np.ascontiguousarray(np.atleast_2d(np.asarray(params, dtype=np.float64)))
-        seeds = np.asarray(seeds, dtype=np.int64)
-        if seeds.ndim == 1:
-            seeds = seeds[:, None]
+        params, seeds, rows = batch(params, seeds, record_obs, self.policy.num_params)
         P, k = seeds.shape
-        if params.shape != (P, self.policy.num_params):
-            raise ValueError(f"params has shape {params.shape}, expected ({P}, {self.policy.num_params}) "
-                             f"for {P} rows of seeds")
-        rows = np.full(P, bool(record_obs)) if isinstance(record_obs, (bool, np.bool_)) else \
-            np.asarray(record_obs, dtype=bool)
         noise = self.noise if noise is None else noise
         owner = np.tile(np.arange(P), k)
         sims = seeds.T.reshape(-1)
