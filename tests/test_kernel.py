@@ -53,7 +53,7 @@ def random_states(name, n, seed):
 def test_kernel_observation_equals_the_numpy_reference(name):
     spec = T.get_spec(name)
     for i, physics in enumerate(random_states(name, 40, seed=1)):
-        robot = _native.make_robot(spec, physics.layout, physics.model.ptr, "ea")
+        robot = robots.make_robot(spec, physics.layout, physics.model.ptr, "ea")
         q = physics.quantities()
         z0 = 0.3 * i / 40
         ref = robots.observe(q, np.array([z0]), robots.angle_to_target(q))[0]
@@ -86,7 +86,7 @@ def _check_reward_terms(name, reward, weights, n):
     rng = np.random.default_rng(2)
     ended = []
     for physics in random_states(name, n, seed=3):
-        robot = _native.make_robot(spec, physics.layout, physics.model.ptr, reward, weights)
+        robot = robots.make_robot(spec, physics.layout, physics.model.ptr, reward, weights)
         q = physics.quantities()
         dist_prev = robots.target_distance(q)[0] + rng.normal(0, 0.05)
         action = rng.normal(0, 1.5, spec.act_size)
@@ -183,13 +183,13 @@ def test_a_robot_beyond_the_kernels_limits_is_refused_naming_them():
     lay = physics.layout
     lay.part_sites = np.zeros(_native.limits()["MAXP"] + 1, dtype=int)
     with pytest.raises(ValueError, match=r"hopper: the kernel handles at most 32 actuators, 8 contacts and 48 part"):
-        _native.make_robot(spec, lay, physics.model.ptr, "ea")
+        robots.make_robot(spec, lay, physics.model.ptr, "ea")
 
 
 def test_the_parts_count_is_the_one_rule_of_robots_and_the_kernel_divides_by_it():
     spec = T.get_spec("ant")
     physics = make_physics(spec)
     lay = physics.layout
-    robot = _native.make_robot(spec, lay, physics.model.ptr, "ea")
+    robot = robots.make_robot(spec, lay, physics.model.ptr, "ea")
     assert robot.nparts == lay.n_parts == robots.n_parts(lay.part_sites) == len(lay.part_sites) + 1
     assert robot.npart_sites == len(lay.part_sites)

@@ -250,7 +250,8 @@ def test_a_source_build_without_a_compiler_says_what_to_install(tmp_path):
 
 # the architecture: each sub-package builds only on those below it; the method (the
 # top-level modules, tasks/ and kernel/) knows nothing of files, evaluation, rendering,
-# analysis or command lines
+# analysis or command lines. Within a layer no module may be in an import circle
+# (test_no_module_of_mjvar_is_in_an_import_circle): the layers alone cannot see one there
 LAYERS = {"store": 1, "zoo": 1, "evaluation": 2, "render": 3, "gym": 4, "analysis": 4, "apps": 5}
 ENTRY_POINTS = {"train", "evaluate", "report", "bench", "fidelity", "presets", "checkpoint", "ivscan", "view"}
 
@@ -283,6 +284,77 @@ def test_no_module_imports_one_of_a_higher_layer():
     assert not breaks, "layers broken (method < store < evaluation < render < gym, analysis < apps): " + "; ".join(breaks)
     # and the check sees imports at all: the apps import the layers below them
     assert "mjvar.evaluation.protocol" in set(_imports(package / "apps" / "evaluate.py"))
+
+
+def module_graph(package: pathlib.Path = REPO / "mjvar") -> dict:
+    """Every mjvar module -> the mjvar modules it imports, at the top or inside a function
+    (`from mjvar.tasks import robots` is mjvar.tasks.robots; relative imports resolved)."""
+    import ast
+    files = {".".join(p.relative_to(package.parent).with_suffix("").parts).removesuffix(".__init__"): p
+             for p in sorted(package.rglob("*.py"))}
+
+    def module(name):   # the module a dotted name is, or lies in
+        while name and name not in files:
+            name = name.rpartition(".")[0]
+        return name
+    graph = {}
+    for name, path in files.items():
+        here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+        out = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                base = ".".join(here[:len(here) - node.level + 1] + ([node.module] if node.module else [])) \
+                    if node.level else node.module or ""
+                if base.split(".")[0] == "mjvar":
+                    out |= {f"{base}.{a.name}" if f"{base}.{a.name}" in files else module(base) for a in node.names}
+            elif isinstance(node, ast.Import):
+                out |= {module(a.name) for a in node.names if a.name.split(".")[0] == "mjvar"}
+        graph[name] = out - {name, ""}
+    return graph
+
+
+def import_circles(graph: dict) -> list:
+    """The import circles of `graph` (its strongly connected parts of more than one module),
+    each sorted."""
+    index, low, stack, on, found = {}, {}, [], set(), []
+
+    def visit(v):   # Tarjan's algorithm
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            part = []
+            while not part or part[-1] != v:
+                part.append(stack.pop())
+                on.discard(part[-1])
+            if len(part) > 1:
+                found.append(sorted(part))
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(found)
+
+
+def test_no_module_of_mjvar_is_in_an_import_circle():
+    """Imports inside functions count: a circle through them is one the layers cannot see
+    when its modules share a layer (kernel/native.py <-> rewards.py <-> tasks/robots.py was)."""
+    graph = module_graph()
+    assert not import_circles(graph), f"import circles: {import_circles(graph)}"
+    # the check sees the real graph: an edge from the kernel back into the method closes one
+    assert "mjvar.kernel.native" in graph["mjvar.rewards"] and "mjvar.kernel.native" in graph["mjvar.tasks.robots"]
+    closed = {**graph, "mjvar.kernel.native": graph["mjvar.kernel.native"] | {"mjvar.rewards"}}
+    assert ["mjvar.kernel.native", "mjvar.rewards"] in import_circles(closed)
+
+
+def test_the_circle_finder_finds_a_planted_circle_and_only_it():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": set(), "f": set()}
+    assert import_circles(graph) == [["a", "b", "c"]]
 
 
 def test_the_entry_points_only_start_their_apps():

@@ -112,7 +112,7 @@ class PopulationEvaluator:
         self.model = mujoco.MjModel.from_xml_path(str(spec.xml_path))
         self.layout = robots.RobotLayout(spec, self.model)
         self._lib = _native.lib()
-        self._robot = _native.make_robot(spec, self.layout, self.model, self.reward, self.weights)
+        self._robot = robots.make_robot(spec, self.layout, self.model, self.reward, self.weights)
         self.bodies = bodies.BodyVariation(self.model, spec.xml_path)
         # simulation slots (an MjData and the kernel's view of it), reused by one episode
         # after another and across calls; `_free` lists the idle ones. An episode with body

@@ -114,7 +114,7 @@ class LocomotionTask(base.Task):
         self.step_count = 0
         # observations and rewards come from the compiled kernel, the very functions the
         # population evaluator runs (mjvar/kernel/kernel.c)
-        self._robot = _native.make_robot(self.spec, lay, physics.model.ptr, self.reward, self.weights)
+        self._robot = robots.make_robot(self.spec, lay, physics.model.ptr, self.reward, self.weights)
         self._obs = np.empty(self.spec.obs_size)
         self._z0, self._dist = _native.start(self._robot, physics.kernel_sim())
         self._terminated = False

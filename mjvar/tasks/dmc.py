@@ -33,9 +33,9 @@ from typing import Optional, Tuple
 import numpy as np
 
 from mjvar.rewards import SUITE_KIND, RewardParams
-from mjvar.tasks import registry
 from mjvar.variations import SEED_HIGH, NoiseConfig, action_noise, draw_episode_noise, init_noise
 
+PREFIX = "dmc:"   # task=dmc:<domain>-<task> (mjvar.tasks.registry names them so)
 # what a dm_control task's `task` section defaults to (es.pop_size's and es.max_steps'
 # defaults; conf/task/<robot>.yaml holds the paper robots')
 SETTINGS = dict(hidden=64, pop_size=40, max_steps=10_000_000, small_steps=1_000_000)
@@ -79,16 +79,16 @@ def suite_tasks() -> Tuple[Tuple[str, str], ...]:
 
 
 def names() -> Tuple[str, ...]:
-    return tuple(f"{registry.DMC_PREFIX}{d}-{t}" for d, t in suite_tasks())
+    return tuple(f"{PREFIX}{d}-{t}" for d, t in suite_tasks())
 
 
 def parse(name: str) -> Tuple[str, str]:
     """(domain, task) of `dmc:<domain>-<task>`; ValueError naming the allowed ones."""
-    body = name[len(registry.DMC_PREFIX):] if name.startswith(registry.DMC_PREFIX) else name
+    body = name[len(PREFIX):] if name.startswith(PREFIX) else name
     domain, _, task = body.partition("-")
     if (domain, task) not in suite_tasks():
         domains = sorted({d for d, _ in suite_tasks()})
-        near = [f"{registry.DMC_PREFIX}{d}-{t}" for d, t in suite_tasks() if d == domain]
+        near = [f"{PREFIX}{d}-{t}" for d, t in suite_tasks() if d == domain]
         raise ValueError(f"task={name!r} is not a dm_control suite task; allowed: "
                          + (", ".join(near) if near else f"dmc:<domain>-<task> with a domain of {', '.join(domains)}"))
     return domain, task

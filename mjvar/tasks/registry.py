@@ -18,7 +18,7 @@ from typing import Dict, Optional, Tuple
 PAPER = "paper"     # the tag of the paper's five robots
 # the order of the paper's figures (its robots' registration order is its tables')
 FIGURE_ORDER = ("hopper", "halfcheetah", "ant", "walker2d", "humanoid")
-DMC_PREFIX = "dmc:"
+from mjvar.tasks.dmc import PREFIX as DMC_PREFIX   # noqa: E402  (no dm_control import: its tasks' names only)
 
 _lock = threading.Lock()
 _specs: Dict[str, object] = {}

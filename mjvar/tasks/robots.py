@@ -11,7 +11,7 @@ the dm_control task and in the population evaluator alike — is the compiled ke
 (`mjvar/kernel/kernel.c`), which computes the same formulas; tests/test_kernel.py holds the two
 together on random states. `RobotPhysics.quantities()` uses them to name a Physics' state.
 The numbers here (time step, target, clip, scales, the parts' count) are the kernel's
-too: it receives them in its Robot struct (`mjvar.kernel.native.make_robot`).
+too: it receives them in its Robot struct (`make_robot`, below).
 """
 from __future__ import annotations
 
@@ -23,6 +23,8 @@ from typing import Tuple
 import mujoco
 import numpy as np
 
+from mjvar import rewards as R
+from mjvar.kernel import native as _native
 from mjvar.resources import resource
 from mjvar.rewards import RewardParams
 from mjvar.variations import NoiseConfig, init_noise
@@ -258,3 +260,50 @@ def observation_names(spec: RobotSpec, layout: RobotLayout | None = None, model=
         names += [f"{j}_pos", f"{j}_speed"]
     names += [f"contact_{p}" for p in spec.contact_parts]
     return names
+
+
+# -- the kernel's view of a robot ---------------------------------------------------------------
+def make_robot(spec, layout, model: mujoco.MjModel, reward: str, weights=None) -> _native.Robot:
+    """The kernel's description (its Robot struct) of robot `spec` under reward set `reward`, with the run's
+    `weights` (mjvar.rewards.RewardWeights: reward.alive / reward.stall; None = the robot's
+    own values) applied to its alive bonus and stall weight."""
+    nu, nc = model.nu, len(spec.contact_parts)
+    lim, kinds = _native.limits(), _native.reward_kinds()
+    if nu > lim["MAXJ"] or nc > lim["MAXC"] or len(layout.part_sites) > lim["MAXP"]:
+        raise ValueError(f"{spec.name}: the kernel handles at most {lim['MAXJ']} actuators, {lim['MAXC']} "
+                         f"contacts and {lim['MAXP']} part sites")
+    r = _native.Robot()
+    r.nq, r.nbody, r.nu, r.obs_size = model.nq, model.nbody, nu, spec.obs_size
+    r.torso, r.s_z, r.s_linvel = layout.torso, layout.s_pos.start + 2, layout.s_linvel.start
+    r.ncontact, r.nbad = nc, len(layout.bad_contact_idx)
+    for i, v in enumerate(layout.s_contacts):
+        r.s_contact[i] = int(v)
+    for i, v in enumerate(layout.bad_contact_idx):
+        r.bad[i] = int(v)
+    for j in range(nu):
+        r.jq[j], r.jv[j] = int(layout.joint_qpos[j]), int(layout.joint_qvel[j])
+        r.jmid[j], r.jhalf[j] = float(layout.joint_mid[j]), float(layout.joint_half_range[j])
+    r.has_z, r.upright_z = spec.upright_z is not None, spec.upright_z or 0.0
+    r.has_pitch, r.pitch_limit = spec.pitch_limit is not None, spec.pitch_limit or 0.0
+    rw = R.weighted_params(spec.name, spec.rewards, reward, weights or R.RewardWeights())
+    kind = R.formula(reward, rw)
+    if kind not in kinds:
+        raise ValueError(f"{spec.name}: reward formula {kind!r} is unknown; the kernel has {', '.join(kinds)}")
+    r.reward_kind = kinds[kind][0]
+    r.rl_ends_early = rw.rl_ends_early
+    if reward == "rl":
+        r.alive_bonus, r.stall_cost = rw.alive_bonus, rw.stall_cost
+    else:   # R-EA's own (0 where its formula has no such term: the kernel then reads neither)
+        r.alive_bonus, r.stall_cost = rw.ea_alive or 0.0, rw.ea_stall or 0.0
+    r.electricity_cost = rw.electricity_cost
+    r.dt, (r.target_x, r.target_y) = CONTROL_DT, TARGET
+    r.obs_clip, r.joint_limit = OBS_CLIP, R.JOINT_LIMIT
+    r.fallen_penalty, r.limit_cost, r.excess_cost, r.heading_cost = (
+        R.FALLEN_PENALTY, R.LIMIT_COST, R.EXCESS_COST, R.HEADING_COST)
+    r.velocity_scale, r.joint_speed_scale = VELOCITY_SCALE, JOINT_SPEED_SCALE
+    r.nparts, r.npart_sites = layout.n_parts, len(layout.part_sites)
+    for i, v in enumerate(layout.part_sites):
+        r.part_site[i] = int(v)
+    r.has_z0, r.z0 = spec.obs_z0 is not None, spec.obs_z0 or 0.0
+    r.runaway_speed = RUNAWAY_SPEED
+    return r
