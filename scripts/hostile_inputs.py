@@ -1,6 +1,8 @@
 """Hostile inputs against every entry point, the Python API and the Gymnasium adapter:
 types, ranges, unknown keys, unicode, paths, forged and damaged files, and issue 21's 14
-cases. Run by scripts/fault_counts.py (`python scripts/fault_counts.py hostile`), which
+cases, and issue 31's (round 4: a config that would call a function, writes out of a run
+directory, forged checkpoints with valid digests, the tracebacks and late refusals). Run by
+scripts/fault_counts.py (`python scripts/fault_counts.py hostile`), which
 trains the real run `ref` they start from.
 
 A command-line case holds when the tool exits with status 2, its stderr is one line and
@@ -113,10 +115,12 @@ class Cases:
             change(run)
         return run
 
-    def add(self, name, module, args, watch=None):
-        """`{never}` in an argument: a directory of this case's own that must not appear."""
+    def add(self, name, module, args, watch=None, env=None):
+        """`{never}` in an argument: a directory (or file) of this case's own that must not
+        appear; `env`: environment variables the case sets."""
         never = self.work / f"never{len(self.items)}"
-        self.items.append((name, module, [str(a).replace("{never}", str(never)) for a in args], watch, never))
+        self.items.append((name, module, [str(a).replace("{never}", str(never)) for a in args], watch, never,
+                           env or {}))
 
 
 def _run_json(run, text=None, **changes):
@@ -238,10 +242,156 @@ def cli_cases(ref: pathlib.Path, work: pathlib.Path) -> Cases:
               "colour=red", "seed=-1"]:
         c.add(f"report {o}", P, [o] if o.startswith("sweep=") else [f"sweep={ref}", o], watch=ref)
     c.add("report out=/proc/x", P, [f"sweep={ref}", "out=/proc/x"], watch=ref)
+    round4_cases(c, ref, work)
     D = "mjvar.fidelity"
     for o in ["task=foo", "seeds=0", "seeds=11", "seeds=x", "colour=red", "out=/proc/x.json"]:
         c.add(f"fidelity {o}", D, [o])
     return c
+
+
+def _forged_checkpoint(run, change):
+    """checkpoint.pt of `run` rewritten with `change(state)` and a valid SHA-256."""
+    from mjvar.store.checkpoint import load_checkpoint, save_checkpoint
+    state = load_checkpoint(run / "checkpoint.pt")
+    change(state)
+    save_checkpoint(run / "checkpoint.pt", state)
+
+
+def _at(path, value):
+    def change(state):
+        *head, last = path.split(".")
+        node = state
+        for part in head:
+            node = node[part]
+        node[last] = value(node[last]) if callable(value) else value
+    return change
+
+
+# issue 31: forged checkpoints with valid digests, each refused before anything is rewritten
+FORGED_CHECKPOINTS = {
+    "es.center short": _at("es.center", lambda v: v[:-1]), "es.center 2-D": _at("es.center", lambda v: v.reshape(1, -1)),
+    "rng_state short": _at("es.rng_state", lambda v: v[:-1]),
+    "normalizer.sum short": _at("normalizer.sum", lambda v: v[:-1]), "generation=-5": _at("generation", -5),
+    "steps=many": _at("steps", "many"), "steps=1e300": _at("steps", 1e300), "best_posteval=x": _at("best_posteval", "x"),
+    "bit_generator=MT19937": _at("rng.bit_generator", "MT19937"), "rng state a string": _at("rng.state", "abc"),
+    "no es": lambda s: s.pop("es"), "num_params=5": _at("es.num_params", 5),
+    "an ES population of 7": _at("es.config.pop_size", 7), "pending_eps=[1,2,3]": _at("es.pending_eps", [1, 2, 3]),
+}
+
+
+def _unfinished(run):
+    """The run made unfinished (a budget of 10^7 steps in its checkpoint and run.json), so a
+    resume would rewrite its run log: what must not happen when the log is bad."""
+    _forged_checkpoint(run, _at("config.es.max_steps", 10 ** 7))
+    _run_json(run, **{"es.max_steps": 10 ** 7})
+
+
+def _replace_line(run, name, i, text):
+    lines = (run / name).read_text().splitlines()
+    lines[i] = text
+    (run / name).write_text("\n".join(lines) + "\n")
+
+
+def round4_cases(c: "Cases", ref: pathlib.Path, work: pathlib.Path) -> None:
+    """Issue 31's cases: a config that would call a function, a write out of the run
+    directory, an existing run's data, and the tracebacks and late refusals."""
+    import safetensors.numpy
+    from mjvar.store.checkpoint import META_KEY
+    T = "mjvar.train"
+    # -- no config calls a function ({never}: the file builtins.open would create)
+    c.add("train +hydra.callbacks.x._target_=builtins.open", T, [
+        "+hydra.callbacks.x._target_=builtins.open", "+hydra.callbacks.x._args_=[{never},w]",
+        f"hydra.run.dir={work / 'r4-never-run'}", *TINY])
+    for o in ["hydra/job_logging=disabled", "hydra/hydra_logging=none", "hydra.job_logging.root.level=DEBUG",
+              "+hydra.job_logging.handlers.x.class=builtins.open", "hydra.callbacks.mjvar_sweep._target_=builtins.print",
+              "hydra.searchpath=[file:///tmp]", "hydra.output_subdir={never}", "hydra.output_subdir=../../x",
+              "task@hydra.callbacks.x=hopper", "es.sigma=${now:%S}", "task.hidden=${oc.env:HOME}"]:
+        c.add(f"train {o}", T, [o, "hydra.run.dir={never}", *TINY])
+    for o in ["hydra.sweeper._target_=os.getcwd", "hydra.launcher._target_=os.getcwd", "hydra/sweeper=basic",
+              "hydra.launcher.n_jobs=2", "hydra/launcher=joblib hydra.launcher.x={_target_:os.getcwd}"]:
+        c.add(f"train -m {o}", T, ["-m", *o.split(), "es.seed=0,1", "hydra.sweep.dir={never}", *TINY])
+    c.add("train --config-name nope", T, ["--config-name", "nope", *TINY])
+    c.add("train --config-path /tmp", T, ["--config-path", "/tmp", *TINY])
+    dirs = {"callback in a task file": {"task/evil.yaml": (
+                "# @package _global_\ntask:\n  name: hopper\n  hidden: 4\n  pop_size: 4\n  max_steps: 2000\n"
+                "  small_steps: 2000\nhydra:\n  callbacks:\n    x:\n      _target_: builtins.open\n"
+                f"      _args_: [{work / 'r4-pwned'}, w]\n")},
+            "hydra/job_logging folder": {"hydra/job_logging/evil.yaml": "version: 1\n"},
+            "a primary config": {"config.yaml": "a: 1\n"},
+            "_target_ in a task file": {"task/evil.yaml": "name: hopper\n_target_: builtins.open\n"},
+            "a Hydra group in defaults": {"task/evil.yaml": "defaults:\n  - override /hydra/job_logging: disabled\n"}}
+    for name, files in dirs.items():
+        d = work / "r4-config-dirs" / name.replace(" ", "_").replace("/", "_")
+        for rel, text in files.items():
+            (d / rel).parent.mkdir(parents=True, exist_ok=True)
+            (d / rel).write_text(text)
+        c.add(f"train --config-dir with {name}", T, ["--config-dir", d, "task=evil", "hydra.run.dir={never}",
+                                                      "log.console=false"], watch=d)
+    # -- nothing written outside the run directory
+    def lock_link(r):
+        (r / ".mjvar.lock").unlink(missing_ok=True)
+        (r.parent / "precious.txt").write_text("keep me\n")
+        (r / ".mjvar.lock").symlink_to(r.parent / "precious.txt")
+    for name in ["progress.jsonl", "tb"]:
+        run = c.copy()
+        shutil.move(str(run / name), str(run.parent / f"{run.name}-{name}"))
+        (run / name).symlink_to(run.parent / f"{run.name}-{name}")
+        c.add(f"train resume= a run whose {name} is a link", T, [f"resume={run}"], watch=run)
+    run = c.copy()
+    shutil.move(str(run / "tb"), str(run.parent / f"{run.name}-tb"))
+    (run / "tb").symlink_to(run.parent / f"{run.name}-tb")
+    c.add("evaluate a run whose tb is a link", "mjvar.evaluate", [f"run={run}", "workers=1"], watch=run)
+    holder = work / f"r4-holder{c.n}"
+    holder.mkdir()
+    shutil.copytree(ref, holder / "run")
+    lock_link(holder / "run")
+    c.add("train resume= a run whose .mjvar.lock links to a file elsewhere", T, [f"resume={holder / 'run'}"],
+          watch=holder)
+    # -- no data lost
+    for name, change in FORGED_CHECKPOINTS.items():
+        run = c.copy(lambda r, ch=change: _forged_checkpoint(r, ch))
+        c.add(f"train resume= a forged checkpoint: {name}", T, [f"resume={run}"], watch=run)
+    run = c.copy(lambda r: ((r / "checkpoint.pt").unlink(), (r / "checkpoint.pt").mkdir()))
+    c.add("train into a run whose checkpoint.pt is a folder", T, [f"hydra.run.dir={run}", *ARGS_OF_REF], watch=run)
+    for name, change in [("tb a file", lambda r: (shutil.rmtree(r / "tb"), (r / "tb").write_text("x"))),
+                         (".mjvar.lock a folder", lambda r: ((r / ".mjvar.lock").unlink(missing_ok=True),
+                                                            (r / ".mjvar.lock").mkdir())),
+                         ("a 200,000-deep run.json", lambda r: (r / "run.json").write_text("[" * 200_000 + "]" * 200_000)),
+                         ("a progress row generation '3'", lambda r: (_unfinished(r), _replace_line(
+                             r, "progress.jsonl", 2, (r / "progress.jsonl").read_text().splitlines()[2].replace(
+                                 '"generation": 3,', '"generation": "3",')))),
+                         ("a progress row that is a list", lambda r: (_unfinished(r), _replace_line(
+                             r, "progress.jsonl", 1, "[1, 2]")))]:
+        run = c.copy(change)
+        c.add(f"train resume= {name}", T, [f"resume={run}"], watch=run)
+    # -- the tracebacks and late refusals
+    c.add("train hydra.run.dir with a 300-character folder", T, [f"hydra.run.dir={work / ('x' * 300)}", *TINY])
+    c.add("train hydra.run.dir over 4096 bytes", T, [f"hydra.run.dir={work / '/'.join(['y' * 200] * 21)}", *TINY])
+    c.add("train resume=", T, ["resume="])
+    c.add("train resume=''", T, ["resume=''"])
+    c.add("train es.sigma=[1,...x20000]", T, ["es.sigma=[" + ",".join(["1"] * 20000) + "]", "hydra.run.dir={never}"])
+    c.add("train es.max_steps=2^63", T, ["es.max_steps=9223372036854775808", "hydra.run.dir={never}",
+                                         *_tiny_but("es.max_steps=1")])
+    c.add("train -m task=glob(*) es.sigma=-1", T, ["-m", "task=glob(*)", "es.sigma=-1", "hydra.sweep.dir={never}"])
+    for o in ["es.sigma=-1", "task=ant"]:
+        run = c.copy()
+        c.add(f"train resume= with {o}", T, [f"resume={run}", o], watch=run)
+    c.add("train MUJOCO_GL=bogus", T, ["hydra.run.dir={never}", *TINY], env={"MUJOCO_GL": "bogus"})
+    c.add("train MUJOCO_GL=bogus log.video_every=1", T, ["hydra.run.dir={never}", "log.video_every=1", *TINY],
+          env={"MUJOCO_GL": "bogus"})
+    deep = work / "r4-deep"
+    deep.mkdir()
+    (deep / "best.npz").write_bytes(safetensors.numpy.save({"params": np.zeros(3)},
+                                                           metadata={META_KEY: "[" * 100_000 + "]" * 100_000}))
+    c.add("checkpoint convert a 100,000-deep metadata JSON", "mjvar.checkpoint", ["convert", deep / "best.npz"],
+          watch=deep)
+    run = c.copy(lambda r: shutil.copy(deep / "best.npz", r / "best.npz"))
+    c.add("render run= a 100,000-deep metadata JSON", "mjvar.render", [f"run={run}"], watch=run)
+    run = c.copy(lambda r: shutil.copy(deep / "best.npz", r / "checkpoint.pt"))
+    c.add("train resume= a 100,000-deep metadata JSON", T, [f"resume={run}"], watch=run)
+    for o in ["init_noise=4", "episodes=1000000000000", "+episodes=3"]:
+        c.add(f"evaluate {o}", "mjvar.evaluate", [f"run={ref}", "workers=1", o], watch=ref)
+    c.add("bench task=[]", "mjvar.bench", ["task=[]"])
 
 
 ARGS_OF_REF = ["es.pop_size=4", "task.hidden=4", "es.max_steps=40000", "log.checkpoint_every=1",
@@ -249,10 +399,10 @@ ARGS_OF_REF = ["es.pop_size=4", "task.hidden=4", "es.max_steps=40000", "log.chec
 
 
 def run_cli_case(item, cwd: pathlib.Path):
-    name, module, args, watch, never = item
+    name, module, args, watch, never, extra_env = item
     cwd.mkdir(parents=True, exist_ok=True)
     before = snapshot(watch) if watch else None
-    env = dict(os.environ, MUJOCO_GL="disable")
+    env = {**os.environ, "MUJOCO_GL": "disable", **extra_env}
     env.pop("HYDRA_FULL_ERROR", None)
     err_path = cwd.parent / (cwd.name + ".stderr")
     with open(err_path, "w") as err:
@@ -316,6 +466,7 @@ def api_cases(ref: pathlib.Path, work: pathlib.Path):
     for kw in [dict(name="nope"), dict(name="hopper", reward="x"), dict(name="hopper", init_noise=-1),
                dict(name="hopper", schedule="☃")]:
         cases[f"tasks.load({kw})"] = lambda kw=kw: tasks.load(**kw)
+    cases.update(round4_api_cases(ref, work))
     try:
         import gymnasium
         import mjvar.gym  # noqa: F401
@@ -352,8 +503,78 @@ def api_cases(ref: pathlib.Path, work: pathlib.Path):
             if a[2] or a[3]:
                 break
         return True
+    def complex_action():
+        import warnings
+        env = gymnasium.make("mjvar/Hopper-v0")
+        env.reset(seed=0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")   # a ComplexWarning is a case not held
+            env.unwrapped.step(np.zeros(3) + 1j)
+    cases["env.step(a complex action)"] = complex_action
     cases["env.step before reset"] = (step_before_reset, RuntimeError)
     cases["copy.deepcopy(env) steps as the original"] = deepcopy_steps_alike
+    return cases
+
+
+def round4_api_cases(ref: pathlib.Path, work: pathlib.Path) -> dict:
+    """Issue 31's cases of the Python API, reproduction.py collect and mjvar.report."""
+    import errno
+    from mjvar.store.checkpoint import load_controller
+    from mjvar.store.fileio import atomic_write
+    from mjvar.tasks import load
+
+    def deep_json():
+        from mjvar.store.fileio import loads_json   # (imported here: the count runs on mjvar before it too)
+        loads_json("[" * 100_000 + "]" * 100_000, "x")
+    cases = {"tasks.load(hopper, flat_observation='no')": lambda: load("hopper", flat_observation="no"),
+             "loads_json(100,000 deep)": deep_json}
+
+    def act_nan():
+        c = load_controller(ref / "best.npz")
+        c.act(np.full(c.policy.obs_size, np.nan))
+    cases["Controller.act(a NaN observation)"] = act_nan
+
+    def full_disk_names_the_file():
+        def full(f):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        try:
+            atomic_write(work / "r4-full.bin", full)
+        except OSError as e:
+            return e.filename == str(work / "r4-full.bin")
+    cases["a full disk names the file"] = full_disk_names_the_file
+
+    def collect_case(change):
+        def case():
+            from mjvar.analysis.results import collect
+            d = work / f"r4-collect-{len(list(work.glob('r4-collect-*')))}"
+            shutil.copytree(ref, d / "sweep" / "run0")
+            (d / "out").mkdir()
+            change(d)
+            collect(d / "sweep", d / "out")
+        return case
+    for name, change in [
+            ("a garbage progress row", lambda d: open(d / "sweep/run0/progress.jsonl", "a").write('{"generation": "x"}\n')),
+            ("a runs.csv with no run column", lambda d: (d / "out/runs.csv").write_text("name\nx\n")),
+            ("an over-long field", lambda d: (d / "out/runs.csv").write_text("run\n" + "x" * 200_000 + "\n"))]:
+        cases[f"reproduction.py collect: {name}"] = collect_case(change)
+
+    def report_case(change, fragment):
+        def case():
+            from mjvar.analysis.sweep import load_runs
+            from mjvar.evaluation.protocol import EvalSettings
+            d = work / f"r4-report-{len(list(work.glob('r4-report-*')))}"
+            shutil.copytree(ref, d)
+            change(d)
+            warnings = []
+            load_runs([d], evaluate=False, settings=EvalSettings(), warnings=warnings)
+            return any(fragment in w for w in warnings)   # left out with a warning naming it
+        return case
+    for name, change, fragment in [
+            ("a progress row iv:'high'", lambda d: _replace_line(d, "progress.jsonl", 1, '{"steps": 5, "iv": "high"}'),
+             "not a row"),
+            ("a progress row that is a list", lambda d: _replace_line(d, "progress.jsonl", 1, "[1]"), "not a row"),
+            ("a deep run.json", lambda d: (d / "run.json").write_text("[" * 100_000 + "]" * 100_000), "nests deeper")]:
+        cases[f"report: {name}"] = report_case(change, fragment)
     return cases
 
 

@@ -244,39 +244,9 @@ def test_appends_and_the_run_log_never_follow_a_link(tmp_path):
 
 # ---- 3. no data lost ----------------------------------------------------------------------------------
 
-def _forge(run, change):
-    """checkpoint.pt of `run` rewritten with `change(state)` and a valid SHA-256."""
-    state = ckpt.load_checkpoint(run / "checkpoint.pt")
-    change(state)
-    ckpt.save_checkpoint(run / "checkpoint.pt", state)
-
-
-def _set(path, value):
-    def change(state):
-        *head, last = path.split(".")
-        node = state
-        for part in head:
-            node = node[part]
-        node[last] = value(node[last]) if callable(value) else value
-    return change
-
-
-FORGED = {
-    "es.center short": _set("es.center", lambda v: v[:-1]),
-    "es.center 2-D": _set("es.center", lambda v: v.reshape(1, -1)),
-    "rng_state short": _set("es.rng_state", lambda v: v[:-1]),
-    "normalizer.sum short": _set("normalizer.sum", lambda v: v[:-1]),
-    "generation=-5": _set("generation", -5),
-    "steps=many": _set("steps", "many"),
-    "steps=1e300": _set("steps", 1e300),
-    "best_posteval=x": _set("best_posteval", "x"),
-    "bit_generator=MT19937": _set("rng.bit_generator", "MT19937"),
-    "rng state a string": _set("rng.state", "abc"),
-    "no es": lambda s: s.pop("es"),
-    "num_params=5": _set("es.num_params", 5),
-    "an ES population of 7": _set("es.config.pop_size", 7),
-    "pending_eps=[1,2,3]": _set("es.pending_eps", [1, 2, 3]),
-}
+# the forged checkpoints (valid digests) are scripts/hostile_inputs.py's, which counts them too
+sys.path.insert(0, str(REPO / "scripts"))
+from hostile_inputs import FORGED_CHECKPOINTS as FORGED, _forged_checkpoint as _forge  # noqa: E402
 
 
 @pytest.mark.parametrize("case", list(FORGED))
@@ -400,17 +370,21 @@ def test_a_budget_beyond_int64_is_refused():
 
 
 def test_a_glob_sweep_of_a_group_expands_to_its_options(tmp_path):
-    jobs = train_jobs(["task=glob(*)", f"hydra.sweep.dir={tmp_path}", "es.pop_size=4", "es.max_steps=2000"],
+    jobs = train_jobs(["task=glob(h*)", f"hydra.sweep.dir={tmp_path}", "es.pop_size=4", "es.max_steps=2000"],
                       multirun=True)
-    assert sorted(j.config.task.name for j in jobs) == sorted(p.stem for p in (REPO / "conf" / "task").glob("*.yaml"))
+    assert sorted(j.config.task.name for j in jobs) == ["halfcheetah", "hopper", "humanoid"]
 
 
-def test_a_bogus_mujoco_gl_is_refused_in_one_line(capsys, monkeypatch):
+def test_a_bogus_mujoco_gl_is_refused_in_one_line(tmp_path):
     from mjvar.apps.preflight import MUJOCO_GL_VALUES
     import dm_control._render.constants as gl
     assert set(MUJOCO_GL_VALUES) == set(gl.OSMESA + gl.GLFW + gl.EGL + gl.NO_RENDERER)
-    monkeypatch.setenv("MUJOCO_GL", "bogus")
-    refused(capsys, [*TINY], "MUJOCO_GL='bogus' is not allowed")
+    for extra in ([], ["log.video_every=1"]):   # a subprocess: mujoco's own import fails on it
+        proc = subprocess.run([sys.executable, "-m", "mjvar.train", "hydra.run.dir=never", *extra, *TINY],
+                              cwd=tmp_path, env=dict(os.environ, MUJOCO_GL="bogus"), capture_output=True, text=True)
+        lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+        assert_one_line(proc.returncode, lines, "MUJOCO_GL='bogus' is not allowed", prog="mjvar.train")
+        assert list(tmp_path.iterdir()) == []
 
 
 def test_resume_leaves_nothing_in_the_current_folder(trained, tmp_path):
@@ -461,6 +435,17 @@ def test_evaluate_refuses_before_any_episode(capsys, trained):
         assert main([f"run={trained}", "workers=1", *args]) == 2
         err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
         assert len(err) == 1 and fragment in err[0], err
+
+
+def test_evaluate_never_writes_through_a_link_out_of_the_run(capsys, run_copy, tmp_path):
+    from mjvar.apps.evaluate import main
+    shutil.move(str(run_copy / "tb"), str(tmp_path / "elsewhere"))
+    (run_copy / "tb").symlink_to(tmp_path / "elsewhere")
+    before = snapshot(tmp_path / "elsewhere")
+    assert main([f"run={run_copy}", "workers=1"]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1 and "tb is a symbolic link" in err[0], err
+    assert snapshot(tmp_path / "elsewhere") == before and not (run_copy / "evaluation.json").exists()
 
 
 def test_bench_refuses_an_empty_task_list(capsys):

@@ -110,8 +110,14 @@ def plan(cfg: EvaluateConfig):
     if not cfg.run and not cfg.sweep and not cfg.controller:
         raise EvaluationError("nothing to evaluate: give run=<run dir>, sweep=<multirun dir> and/or "
                               "controller=<file or zoo:NAME>")
+    from mjvar.store.fileio import RunDirError, check_run_dir
     runs = resolve_runs(cfg.run, cfg.sweep)
     controllers = [check_run(r) for r in runs]
+    for r in runs:   # evaluation.json/.csv and tb/ are written there: never through a link out of it
+        try:
+            check_run_dir(r)
+        except RunDirError as e:
+            raise EvaluationError(str(e)) from None
     for value in cfg.controller:
         out, controller = check_controller(value)
         runs.append(out)

@@ -861,8 +861,12 @@ def preflight(argv) -> List[str]:
     purpose: it imports neither torch nor the trainer, so a refused command ends in about
     a second. Returns the overrides mjvar.train adds to the command line (a resume's
     log goes into the run it continues)."""
-    with refused_in_one_line():
+    try:   # first, and before refused_in_one_line's imports (mujoco itself fails on a bad MUJOCO_GL)
         check_environment()
+    except ValueError as e:
+        print(f"mjvar.train: configuration error: {e}", file=sys.stderr)
+        sys.exit(2)
+    with refused_in_one_line():
         ns = hydra_private.args_parser().parse_args(argv)
         check_flags(ns)
         config_dir = None if ns.config_dir is None else check_config_dir(ns.config_dir, pathlib.Path(resource("conf")))
