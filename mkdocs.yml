@@ -112,4 +112,5 @@ nav:
       - Errors and faults: reference/errors.md
       - Python API: reference/api.md
       - Pretrained controllers (zoo): reference/zoo.md
+      - dm_control suite tasks: reference/dmc.md
       - Code layout: reference/layout.md

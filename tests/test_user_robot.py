@@ -171,6 +171,18 @@ def test_the_example_trains_evaluates_and_renders_from_another_folder_and_its_fi
     assert res.returncode == 0, res.stderr[-2000:]
 
 
+def test_the_gymnasium_adapter_takes_a_task_file():
+    from mjvar.gym import LocomotionEnv
+    env = LocomotionEnv(robot=str(TASK_FILE), init_noise=0.1, mass=0.2)
+    obs, _ = env.reset(seed=3)
+    assert obs.shape == (36,) and env.action_space.shape == (12,) and env.robot_spec is T.get_spec(TASK_FILE)
+    obs, reward, terminated, truncated, _ = env.step(np.zeros(12, dtype=np.float32))
+    again = LocomotionEnv(robot=str(TASK_FILE), init_noise=0.1, mass=0.2)
+    assert np.array_equal(again.reset(seed=3)[0], env.reset(seed=3)[0])   # the same seed, the same start
+    env.close()
+    again.close()
+
+
 def test_a_user_robot_cannot_take_a_built_in_name(tmp_path):
     path = _robot_dir(tmp_path, name="hopper")
     with pytest.raises(ValueError, match="'hopper' is a name of mjvar's own; give your robot another name"):

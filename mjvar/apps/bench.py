@@ -87,6 +87,16 @@ class BenchConfig:
 ABOUT = about_of("mjvar.bench", __doc__)
 
 
+def _paper(task: str):
+    """A robot's paper settings (hidden units, population): conf/task/<name>.yaml's, or a
+    robot of your own's from its task file (task=DIR/task/NAME.yaml)."""
+    if str(task).endswith((".yaml", ".yml")):
+        from mjvar.config import TaskConf
+        from mjvar.tasks.user import read_task_file
+        return TaskConf(**read_task_file(task))
+    return paper_task(task)
+
+
 def _population(task: str, seed: int, controller=None):
     """A generation-0 population (or, with a controller file, the population the ES
     would draw around that evolved controller, with its normaliser)."""
@@ -97,13 +107,13 @@ def _population(task: str, seed: int, controller=None):
     if controller:
         from mjvar.store.checkpoint import load_controller
         c = load_controller(controller)
-        if c.task != task:
-            raise ValueError(f"controller={controller} is a {c.task} controller, not {task}")
+        if c.task != spec.name:
+            raise ValueError(f"controller={controller} is a {c.task} controller, not {spec.name}")
         policy, center, norm = c.policy, c.params, c.normalizer
     else:
-        policy = MLPPolicy(spec.obs_size, spec.act_size, paper_task(task).hidden)
+        policy = MLPPolicy(spec.obs_size, spec.act_size, _paper(task).hidden)
         center, norm = policy.init_params(np.random.default_rng(seed)), Normalizer(spec.obs_size)
-    es = OpenAIES(policy.num_params, ESConfig(pop_size=paper_task(task).pop_size), seed=seed, init_params=center)
+    es = OpenAIES(policy.num_params, ESConfig(pop_size=_paper(task).pop_size), seed=seed, init_params=center)
     return spec, policy, es.ask(), norm
 
 
@@ -367,7 +377,7 @@ def cost_curves(task: str, workers: int = 0, seed: int = 0, reward: str = "ea") 
         ev.evaluate(params, norm, _pair_seeds(rng, pop, 1))
         steps, t = _time_evaluator(ev, norm, [(params, _pair_seeds(rng, pop, 1)) for _ in range(3)])
         out["population"].append({"pop_size": pop, "s_per_generation": t / 3, "steps_per_s": steps / t})
-    pop = paper_task(task).pop_size
+    pop = _paper(task).pop_size
     params = init + 0.02 * rng.standard_normal((pop, policy.num_params))
     for k in (1, 2, 3, 5, 10):
         steps, t = _time_evaluator(ev, norm, [(params, _pair_seeds(rng, pop, k)) for _ in range(3)])
@@ -384,9 +394,9 @@ def ray_wide(task: str, address: str, repeats: int = 5, seed: int = 0, reward: s
     spec, _, params, norm = _population(task, seed)
     noise = NoiseConfig(init=0.1, action=0.01)
     rng = np.random.default_rng([seed, 13])
-    wide = RayBackend(task, reward, noise, paper_task(task).hidden, address=address)
+    wide = RayBackend(task, reward, noise, _paper(task).hidden, address=address)
     n = len(wide.actors)
-    local = LocalBackend(task, reward, noise, paper_task(task).hidden, workers=n)
+    local = LocalBackend(task, reward, noise, _paper(task).hidden, workers=n)
     times = {"ray": [], "local": []}
     steps = {"ray": 0, "local": 0}
     try:
@@ -420,7 +430,10 @@ def check_config(cfg: BenchConfig) -> None:
                          f"{','.join(ROBOTS)})")
     try:
         for t in cfg.task:
-            get_spec(t)
+            if not hasattr(get_spec(t), "xml"):   # no RobotSpec: a dm_control suite task
+                raise ValueError(f"task={t}: the bench measures the compiled kernel, which a dm_control suite task "
+                                 "has none of; allowed: the kernel's robots (their generic path is measured beside "
+                                 "the kernel: generic_to_kernel)")
         check_reward_set(cfg.reward)
     except ValueError as e:
         raise UsageError(str(e)) from None
