@@ -91,6 +91,7 @@ nav:
       - Gymnasium: guide/gymnasium.md
       - Morphological variations: guide/variations.md
       - Training and its promises: guide/training.md
+      - What a config may contain: guide/configs-allowed.md
       - Sweeps and presets: guide/sweeps.md
       - Learning works: guide/learning.md
       - Performance: guide/performance.md
