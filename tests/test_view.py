@@ -84,6 +84,7 @@ def test_the_keys_pause_restart_with_the_next_seed_and_change_the_action_noise()
     p.on_key(glfw.KEY_ENTER)
     p.step()
     assert (p.seed, p.env.task.episode_seed, p.step_count) == (6, 6, 1)
+    assert p.summary() == "episode 5 (Enter at step 4), episode 6 (step 1 at the end)"
     labels, values = p.panel("controller=zoo:hopper")
     assert labels.splitlines() == ["controller", "episode seed", "step", "return", "action noise", "keys"]
     assert "6" in values.splitlines()[1] and "Up / Down" in values and "Space pause" in values
@@ -171,3 +172,51 @@ def test_a_run_directory_plays_its_best_controller(xvfb, tmp_path):
     assert f"run={tmp_path / 'run'}, episode seed 0, 5 control steps" in r.stdout
     from PIL import Image
     assert _robot_pixels(np.asarray(Image.open(tmp_path / "run.png").convert("RGB"))).sum() > 500   # a robot in view
+
+
+def _press(display: str, keysyms, at=(400, 260)):
+    """Key presses through the X server (XTest), as a person's on the viewer's window."""
+    import ctypes
+    import time
+    x, xt = ctypes.CDLL("libX11.so.6"), ctypes.CDLL("libXtst.so.6")
+    x.XOpenDisplay.restype, x.XOpenDisplay.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+    x.XKeysymToKeycode.restype, x.XKeysymToKeycode.argtypes = ctypes.c_ubyte, [ctypes.c_void_p, ctypes.c_ulong]
+    x.XFlush.argtypes = x.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    xt.XTestFakeMotionEvent.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_ulong]
+    xt.XTestFakeKeyEvent.argtypes = [ctypes.c_void_p, ctypes.c_uint, ctypes.c_int, ctypes.c_ulong]
+    dpy = x.XOpenDisplay(display.encode())
+    assert dpy, display
+    try:
+        xt.XTestFakeMotionEvent(dpy, -1, *at, 0)   # the pointer over the window: it gets the keys
+        for keysym in keysyms:
+            code = x.XKeysymToKeycode(dpy, keysym)
+            xt.XTestFakeKeyEvent(dpy, code, True, 0)
+            xt.XTestFakeKeyEvent(dpy, code, False, 0)
+            x.XFlush(dpy)
+            time.sleep(0.3)
+    finally:
+        x.XCloseDisplay(dpy)
+
+
+XK_UP, XK_DOWN, XK_RETURN, XK_SPACE = 0xFF52, 0xFF54, 0xFF0D, 0x20
+
+
+def test_the_keys_reach_the_player_through_the_viewer_window(xvfb, tmp_path):
+    if shutil.which("Xvfb") is None or not __import__("ctypes.util").util.find_library("Xtst"):
+        pytest.skip("needs libXtst (Debian: libxtst6) to press keys")
+    proc = subprocess.Popen([sys.executable, "-m", "mjvar.view", "controller=zoo:hopper", "steps=400"], cwd=tmp_path,
+                            env=dict(ENV, DISPLAY=xvfb), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().startswith("mjvar.view: playing controller=zoo:hopper")   # the window is up
+        _press(xvfb, [XK_UP, XK_UP, XK_UP, XK_DOWN, XK_RETURN, XK_SPACE])
+        import time
+        time.sleep(1.0)   # paused: the 400 steps wait
+        assert proc.poll() is None
+        _press(xvfb, [XK_SPACE])
+        out, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0 and err == "", err
+    # three up and one down from the controller's 0.01; Enter: the next episode seed
+    assert out.startswith("mjvar.view: played 400 control steps: episode 0 (Enter at step "), out
+    assert "episode 1 (" in out and out.rstrip().endswith("action noise sigma 0.11"), out

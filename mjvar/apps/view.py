@@ -102,6 +102,7 @@ class Player:
         self.env = controller.environment(**noise_overrides(cfg))
         self.seed, self.paused, self.restart, self.sigma_change = cfg.seed, False, False, 0
         self.episode_return, self.step_count, self.ended = 0.0, 0, ""
+        self.history = []   # (seed, control steps, how it ended: "fell", "time limit" or "Enter") per past episode
         self.reset(cfg.seed)
 
     def reset(self, seed: int):
@@ -135,6 +136,7 @@ class Player:
             self.set_sigma(self.sigma + change * SIGMA_STEP)
         if self.restart:
             self.restart = False
+            self.history.append((self.seed, self.step_count, self.ended or "Enter"))
             self.reset(self.seed + 1)
         if self.paused or self.ts.last():
             return False
@@ -154,6 +156,11 @@ class Player:
                 ("action noise", f"sigma {self.sigma:.2f}  (Up / Down: +/- {SIGMA_STEP:g})"),
                 ("keys", "Space pause, Enter new episode seed")]
         return "\n".join(r[0] for r in rows), "\n".join(r[1] for r in rows)
+
+    def summary(self) -> str:
+        """The episodes played, one phrase each, the current one last."""
+        past = [f"episode {seed} ({'Enter' if how == 'Enter' else how} at step {n})" for seed, n, how in self.history]
+        return ", ".join(past + [f"episode {self.seed} (step {self.step_count} at the end)"])
 
 
 def _track_camera(handle, model):
@@ -202,19 +209,49 @@ def run(cfg: ViewConfig) -> int:
     try:
         if cfg.screenshot is not None:
             return _screenshot(handle, player, given, steps, pathlib.Path(cfg.screenshot).expanduser())
-        played, next_t = 0, time.perf_counter()
-        while handle.is_running() and (steps is None or played < steps):
-            if player.step():
-                played += 1
-            elif player.ended and not player.paused:
-                time.sleep(1.0)   # the ended episode stays in view a moment, then the next one
-                player.restart = True
-            _show(handle, player, given)
-            next_t = max(next_t + CONTROL_DT, time.perf_counter() - 0.25)   # real time, no catching up
-            time.sleep(max(0.0, next_t - time.perf_counter()))
+        print(f"mjvar.view: playing {given} in MuJoCo's viewer (Space pause, Enter new episode seed, "
+              f"Up / Down action noise); close the window to stop", flush=True)
+        played = _play(handle, player, given, steps, CONTROL_DT)
     finally:
         close(handle)
+    print(f"mjvar.view: played {played} control steps: {player.summary()}; action noise sigma {player.sigma:.2f}")
     return 0
+
+
+MAX_CATCH_UP = 8        # control steps between two frames when drawing falls behind real time
+PANEL_EVERY_S = 0.25    # the panel's step and return are redrawn this often (set_texts waits for a frame)
+
+
+def _play(handle, player: Player, given: str, steps: Optional[int], dt: float) -> int:
+    """Play in real time until the window closes (or `steps` control steps): each frame
+    takes the control steps due since the clock's anchor (at most MAX_CATCH_UP: a slow
+    machine plays slower, never in bursts); pause, a new episode and an ended episode
+    move the anchor, so nothing is fast-forwarded afterwards."""
+    played, done, anchor = 0, 0, time.perf_counter()
+    shown, shown_at = None, 0.0
+    while handle.is_running() and (steps is None or played < steps):
+        now = time.perf_counter()
+        due = int((now - anchor) / dt) - done
+        if due > MAX_CATCH_UP:
+            anchor, due = now - (done + MAX_CATCH_UP) * dt, MAX_CATCH_UP
+        seed = player.seed
+        for _ in range(max(0, due)):
+            if (steps is not None and played >= steps) or not player.step():
+                break
+            played, done = played + 1, done + 1
+        if player.seed != seed or player.paused or player.ended:
+            if player.ended and not player.paused:
+                time.sleep(1.0)   # the ended episode stays in view a moment, then the next one
+                player.restart = True
+            done, anchor = player.step_count, time.perf_counter() - player.step_count * dt
+        state = (player.seed, player.sigma, player.paused, player.ended)
+        if state != shown or time.perf_counter() - shown_at > PANEL_EVERY_S:
+            labels, values = player.panel(given)
+            handle.set_texts((None, None, labels, values))
+            shown, shown_at = state, time.perf_counter()
+        handle.sync()
+        time.sleep(max(0.0, anchor + (done + 1) * dt - time.perf_counter()))
+    return played
 
 
 def close(handle, timeout: float = 10.0):
