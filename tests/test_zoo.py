@@ -141,3 +141,14 @@ def test_the_gymnasium_adapter_plays_a_zoo_controller_as_the_dm_control_task_doe
                                          r"'mjvar/Hopper-v0' with it"):
         gymnasium.make("mjvar/Ant-v0", controller="zoo:hopper")
     assert np.isfinite(total)
+
+
+def test_the_reference_page_shows_the_provenance_table():
+    """docs/reference/zoo.md's table is scripts/make_zoo.py's table of provenance.json."""
+    sys.path.insert(0, str(REPO / "scripts"))
+    try:
+        import make_zoo
+    finally:
+        sys.path.remove(str(REPO / "scripts"))
+    entries = json.loads(zoo.PROVENANCE.read_text())["controllers"]
+    assert make_zoo.table(entries) in (REPO / "docs" / "reference" / "zoo.md").read_text()
