@@ -8,7 +8,7 @@ setup:
 	@bash scripts/setup.sh
 
 # the main job on a small default: Hopper, R-EA, paper's noise, a 2.5 M-step budget (the
-# smallest at which seeds 0-2 all clear a best post-evaluation of 1000: README, Quick start)
+# smallest at which seeds 0-2 all clear a best post-evaluation of 1000: docs/tutorials/first-run.md)
 train: setup
 	$(PY) -m mjvar.train es.max_steps=2500000 $(ARGS)
 

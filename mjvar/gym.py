@@ -222,7 +222,7 @@ def make_env(controller=None, **kwargs) -> LocomotionEnv:
     an entry point's `metadata` and, for a render_mode it does not list ("human",
     "rgb_array_list"), makes the environment with "rgb_array" behind a wrapper instead;
     with this entry point every render_mode reaches LocomotionEnv, which allows None and
-    "rgb_array" only (README).
+    "rgb_array" only (docs/guide/gymnasium.md).
 
     controller: a controller file, ``zoo:NAME`` (mjvar.zoo) or a loaded Controller of this
     robot. The environment then has the controller's reward set, variations and reward

@@ -1,4 +1,4 @@
-"""The observation: its layout, its names, and what each component means (README "Observation")."""
+"""The observation: its layout, its names, and what each component means (docs/guide/tasks.md "Observation")."""
 import mujoco
 import numpy as np
 import pytest
@@ -10,7 +10,7 @@ from mjvar.tasks import robots
 ROBOTS = list(T.ROBOTS)   # the registry's paper robots (mjvar.tasks.registry)
 PLANAR = ["hopper", "walker2d", "halfcheetah"]
 FREE = ["ant", "humanoid"]
-CONTACT_PARTS = {  # README "Observation": contact-tracked parts
+CONTACT_PARTS = {  # docs/guide/tasks.md "Observation": contact-tracked parts
     "hopper": {"foot"},
     "walker2d": {"foot", "foot_left"},
     "halfcheetah": {"ffoot", "fshin", "fthigh", "bfoot", "bshin", "bthigh"},

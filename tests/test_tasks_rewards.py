@@ -1,4 +1,4 @@
-"""Rewards, termination and episode length (README "Rewards")."""
+"""Rewards, termination and episode length (docs/guide/tasks.md "Rewards")."""
 import mujoco
 import numpy as np
 import pytest
@@ -10,7 +10,7 @@ from mjvar import rewards as R
 ROBOTS = list(T.ROBOTS)   # the registry's paper robots (mjvar.tasks.registry)
 PLANAR = ["hopper", "walker2d", "halfcheetah"]
 DT = 0.0165
-# README "Rewards", R-RL: (alive bonus, electricity weight, stall weight, ends when fallen)
+# docs/guide/tasks.md "Rewards", R-RL: (alive bonus, electricity weight, stall weight, ends when fallen)
 RL = {"hopper": (1.0, 2.0, 0.1, True), "walker2d": (1.0, 2.0, 0.1, True),
       "halfcheetah": (1.0, 2.0, 0.1, False), "ant": (1.0, 2.0, 0.1, True),
       "humanoid": (2.0, 8.5, 0.425, True)}
@@ -250,7 +250,7 @@ def _pitch(quat):
 
 
 def fallen_by_design(name, physics):
-    """The upright test (README "Rewards"), computed from the raw MuJoCo state."""
+    """The upright test (docs/guide/tasks.md "Rewards"), computed from the raw MuJoCo state."""
     m, d = physics.model.ptr, physics.data.ptr
     torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "torso")
     z, pitch = d.xpos[torso, 2], _pitch(d.xquat[torso])

@@ -23,7 +23,7 @@ Writes `out` (default `<run>/ivscan_<variation>.json`, or `<controller dir>/<ste
 <variation>.json`) and, with `figure=true`, the figure beside it (`.png`): IV and SNR against
 the amplitude, mean ± standard deviation over the repeats and every repeat as a dot, with the
 chance level marked: IV = (s + 1)/(3s) for population s (the expectation of IV for two
-independent random rankings) and the SNR of that IV. JSON fields: see README ("mjvar.ivscan").
+independent random rankings) and the SNR of that IV. JSON fields: docs/reference/formats.md ("ivscan JSON").
 
 Bad input (neither or both of run/controller, a missing or damaged controller, an unknown
 variation, an amplitude its variation does not allow, an odd population, σ ≤ 0, an out path

@@ -248,7 +248,7 @@ def check_interpolation(key: str, value, keys: dict = None, resolvers: Sequence[
                              f"{also}; it may not call the resolver {name}: (a function)")
 
 
-# Hydra's settings a command line may give (README, docs/guide/configs-allowed.md): where a run
+# Hydra's settings a command line may give (docs/guide/configs-allowed.md): where a run
 # writes, and which of the launchers mjvar is tested with runs a sweep. Everything else of
 # Hydra's (callbacks, logging configs, the sweeper, _target_ of anything, the search path)
 # would let a command line or a config file have Hydra call a function of its choice.

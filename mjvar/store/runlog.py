@@ -1,7 +1,7 @@
 """The run log: TensorBoard events and a per-generation JSONL + CSV, with one set of names.
 
 Every number logged per generation has a stable key (the JSONL/CSV column) and a stable
-TensorBoard tag, listed in `TAGS` and documented in the README; the x-axis is the
+TensorBoard tag, listed in `TAGS` and documented in docs/reference/tensorboard.md; the x-axis is the
 number of environment steps counted against the budget.
 """
 from __future__ import annotations

@@ -9,7 +9,7 @@ measured IV (the re-evaluation doubles the evaluations; its steps are not counte
 presets measure IV (iv.enabled=true): a task with only IV-off runs of full length gets
 them times the IV factor measured on Hopper (its IV-on and IV-off runs); a task with only
 short IV-on runs (1 M steps, `iv_order_short`: early episodes are short, so the cost per
-step is higher) gets those, an upper bound. README ("The paper at full scale") quotes the
+step is higher) gets those, an upper bound. docs/tutorials/full-scale.md shows the
 output.
 """
 import csv
