@@ -101,13 +101,33 @@ def test_a_suite_episode_is_its_episode_seeds_and_the_noise_is_mjvars():
     assert not np.array_equal(cn[1], cn[0])
 
 
+@pytest.mark.parametrize("kind", ["friction", "mass", "strength", "length"])
+def test_body_variations_vary_a_suite_model_and_leave_it_nominal_after(kind):
+    """The body kinds on a suite task's own model, as on the kernel robots' (mjvar.tasks.bodies):
+    an episode's model is its seed's; an episode without them has the nominal model back."""
+    from mjvar.tasks import bodies
+    env = T.load("dmc:walker-walk", **{kind: 0.3})
+    model = env.physics.model.ptr
+    nominal = {f: getattr(model, f).copy() for f in bodies.FIELDS}
+    varied = []
+    for seed in (5, 5, 6):
+        env.task.next_episode_seed = seed
+        env.reset()
+        varied.append({f: getattr(model, f).copy() for f in bodies.KIND_FIELDS[kind]})
+    field = {"friction": "geom_friction", "mass": "body_mass", "strength": "actuator_gear", "length": "body_pos"}[kind]
+    assert np.array_equal(varied[0][field], varied[1][field]) and not np.array_equal(varied[0][field], varied[2][field])
+    assert not np.array_equal(varied[0][field], nominal[field])
+    env.task.noise = NoiseConfig()
+    _episode(env, 7, steps=1)
+    assert all(np.array_equal(getattr(model, f), nominal[f]) for f in bodies.FIELDS)
+
+
 @pytest.mark.parametrize("call,fragment", [
     (lambda: T.load("dmc:walker-fly"), "task='dmc:walker-fly' is not a dm_control suite task; allowed: "
                                        "dmc:walker-stand, dmc:walker-walk, dmc:walker-run"),
     (lambda: T.load("dmc:wlker-walk"), "allowed: dmc:<domain>-<task> with a domain of acrobot,"),
     (lambda: T.load("dmc:walker-walk", reward="rl"), "has the dm_control suite's own reward: allowed reward=ea"),
     (lambda: T.load("dmc:walker-walk", reward_alive=0.5), "has the dm_control suite's own reward"),
-    (lambda: T.load("dmc:walker-walk", mass=0.1), "allowed on dm_control tasks: posture and action noise"),
 ])
 def test_bad_input_on_a_suite_task_is_one_line(call, fragment):
     with pytest.raises(ValueError) as e:
@@ -126,7 +146,7 @@ def _one_line(res):
 
 def test_the_command_line_refuses_a_bad_suite_task_before_hydra_starts(tmp_path):
     for args, fragment in [(["task=dmc:walker-fly"], "not a dm_control suite task"),
-                           (["task=dmc:walker-walk", "noise.mass=0.1"], "allowed on dm_control tasks"),
+                           (["task=dmc:walker-walk", "reward.alive=0.5"], "the dm_control suite's own reward"),
                            (["task=dmc:walker-walk", "reward=rl"], "the dm_control suite's own reward")]:
         res = _cli(["-m", "mjvar.train", *args, f"hydra.run.dir={tmp_path}/run"], tmp_path)
         err = _one_line(res)

@@ -126,15 +126,8 @@ class LocomotionTask(base.Task):
         Physics' model as the evaluator applies them to its slot's; the nominal model back
         when an episode has none after one that had (`_body_changed`: what the last
         episode changed; it goes along when the task is copied with its Physics)."""
-        model, data, changed = physics.model.ptr, physics.data.ptr, self._body_changed
-        factors = variation.factors(self.noise, units, self.progress)
-        if factors:
-            changed = variation.apply(model, data, factors, changed)
-            mujoco.mj_resetData(model, data)   # mj_setConst used the data as scratch
-        elif changed:
-            variation.restore(model, changed)
-            changed = ()
-        self._body_changed = changed
+        self._body_changed = variation.vary(physics.model.ptr, physics.data.ptr, self.noise, units, self.progress,
+                                            self._body_changed)
 
     def action_spec(self, physics):
         n = self.spec.act_size

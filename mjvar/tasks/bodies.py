@@ -85,6 +85,21 @@ class BodyVariation:
                              units["variant"])
         return out
 
+    def vary(self, model: mujoco.MjModel, data: mujoco.MjData, noise: NoiseConfig, units, progress: float,
+             changed: tuple) -> tuple:
+        """An episode's body and surface variations (its unit draws `units`) applied to a
+        task's own model, or the nominal model back when the episode has none after one
+        that had (`changed`: what the last episode changed); returns what this one changed.
+        The dm_control tasks' (mjvar.tasks.base, mjvar.tasks.dmc) setup of an episode."""
+        factors = self.factors(noise, units, progress)
+        if factors:
+            changed = self.apply(model, data, factors, changed)
+            mujoco.mj_resetData(model, data)   # mj_setConst used the data as scratch
+        elif changed:
+            self.restore(model, changed)
+            changed = ()
+        return changed
+
     def restore(self, model: mujoco.MjModel, fields=FIELDS) -> None:
         """The nominal values of `fields` (default: every array a variation changes)."""
         for f in fields:

@@ -8,8 +8,9 @@ joints (added after the suite's initialisation, then forwarded) and the action n
 every step (added to the controller's action, then clipped to the action bounds). The
 observation is the suite's, flattened in its spec's order. The reward is the suite's
 (`reward=ea`, the default, stands for it; R-RL and the reward weights are mjvar's
-locomotion rewards and are refused here). Body and surface variations need the kernel's
-robot family and are refused too.
+locomotion rewards and are refused here). The body and surface variations (friction,
+mass, strength, length) change the suite model as they change a kernel robot's
+(mjvar.tasks.bodies, from the suite's own MJCF); a kind the model has no parts of is refused.
 
 These tasks have no compiled kernel: the trainer evaluates them through the generic path
 (mjvar.evaluation.generic: the environment's own step in Python, over a thread pool).
@@ -33,7 +34,8 @@ from typing import Optional, Tuple
 import numpy as np
 
 from mjvar.rewards import SUITE_KIND, RewardParams
-from mjvar.variations import SEED_HIGH, NoiseConfig, action_noise, draw_episode_noise, init_noise
+from mjvar.tasks import bodies
+from mjvar.variations import BODY_KINDS, SEED_HIGH, NoiseConfig, action_noise, draw_episode_noise, init_noise
 
 PREFIX = "dmc:"   # task=dmc:<domain>-<task> (mjvar.tasks.registry names them so)
 # what a dm_control task's `task` section defaults to (es.pop_size's and es.max_steps'
@@ -109,11 +111,19 @@ def spec_of(name: str) -> DmcSpec:
     return DmcSpec(name=name, domain=domain, task=task, obs_size=obs, act_size=act)
 
 
+PARTS = {"friction": "robot geoms", "mass": "bodies", "strength": "actuators", "length": "limbs"}
+
+
 def check_noise(spec: DmcSpec, noise: NoiseConfig) -> None:
-    if noise.body:
-        raise ValueError(f"task={spec.name}: the body and surface variations (noise.friction, .mass, .strength, "
-                         ".length) need mjvar's locomotion robots; allowed on dm_control tasks: posture and "
-                         "action noise (noise.init, noise.action and their schedules)")
+    """ValueError for a body kind the suite task's model does not allow (one with nothing
+    to vary: no parts of that kind)."""
+    if not noise.body:
+        return
+    counts = bodies.of_robot(spec.xml_path).counts
+    for kind in BODY_KINDS:
+        if noise.body_amplitude(kind, 1.0) > 0 and not counts.get(kind):
+            raise ValueError(f"task={spec.name}: noise.{kind} varies nothing on this model (it has no {PARTS[kind]}); "
+                             f"allowed here: {', '.join(k for k in BODY_KINDS if counts.get(k)) or 'no body kind'}")
 
 
 def check_reward(spec: DmcSpec, reward: str, weights=None) -> None:
@@ -161,6 +171,7 @@ def _make_task_class():
             self.episode_seed: Optional[int] = None
             self.step_count = 0
             self._joints = None
+            self._body_changed: tuple = ()   # the model arrays the last episode's body variations changed
 
         def initialize_episode(self, physics):
             if self.next_episode_seed is not None:
@@ -168,7 +179,13 @@ def _make_task_class():
             else:
                 self.episode_seed = int(self.random.randint(0, SEED_HIGH))
             check_noise(self.spec, self.noise)
-            self._noise = draw_episode_noise([self.episode_seed], self.spec.act_size, self.noise.init_dist)
+            # the body and surface variations: only when on, or to undo an earlier episode's
+            variation = bodies.of_robot(self.spec.xml_path) if self.noise.body or self._body_changed else None
+            self._noise = draw_episode_noise([self.episode_seed], self.spec.act_size, self.noise.init_dist,
+                                             body=variation and variation.plan(self.noise))
+            if variation is not None:
+                self._body_changed = variation.vary(physics.model.ptr, physics.data.ptr, self.noise,
+                                                    self._noise.body_units[0], self.progress, self._body_changed)
             self.inner._random = np.random.RandomState(self.episode_seed)   # the suite's own draws
             self.inner.initialize_episode(physics)
             if self._joints is None:
