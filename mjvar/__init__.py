@@ -90,6 +90,26 @@ if not any(isinstance(f, _MovedModules) for f in sys.meta_path):
     sys.meta_path.append(_MovedModules())
 
 
+def moved_names(old: str, *homes: str):
+    """The module ``__getattr__`` of an entry-point module (``python -m mjvar.<name>``)
+    whose code moved into `homes`: mjvar 0.1's ``from mjvar.checkpoint import
+    load_controller`` gets the object from its new module, with a DeprecationWarning
+    naming it; a name none of them has is an AttributeError naming where the code went."""
+    def __getattr__(name: str):
+        if not name.startswith("__"):
+            for home in homes:
+                module = importlib.import_module(home)
+                if hasattr(module, name):
+                    value = getattr(module, name)
+                    where = getattr(value, "__module__", None)   # the module that defines it, if it says
+                    where = where if isinstance(where, str) and where.startswith("mjvar.") else home
+                    warnings.warn(f"{old}.{name} moved to {where}.{name}; import it from there",
+                                  DeprecationWarning, stacklevel=2)
+                    return value
+        raise AttributeError(f"module {old!r} has no attribute {name!r} (its code moved to {', '.join(homes)})")
+    return __getattr__
+
+
 def __getattr__(name: str):
     if name in _HOMES:
         value = getattr(importlib.import_module(_HOMES[name]), name)

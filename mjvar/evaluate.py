@@ -2,6 +2,11 @@
 import os
 import sys
 
+from mjvar import moved_names
+
+# mjvar 0.1's `from mjvar.evaluate import X`: X from where its code moved, with a DeprecationWarning
+__getattr__ = moved_names("mjvar.evaluate", "mjvar.apps.evaluate", "mjvar.evaluation.protocol")
+
 if __name__ == "__main__":
     # nothing here renders: without a display, letting dm_control probe GLFW (on the imports)
     # only prints a warning

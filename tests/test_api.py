@@ -82,3 +82,30 @@ def test_the_docstring_example_runs(tmp_path):
     assert action.shape == (mjvar.get_spec("hopper").act_size,) and noise.action == 0.3
     g = mjvar.gait(controller, seed=0, init_noise=0.0, action_noise=0.0)
     assert g["length"] == 1000 and g["distance_m"] > 2, g   # the zoo's Hopper walks
+
+
+# mjvar 0.1's entry-point modules held their code; `from mjvar.<name> import X` still works
+OLD_NAMES = [("mjvar.checkpoint", "load_controller", "mjvar.store.checkpoint"),
+             ("mjvar.checkpoint", "Controller", "mjvar.store.checkpoint"),
+             ("mjvar.evaluate", "evaluate_run", "mjvar.evaluation.protocol"),
+             ("mjvar.evaluate", "EvaluateConfig", "mjvar.apps.evaluate"),
+             ("mjvar.train", "TrainConfig", "mjvar.config"),
+             ("mjvar.report", "main", "mjvar.apps.report"),
+             ("mjvar.ivscan", "IvscanConfig", "mjvar.apps.ivscan")]
+
+
+@pytest.mark.parametrize("old,name,new", OLD_NAMES)
+def test_a_name_of_an_old_entry_module_is_its_new_object_with_a_warning_naming_it(old, name, new):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        value = getattr(importlib.import_module(old), name)
+    assert value is getattr(importlib.import_module(new), name)
+    assert [str(w.message) for w in caught if issubclass(w.category, DeprecationWarning)] == [
+        f"{old}.{name} moved to {new}.{name}; import it from there"]
+
+
+def test_a_name_no_new_module_has_is_an_attribute_error_naming_where_the_code_went():
+    import mjvar.checkpoint
+    with pytest.raises(AttributeError, match=r"module 'mjvar.checkpoint' has no attribute 'nonesuch' "
+                                             r"\(its code moved to mjvar.store.checkpoint\)"):
+        mjvar.checkpoint.nonesuch
