@@ -131,8 +131,8 @@ def run(cfg: RenderConfig) -> Dict:
     out = default_out(cfg, controller.task)
     out.parent.mkdir(parents=True, exist_ok=True)
     gif = GifEncoder() if cfg.gif or cfg.tensorboard else None
-    from mjvar.tasks.robots import CONTROL_DT
-    fps = cfg.fps if cfg.fps is not None else 1.0 / (CONTROL_DT * cfg.every)
+    from mjvar.tasks import get_spec
+    fps = cfg.fps if cfg.fps is not None else 1.0 / (get_spec(controller.task).control_dt * cfg.every)
     # written beside `out` and renamed at the end, so a failed render leaves no half video
     partial = out.with_name(out.stem + ".partial.mp4")
     mp4 = Mp4Writer(partial, fps)

@@ -238,7 +238,6 @@ def record_episode(controller, on_frame: Callable[[np.ndarray], None], **setting
     s = RenderSettings(**settings)
     import_gl()
     from mjvar.evaluation.rollout import rollout
-    from mjvar.tasks.robots import CONTROL_DT
 
     env = controller.environment(**noise_overrides(s))
     clock = dict(render_s=0.0, frames=0)
@@ -261,7 +260,7 @@ def record_episode(controller, on_frame: Callable[[np.ndarray], None], **setting
         ep = rollout(env, controller, shoot, seed=s.seed, max_steps=s.steps)
         return dict(task=controller.task, episode_seed=env.task.episode_seed,
                     episode_return=ep.reward, length=ep.length, ended=ep.ended, frames=clock["frames"],
-                    every=s.every, frame_dt=CONTROL_DT * s.every, width=s.width, height=s.height,
+                    every=s.every, frame_dt=env.control_timestep() * s.every, width=s.width, height=s.height,
                     backend=select_gl_backend(), render_seconds=clock["render_s"],
                     first_frame_seconds=clock["first_s"], total_seconds=time.perf_counter() - clock["t0"])
     finally:

@@ -55,6 +55,7 @@ class DmcSpec:
     task: str
     obs_size: int
     act_size: int
+    control_dt: float  # seconds of simulated time per control step (the suite's, e.g. walker's 0.025)
     rewards: RewardParams = SUITE_REWARD
 
     @property
@@ -107,8 +108,9 @@ def spec_of(name: str) -> DmcSpec:
     env = _suite_env(domain, task, 0)
     obs = sum(int(np.prod(s.shape)) for s in env.observation_spec().values())
     act = int(np.prod(env.action_spec().shape))
+    dt = float(env.control_timestep())
     env.close()
-    return DmcSpec(name=name, domain=domain, task=task, obs_size=obs, act_size=act)
+    return DmcSpec(name=name, domain=domain, task=task, obs_size=obs, act_size=act, control_dt=dt)
 
 
 PARTS = {"friction": "robot geoms", "mass": "bodies", "strength": "actuators", "length": "limbs"}

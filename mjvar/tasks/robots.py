@@ -62,6 +62,11 @@ class RobotSpec:
     def xml_path(self) -> pathlib.Path:
         return ASSETS / self.xml
 
+    @property
+    def control_dt(self) -> float:
+        """Seconds of simulated time per control step (every kernel robot's CONTROL_DT)."""
+        return CONTROL_DT
+
 
 class RobotLayout:
     """Indices of a robot's named parts in a compiled model."""
