@@ -112,7 +112,7 @@ def test_ivscan_takes_a_zoo_controller(tmp_path):
 
 
 @pytest.mark.parametrize("app,args", [("mjvar.evaluate", []), ("mjvar.render", []), ("mjvar.ivscan", []),
-                                      ("mjvar.view", ["screenshot=x.png"])])
+                                      ("mjvar.view", ["screenshot=x.png"]), ("mjvar.bench", ["task=hopper"])])
 def test_an_unknown_zoo_name_is_one_line_in_every_tool(tmp_path, app, args):
     r = _cli(tmp_path, app, "controller=zoo:nope", *args, timeout=120)
     lines = [x for x in r.stderr.splitlines() if x.strip()]

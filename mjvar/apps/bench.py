@@ -75,7 +75,8 @@ class BenchConfig:
     seed: int = key(0, "population and episode seeds", ge=0)
     reward: str = key("ea", "reward set: ea | rl")
     iv: bool = key(True, "each generation also re-evaluates the population for IV, as training does")
-    controller: Optional[str] = key(None, "a controller file: measure the population the ES draws around it")
+    controller: Optional[str] = key(None, "a controller file, or zoo:NAME (mjvar.zoo): measure the population the "
+                                          "ES draws around it")
     ray: Optional[str] = key(None, "instead: the cost of going wide: one generation on the Ray cluster at this "
                                    "address (one actor per CPU) against the local backend on as many workers")
     repeats: int = key(5, "ray= / variations=: generations timed per backend or kind, alternating (medians "
@@ -106,7 +107,8 @@ def _population(task: str, seed: int, controller=None):
     spec = get_spec(task)
     if controller:
         from mjvar.store.checkpoint import load_controller
-        c = load_controller(controller)
+        from mjvar.zoo import controller_file
+        c = load_controller(controller_file(controller))
         if c.task != spec.name:
             raise ValueError(f"controller={controller} is a {c.task} controller, not {spec.name}")
         policy, center, norm = c.policy, c.params, c.normalizer
@@ -439,8 +441,9 @@ def check_config(cfg: BenchConfig) -> None:
         raise UsageError(str(e)) from None
     if cfg.controller is not None:
         from mjvar.store.checkpoint import load_controller
+        from mjvar.zoo import controller_file
         try:   # read here, before any robot's process starts: a bad file is one line
-            controller = load_controller(cfg.controller)
+            controller = load_controller(controller_file(cfg.controller))
         except (ValueError, FileNotFoundError) as e:
             raise UsageError(" ".join(str(e).split())) from None
         other = [t for t in cfg.task if t != controller.task]
