@@ -234,7 +234,11 @@ def make_env(controller=None, **kwargs) -> LocomotionEnv:
     from mjvar.store.checkpoint import Controller, load_controller
     c = controller if isinstance(controller, Controller) else load_controller(controller_file(controller))
     robot = kwargs.get("robot")
-    if c.task != robot:
+    name = robot
+    if isinstance(robot, str) and robot.endswith((".yaml", ".yml")):   # a robot of your own: its task file
+        from mjvar.tasks import get_spec
+        name = get_spec(robot).name
+    if c.task != name:
         ids = {r: i for i, r in IDS.items()}
         raise ValueError(f"controller={controller!r} is a {c.task} controller and this environment is {robot}; make "
                          f"{ids.get(c.task, c.task)!r} with it")

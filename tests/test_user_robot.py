@@ -183,6 +183,24 @@ def test_the_gymnasium_adapter_takes_a_task_file():
     again.close()
 
 
+def test_the_gymnasium_entry_point_runs_a_controller_of_the_robot(tmp_path):
+    """make_env(controller=...) of a task file: the controller's robot is the file's."""
+    from mjvar.gym import make_env
+    from mjvar.store.checkpoint import Controller, save_controller, load_controller
+    spec = T.get_spec(TASK_FILE)
+    policy = MLPPolicy(spec.obs_size, spec.act_size, 4)
+    save_controller(tmp_path / "best.npz", Controller(task="quadruped", reward="ea", hidden=4,
+                                                      params=policy.init_params(np.random.default_rng(0)),
+                                                      normalizer=Normalizer(spec.obs_size), noise=NoiseConfig()))
+    c = load_controller(tmp_path / "best.npz")
+    env = make_env(controller=c, robot=str(TASK_FILE))
+    obs, _ = env.reset(seed=0)
+    assert env.unwrapped.controller.act(obs).shape == (12,)
+    env.close()
+    with pytest.raises(ValueError, match="is a quadruped controller and this environment is hopper"):
+        make_env(controller=c, robot="hopper")
+
+
 def test_a_user_robot_cannot_take_a_built_in_name(tmp_path):
     path = _robot_dir(tmp_path, name="hopper")
     with pytest.raises(ValueError, match="'hopper' is a name of mjvar's own; give your robot another name"):
