@@ -5,6 +5,7 @@
 #   nohup bash scripts/reproduce.sh > outputs/reproduce.log 2>&1 &   # rounds 1, 2, then 3
 #   bash scripts/reproduce.sh round2                                   # round 2 only
 #   bash scripts/reproduce.sh round3                                   # round 3 (issue 30) only
+#   bash scripts/reproduce.sh round3_matched                           # round 3's claim 10 at matched IV
 #   bash scripts/reproduce.sh round2_budget:3 round2_humanoid_authors  # only these stages
 #   bash scripts/reproduce.sh --list round2                            # print the stages, run nothing
 #   bash scripts/reproduce.sh --park                                   # park the unfinished runs (below)
@@ -46,8 +47,14 @@ ROUND2=()
 for seed in 0 1 2 3 4; do ROUND2+=(round2_budget:$seed round2_posture_dist:$seed round2_humanoid_authors:$seed); done
 for seed in 5 6 7 8 9; do ROUND2+=(round2_ten_seeds_action_noise:$seed round2_ten_seeds_episodes:$seed); done
 # Round 3 (issue 30), pre-registered in docs/reproduction/RULES.md: claim 6's mechanism at
-# 50 M (R-RL seeds 5-9), then claims 5 and 8 at 50 M for R-EA (seeds 5-9), seed by seed
+# 50 M (R-RL seeds 5-9), then claims 5 and 8 at 50 M for R-EA (seeds 5-9), seed by seed;
+# claim 10 at matched IV (5 M) is its own list, ROUND3_MATCHED, run beside them
 ROUND3=()
+ROUND3_MATCHED=()
+for seed in 0 1 2 3 4; do ROUND3_MATCHED+=(round3_claim10_posture_ea:$seed round3_claim10_posture_rl:$seed); done
+for seed in 5 6 7 8 9; do
+  ROUND3_MATCHED+=(round3_claim10_posture_ea:$seed round3_claim10_posture_rl:$seed round3_claim10_action_iv:$seed)
+done
 for seed in 5 6 7 8 9; do ROUND3+=(round3_claim6_50m:$seed); done
 for seed in 5 6 7 8 9; do ROUND3+=(round3_claim8_50m:$seed); done
 
@@ -64,13 +71,14 @@ if [ "${1:-}" = "--park" ]; then
   [ $found = 1 ] || echo "reproduce.sh: no sweep under outputs/experiments/: nothing to park"
   exit 0
 fi
-[ $# -gt 0 ] || set -- round1 round2 round3
+[ $# -gt 0 ] || set -- round1 round2 round3 round3_matched
 STAGES=()
 for a in "$@"; do
   case "$a" in
     round1) STAGES+=("${ROUND1[@]}") ;;
     round2) STAGES+=("${ROUND2[@]}") ;;
     round3) STAGES+=("${ROUND3[@]}") ;;
+    round3_matched) STAGES+=("${ROUND3_MATCHED[@]}") ;;
     *) STAGES+=("$a") ;;
   esac
 done
@@ -78,7 +86,7 @@ done
 for s in "${STAGES[@]}"; do
   preset=${s%%:*}
   if [ ! -f "conf/experiment/$preset.yaml" ]; then
-    echo "reproduce.sh: unknown stage $s: there is no conf/experiment/$preset.yaml (stages: round1, round2, round3, a preset or PRESET:SEED)" >&2
+    echo "reproduce.sh: unknown stage $s: there is no conf/experiment/$preset.yaml (stages: round1, round2, round3, round3_matched, a preset or PRESET:SEED)" >&2
     exit 2
   fi
   if [[ $s == *:* ]] && ! [[ ${s#*:} =~ ^[0-9]+$ ]]; then

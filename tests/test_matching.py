@@ -58,3 +58,14 @@ def test_the_same_scan_and_seed_give_the_same_interval():
     assert M.matched_amplitude(s, target=0.3, resamples=500) == M.matched_amplitude(s, target=0.3, resamples=500)
     with pytest.raises(ValueError, match="exactly one of target and target_iv"):
         M.matched_amplitude(s)
+
+
+def test_scans_of_one_controller_merge_and_disagreeing_ones_are_refused():
+    lo = dict(_scan(1.2, 0.03, 4), controller="c", variation="init", seed=0)
+    hi = dict(lo, amplitudes=[0.4, 0.5], iv=[lo["iv"][-1], [0.6, 0.6, 0.6, 0.6]])
+    m = M.merge_scans(lo, hi)
+    assert m["amplitudes"] == lo["amplitudes"] + [0.5] and m["iv"][-1] == [0.6] * 4
+    with pytest.raises(ValueError, match="disagree at amplitude 0.4"):
+        M.merge_scans(lo, dict(hi, iv=[[0.0] * 4, [0.6] * 4]))
+    with pytest.raises(ValueError, match="differ in controller"):
+        M.merge_scans(lo, dict(hi, controller="other"))

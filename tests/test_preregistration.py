@@ -43,7 +43,7 @@ def test_the_registration_check_catches_data_committed_before_or_with_its_rules(
     design = power.DESIGNS[0]
     subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
     rules_md = tmp_path / "docs" / "reproduction" / "RULES.md"
-    folder = tmp_path / "docs" / "reproduction" / design.folder
+    folder = tmp_path / "docs" / "reproduction" / design.folders[0]
     rules_md.parent.mkdir(parents=True)
     rules_md.write_text("# rules\n")
     _commit(tmp_path, "rules without the design")
@@ -58,9 +58,9 @@ def test_the_registration_check_catches_data_committed_before_or_with_its_rules(
     # the same commit holding both is not a registration before the data either
     other = tmp_path / "other"
     subprocess.run(["git", "init", "-q", str(other)], check=True)
-    (other / "docs" / "reproduction" / design.folder).mkdir(parents=True)
+    (other / "docs" / "reproduction" / design.folders[0]).mkdir(parents=True)
     (other / "docs" / "reproduction" / "RULES.md").write_text(f"### Design {design.name}\n")
-    (other / "docs" / "reproduction" / design.folder / "runs.csv").write_text("run\n")
+    (other / "docs" / "reproduction" / design.folders[0] / "runs.csv").write_text("run\n")
     _commit(other, "both at once")
     assert not power.registration(other, design)["ok"]
     # and rules first, then data, is
@@ -69,8 +69,8 @@ def test_the_registration_check_catches_data_committed_before_or_with_its_rules(
     (good / "docs" / "reproduction").mkdir(parents=True)
     (good / "docs" / "reproduction" / "RULES.md").write_text(f"### Design {design.name}\n")
     _commit(good, "rules")
-    (good / "docs" / "reproduction" / design.folder).mkdir()
-    (good / "docs" / "reproduction" / design.folder / "runs.csv").write_text("run\n")
+    (good / "docs" / "reproduction" / design.folders[0]).mkdir()
+    (good / "docs" / "reproduction" / design.folders[0] / "runs.csv").write_text("run\n")
     _commit(good, "data")
     assert power.registration(good, design)["ok"]
 
@@ -79,23 +79,25 @@ COMMITTED = json.loads((REPRO / "power.json").read_text())
 
 
 def test_the_committed_power_file_names_every_design_and_each_observed_verdict_rederives():
-    runs = data.replications(data.load_runs(REPRO))
+    runs = data.load_runs(REPRO)
     assert [d["name"] for d in COMMITTED["designs"]] == [d.name for d in power.DESIGNS]
     for d, entry in zip(power.DESIGNS, COMMITTED["designs"]):
-        a, b = power.arms(d, runs)
-        assert [len(a), len(b)] == entry["committed_runs"]
-        assert {int(r["seed"]) for r in a + b} <= set(d.registered)     # later seeds never enter it
+        assert entry["folders"] == list(d.folders) and entry["runs_per_arm"] == d.n
         for t, te in zip(d.tests, entry["tests"]):
+            a, b = power.arms(d, runs, t.metric or "posteval_mean")
+            assert [len(a), len(b)] == te["committed_runs"], t.name
+            assert {int(r["seed"]) for r in a + b} <= set(d.registered)     # later seeds never enter it
             assert power._clean(power.observed(t, a, b)) == te["observed"], t.name
-            assert abs(sum(te["categories"]["bootstrap"].values()) - 1) < 1e-9
+            for shares in te["categories"].values():
+                assert abs(sum(shares.values()) - 1) < 1e-9
 
 
 @pytest.mark.parametrize("test_index", [0, 2])     # claim 6's score and mechanism tests
 def test_the_committed_power_of_claim_6_is_what_the_simulation_gives(test_index):
     d = power.DESIGNS[0]
-    runs = data.replications(data.load_runs(REPRO))
-    a, b = power.arms(d, runs)
+    runs = data.load_runs(REPRO)
     t = d.tests[test_index]
+    a, b = power.arms(d, runs, t.metric or "posteval_mean")
     entry = COMMITTED["designs"][0]["tests"][test_index]
     for m in power.METHODS:
         got = power.simulate(d, t, a, b, m, COMMITTED["simulations"])
@@ -118,3 +120,25 @@ def test_a_smoothed_bootstrap_draw_stays_near_its_arm_and_has_no_ties():
     assert len(np.unique(d)) == 1000
     assert abs(np.median(d) - 1020) < 10 and power.silverman(x) > 0
     assert power.silverman(np.array([5.0])) == 0.0
+
+
+def test_two_arms_are_at_matched_iv_only_when_the_interval_of_their_difference_is_inside_the_margin():
+    rng = np.random.default_rng(3)
+    a = 0.30 + 0.005 * rng.standard_normal(10)
+    assert power.match_category(a, a[::-1] + 0.001) == power.MATCHED
+    assert power.match_category(a, a + 0.05) == power.NOT_MATCHED          # centred 0.05 apart
+    wide = 0.30 + 0.05 * rng.standard_normal(10)                           # centred, but too spread to tell
+    assert power.match_category(wide, wide[::-1]) == power.NOT_MATCHED
+
+
+def test_a_proxy_arm_is_simulated_whole_and_the_iv_match_centres_it_on_the_other_arm():
+    d = next(x for x in power.DESIGNS if x.proxy_a)
+    runs = [dict(seed=s, posteval_mean=100.0 + s, iv_mean=0.2 + 0.001 * s, novar_length=1000, novar_distance_m=0.5)
+            for s in range(5)]
+    far = [dict(r, posteval_mean=r["posteval_mean"] + 1000, iv_mean=r["iv_mean"] + 0.1) for r in runs]
+    t_iv = next(t for t in d.tests if t.kind == "iv_match")
+    t_score = next(t for t in d.tests if t.kind == "score")
+    # centred, the IVs of two tight arms match whatever their distance before centring
+    assert power.simulate(d, t_iv, runs, far, "bootstrap", sims=50) == {power.MATCHED: 1.0}
+    # the score is not centred: B far above A agrees every time
+    assert power.simulate(d, t_score, runs, far, "bootstrap", sims=50) == {rules.AGREES: 1.0}

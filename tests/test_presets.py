@@ -84,6 +84,9 @@ EXPECTED = {
                           action_noise(("a001", "a03"), iv=False, budget=50 * M, rewards=("rl",))),
     "round3_claim8_50m": (f"{E}/action_noise_50m_ea_seeds5_9", list(range(5, 10)),
                           action_noise(("a001", "a03"), iv=False, budget=50 * M, rewards=("ea",))),
+    "round3_claim10_posture_ea": (f"{E}/posture_matched_small", list(range(10)), posture("hopper", ("ea",), ("0.42",), True)),
+    "round3_claim10_posture_rl": (f"{E}/posture_matched_small", list(range(10)), posture("hopper", ("rl",), ("0.33",), True)),
+    "round3_claim10_action_iv": (f"{E}/action_noise_iv_seeds5_9", list(range(5, 10)), action_noise(("a03",), iv=True)),
 }
 
 
@@ -196,7 +199,7 @@ def test_reproduce_sh_lists_existing_presets_seed_by_seed_and_refuses_unknown_st
     bad = sh("--list", "round2_budget:1", "nope:2")
     assert bad.returncode == 2 and bad.stdout == ""
     assert bad.stderr.strip() == ("reproduce.sh: unknown stage nope:2: there is no conf/experiment/nope.yaml "
-                                  "(stages: round1, round2, round3, a preset or PRESET:SEED)")
+                                  "(stages: round1, round2, round3, round3_matched, a preset or PRESET:SEED)")
 
 
 def test_the_presets_cli_lists_jobs_and_its_dir_and_refuses_an_unknown_preset_in_one_line(capsys):

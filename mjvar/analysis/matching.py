@@ -95,3 +95,28 @@ def iv_at(scan: dict, amplitude: float) -> list:
     if float(amplitude) not in amps:
         raise ValueError(f"amplitude {amplitude} is not on the scan's grid {amps}")
     return list(scan["iv"][amps.index(float(amplitude))])
+
+
+def merge_scans(*scans: dict) -> dict:
+    """One scan from several of the same controller, variation, population, σ, repeats and
+    seed on different grids (an ivscan's repeat r draws the same population and episode
+    seeds at every amplitude, so a shared amplitude must hold the same IVs: checked)."""
+    if not scans:
+        raise ValueError("merge_scans needs at least one scan")
+    keys = ("controller", "variation", "pop_size", "sigma", "repeats", "seed", "others", "base_noise")
+    first = scans[0]
+    for s in scans[1:]:
+        for k in keys:
+            if s.get(k) != first.get(k):
+                raise ValueError(f"scans differ in {k}: {first.get(k)!r} against {s.get(k)!r}; only scans of one "
+                                 "controller and settings can be merged")
+    rows = {}
+    for s in scans:
+        for a, iv in zip(s["amplitudes"], s["iv"]):
+            a = float(a)
+            if a in rows and rows[a] != list(iv):
+                raise ValueError(f"scans disagree at amplitude {a}: the same repeat should give the same IV")
+            rows[a] = list(iv)
+    amps = sorted(rows)
+    return dict(first, amplitudes=amps, iv=[rows[a] for a in amps],
+                iv_mean=[float(np.mean(rows[a])) for a in amps])

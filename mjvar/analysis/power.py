@@ -1,8 +1,9 @@
 """Power of the round-3 designs (docs/reproduction/RULES.md, "Round 3 designs"), estimated
 before their runs from the runs already committed.
 
-A design adds `new` seeds to each of two arms (A, the reference, and B) whose first seeds
-are committed. Its decisive verdict is "agrees" or "disagrees" (Holm p < 0.05 under
+A design brings two arms (A, the reference, and B) to `n` runs each, adding seeds to the
+runs committed at registration (or, for a proxy arm, standing in committed runs of a
+nearby condition for a condition not yet run: those are simulated from, never kept). Its decisive verdict is "agrees" or "disagrees" (Holm p < 0.05 under
 RULES.md's categories); the power is the share of simulated outcomes that are decisive,
 and the share of each category is reported too.
 
@@ -60,31 +61,49 @@ class Design:
     name: str
     title: str
     where: Dict[str, object]   # the condition both arms share (data.select keys)
-    arm: str                   # the key that tells the arms apart
-    a: object                  # its value in the reference arm
-    b: object                  # its value in the other arm
-    new: int                   # seeds added per arm
+    a: Dict[str, object]       # the reference arm's own condition
+    b: Dict[str, object]       # the other arm's
+    n: int                     # runs per arm in the design's final analysis
     registered: Tuple[int, ...]  # the arms' seeds committed when the design was registered
-    folder: str                # docs/reproduction/<folder>: where the design's runs land
+    folders: Tuple[str, ...]   # docs/reproduction/<folder>: where the design's runs land
     tests: Tuple[Test, ...] = field(default_factory=tuple)
+    proxy_a: str = ""          # set: A's committed runs only stand in for A's condition (named here), not yet run;
+                               # every one of A's runs is then simulated, none kept
 
 
 HOPPER_50M = {"task": "hopper", "init_noise": 0.03, "schedule": "fixed", "max_steps": 50_000_000, "episodes": 1}
+HOPPER_5M = {"task": "hopper", "init_dist": "uniform", "schedule": "fixed", "max_steps": 5_000_000, "episodes": 1}
+FIXED_01, FIXED_3 = {"action_noise": 0.01}, {"action_noise": 0.3}
+MATCHED = "matched"
+NOT_MATCHED = "not matched"
+
+
+def _claim10(reward: str) -> Design:
+    return Design(
+        f"claim10_matched_{reward}",
+        f"Claim 10 at matched IV (R-{reward.upper()}): fixed action .3 against posture noise of fixed .3's IV, 10 seeds",
+        dict(HOPPER_5M, reward=reward), {"init_noise": 0.1, "action_noise": 0.01}, {"init_noise": 0.03, **FIXED_3},
+        10, tuple(range(10)), ("posture_matched_small", "action_noise_iv_seeds5_9"),
+        (Test(10, "IV matched (reading 7), the posture arm centred on fixed .3's IV", "iv_match", "iv_mean"),
+         Test(10, "score: standard post-evaluation, fixed .3 against the matched posture arm", "score",
+              "posteval_mean")),
+        proxy_a="posture noise at the amplitude of fixed .3's IV (posture 0.1's runs stand in)")
+
 
 DESIGNS = (
     Design("claim6_50m", "Claim 6's mechanism at the paper's budget (R-RL, fixed .3 against .01, seeds 5-9)",
-           dict(HOPPER_50M, reward="rl"), "action_noise", 0.01, 0.3, 5, tuple(range(5)),
-           "action_noise_50m_rl_seeds5_9",
+           dict(HOPPER_50M, reward="rl"), FIXED_01, FIXED_3, 10, tuple(range(5)), ("action_noise_50m_rl_seeds5_9",),
            (Test(6, "score: standard post-evaluation", "score", "posteval_mean"),
             Test(6, "score: posture 0.1, action 0.01 (round 2's metric, beside)", "score", "robust_0"),
             Test(6, "mechanism: share of walkers (Fisher)", "walk_share"),
             Test(5, "R-RL: robustness test", "score", "robustness_mean"),
             Test(8, "R-RL: episode without variations", "score", "novar_return"))),
     Design("claim8_50m", "Claims 5 and 8 at the paper's budget for R-EA (fixed .3 against .01, seeds 5-9)",
-           dict(HOPPER_50M, reward="ea"), "action_noise", 0.01, 0.3, 5, tuple(range(5)),
-           "action_noise_50m_ea_seeds5_9",
+           dict(HOPPER_50M, reward="ea"), FIXED_01, FIXED_3, 10, tuple(range(5)), ("action_noise_50m_ea_seeds5_9",),
            (Test(8, "R-EA: episode without variations", "score", "novar_return"),
             Test(5, "R-EA: robustness test", "score", "robustness_mean"))),
+    _claim10("ea"),
+    _claim10("rl"),
 )
 
 
@@ -152,11 +171,21 @@ def score_category(a: np.ndarray, b: np.ndarray) -> str:
     return rules.directional(rules.compare(a, b, rules.margin(a)))
 
 
-def arms(design: Design, runs: list) -> Tuple[List[dict], List[dict]]:
-    """The two arms' runs of the seeds committed at registration (later seeds, the design's
-    own data, never enter its power estimate, so power.json stays as registered)."""
-    here = data.select(runs, seed=lambda s: int(s) in design.registered, **design.where)
-    return ([r for r in here if r[design.arm] == design.a], [r for r in here if r[design.arm] == design.b])
+def arms(design: Design, runs: list, metric: str = "posteval_mean") -> Tuple[List[dict], List[dict]]:
+    """The two arms' runs of the seeds committed at registration that measured `metric`
+    (later seeds, the design's own data, never enter its power estimate, so power.json
+    stays as registered). IV comes from IV-on runs, anything else from one run per seed."""
+    reps = data.replications(runs, iv=metric == "iv_mean")
+    here = data.select(reps, seed=lambda s: int(s) in design.registered, **design.where)
+    return tuple([r for r in data.select(here, **arm) if r.get(metric) is not None] for arm in (design.a, design.b))
+
+
+def match_category(a: np.ndarray, b: np.ndarray) -> str:
+    """RULES.md's reading 7: two conditions are at matched IV when the 95 % interval of
+    their IV difference lies inside +-0.02."""
+    c = rules.compare(a, b, rules.IV_MARGIN)
+    ok = c["delta"] is not None and -rules.IV_MARGIN < c["low"] and c["high"] < rules.IV_MARGIN
+    return MATCHED if ok else NOT_MATCHED
 
 
 def observed(test: Test, a: List[dict], b: List[dict]) -> dict:
@@ -165,48 +194,64 @@ def observed(test: Test, a: List[dict], b: List[dict]) -> dict:
         cat, p = fisher_category(wa, len(a), wb, len(b))
         return {"category": cat, "p": p, "walkers": [wa, wb], "n": [len(a), len(b)]}
     va, vb = (np.array(data.values(x, test.metric), dtype=np.float64) for x in (a, b))
-    c = rules.compare(va, vb, rules.margin(va))
-    return {"category": rules.directional(c), "p": c["p"], "delta": c["delta"], "low": c["low"], "high": c["high"],
-            "n": c["n"]}
+    m = rules.IV_MARGIN if test.kind == "iv_match" else rules.margin(va)
+    c = rules.compare(va, vb, m)
+    cat = match_category(va, vb) if test.kind == "iv_match" else rules.directional(c)
+    return {"category": cat, "p": c["p"], "delta": c["delta"], "low": c["low"], "high": c["high"], "n": c["n"]}
 
 
 def simulate(design: Design, test: Test, a: List[dict], b: List[dict], method: str,
              sims: int = SIMULATIONS, seed: int = SEED) -> Dict[str, float]:
-    """Shares of each category over `sims` simulated completions of the design."""
+    """Shares of each category over `sims` simulated completions of the design: each arm's
+    committed runs (none for a proxy arm) and as many drawn runs as bring it to `n`. For the
+    IV match the proxy arm's drawn IVs are moved so that their arm's median is B's: the
+    chance that the realised IVs match when the matched amplitude is right on average."""
     rng = np.random.default_rng([seed, DESIGNS.index(design), design.tests.index(test), METHODS.index(method)])
     metric = test.metric or "posteval_mean"
     both = a + b
+    shift = (float(np.median([r[metric] for r in b])) - float(np.median([r[metric] for r in a]))
+             if test.kind == "iv_match" else 0.0)
     counts: Dict[str, int] = {}
     for _ in range(sims):
         drawn = []
-        for arm in (a, b):
+        for i, arm in enumerate((a, b)):
+            kept = [] if (i == 0 and design.proxy_a) else arm
+            k = design.n - len(kept)
             if method == "bootstrap":
-                x, w = _draw_bootstrap(arm, metric, design.new, rng)
+                x, w = _draw_bootstrap(arm, metric, k, rng)
             else:
-                x, w = _draw_mixture(arm, both, metric, design.new, rng)
-            drawn.append((np.concatenate([[r[metric] for r in arm], x]), int(sum(map(walks, arm)) + w.sum()),
-                          len(arm) + design.new))
+                x, w = _draw_mixture(arm, both, metric, k, rng)
+            if i == 0:
+                x = x + shift
+            drawn.append((np.concatenate([[r[metric] for r in kept], x]), int(sum(map(walks, kept)) + w.sum()),
+                          len(kept) + k))
         (xa, wa, na), (xb, wb, nb) = drawn
-        cat = fisher_category(wa, na, wb, nb)[0] if test.kind == "walk_share" else score_category(xa, xb)
+        if test.kind == "walk_share":
+            cat = fisher_category(wa, na, wb, nb)[0]
+        elif test.kind == "iv_match":
+            cat = match_category(xa, xb)
+        else:
+            cat = score_category(xa, xb)
         counts[cat] = counts.get(cat, 0) + 1
     return {k: counts[k] / sims for k in sorted(counts)}
 
 
 def estimate(reproduction: pathlib.Path, sims: int = SIMULATIONS) -> dict:
     """Every design's observed verdict on its committed seeds and its power by both methods."""
-    runs = data.replications(data.load_runs(reproduction))
+    runs = data.load_runs(reproduction)
     out = {"simulations": sims, "seed": SEED, "methods": list(METHODS), "designs": []}
     for d in DESIGNS:
-        a, b = arms(d, runs)
-        if not a or not b:
-            raise ValueError(f"design {d.name}: no committed runs in one of its arms ({len(a)} and {len(b)})")
-        entry = {"name": d.name, "title": d.title, "folder": d.folder, "committed_runs": [len(a), len(b)],
-                 "new_per_arm": d.new, "tests": []}
+        entry = {"name": d.name, "title": d.title, "folders": list(d.folders), "runs_per_arm": d.n,
+                 "proxy_a": d.proxy_a or None, "tests": []}
         for t in d.tests:
+            a, b = arms(d, runs, t.metric or "posteval_mean")
+            if not a or not b:
+                raise ValueError(f"design {d.name}: no committed runs in one of its arms ({len(a)} and {len(b)})")
             shares = {m: simulate(d, t, a, b, m, sims) for m in METHODS}
             entry["tests"].append({"claim": t.claim, "test": t.name, "metric": t.metric or "walks",
+                                   "committed_runs": [len(a), len(b)],
                                    "observed": observed(t, a, b), "categories": shares,
-                                   "power": {m: round(sum(s.get(c, 0.0) for c in DECISIVE), 4)
+                                   "power": {m: round(sum(s.get(c, 0.0) for c in DECISIVE + (MATCHED,)), 4)
                                              for m, s in shares.items()}})
         out["designs"].append(entry)
     return out
@@ -220,12 +265,13 @@ def _git(repo: pathlib.Path, *args: str) -> str:
 def registration(repo: pathlib.Path, design: Design, rules_file: str = "docs/reproduction/RULES.md",
                  results: str = "docs/reproduction") -> dict:
     """When a design was registered and when its data first came: the first commit whose
-    `rules_file` holds the line "### Design <name>", and the first commit touching its data
-    folder (None when none has yet). `ok` is True when the registration is an ancestor of,
+    `rules_file` holds the line "### Design <name>", and the first commit touching any of its
+    data folders (None when none has yet). `ok` is True when the registration is an ancestor of,
     and not the same commit as, the data's first commit (or no data is committed)."""
     marker = f"### Design {design.name}"
     rules_commits = _git(repo, "log", "--reverse", "--format=%H", "-S", marker, "--", rules_file).split()
-    data_commits = _git(repo, "log", "--reverse", "--format=%H", "--", f"{results}/{design.folder}").split()
+    data_commits = _git(repo, "log", "--reverse", "--format=%H", "--",
+                        *(f"{results}/{f}" for f in design.folders)).split()
     rules_at = rules_commits[0] if rules_commits else None
     data_at = data_commits[0] if data_commits else None
     if data_at is None:
@@ -259,7 +305,7 @@ def main(argv=None) -> int:
         return 2
     est = _clean(estimate(pathlib.Path(a.reproduction), a.sims))
     for d in est["designs"]:
-        print(f"{d['name']}: {d['title']} ({d['committed_runs']} committed runs + {d['new_per_arm']} per arm)")
+        print(f"{d['name']}: {d['title']} ({d['runs_per_arm']} runs per arm)")
         for t in d["tests"]:
             pw = ", ".join(f"{m} {100 * v:.0f} %" for m, v in t["power"].items())
             print(f"  claim {t['claim']}, {t['test']}: now {t['observed']['category']}; power {pw}")
