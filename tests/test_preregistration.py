@@ -142,3 +142,17 @@ def test_a_proxy_arm_is_simulated_whole_and_the_iv_match_centres_it_on_the_other
     assert power.simulate(d, t_iv, runs, far, "bootstrap", sims=50) == {power.MATCHED: 1.0}
     # the score is not centred: B far above A agrees every time
     assert power.simulate(d, t_score, runs, far, "bootstrap", sims=50) == {rules.AGREES: 1.0}
+
+
+@pytest.mark.parametrize("reward, preset_amplitude", [("ea", 0.42), ("rl", 0.33)])
+def test_claim_10s_registered_amplitude_is_the_committed_scans_crossing(reward, preset_amplitude):
+    from mjvar.analysis import matching
+    scans = REPRO / "matching_claim10"
+    posture = [matching.read_scan(p) for p in sorted(scans.glob(f"posture_{reward}*.json"))]
+    action = matching.read_scan(scans / f"action_{reward}.json")
+    got = matching.matched_amplitude(matching.merge_scans(*posture), target_iv=matching.iv_at(action, 0.3),
+                                     resamples=2000)
+    assert round(got["amplitude"], 2) == preset_amplitude
+    assert got["low"] < got["amplitude"] < got["high"] and not got["target_at_chance"]
+    text = (ROOT / "conf" / "experiment" / f"round3_claim10_posture_{reward}.yaml").read_text()
+    assert f"noise.init: {preset_amplitude}\n" in text
