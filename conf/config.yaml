@@ -8,6 +8,7 @@ defaults:
   - _self_
 
 es:
+  # sigma, lr, weight_decay: mjvar.esconfig.ESConfig's defaults (tests/test_defaults.py holds them equal)
   pop_size: ${task.pop_size}   # even: pop_size/2 mirrored pairs
   sigma: 0.02
   lr: 0.01

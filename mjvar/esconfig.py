@@ -14,7 +14,8 @@ __all__ = ["ESConfig"]
 
 @dataclass
 class ESConfig:
-    """Hyper-parameters; defaults are the paper's (population 500 for the Humanoid)."""
+    """Hyper-parameters; defaults are the paper's (population 500 for the Humanoid). conf/config.yaml's
+    `es` keys say the same (tests/test_defaults.py holds the two equal)."""
 
     pop_size: int = 40
     sigma: float = 0.02

@@ -68,6 +68,8 @@ class NoiseConfig:
         the factor of one generation's change.
     Outside the trainer (evaluation, rendering, the dm_control task, Gymnasium) the
     `iv_target` schedule is `fixed` at the start amplitude.
+
+    The defaults below are conf/noise/default.yaml's, key for key (tests/test_defaults.py).
     """
 
     init: float = 0.1

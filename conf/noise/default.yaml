@@ -1,4 +1,5 @@
 # the paper's default variations; every key can be overridden (noise.action=0.3)
+# every key here is mjvar.variations.NoiseConfig's default, key for key (tests/test_defaults.py)
 init: 0.1             # initial-posture noise on actuated joints (rad); paper: 0.1, 0.03
 init_dist: uniform    # uniform U(-v, v) (authors' code) | gaussian N(0, v^2) (paper's text)
 action: 0.01          # action-noise std per step; start level of incremental schedules
