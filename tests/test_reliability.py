@@ -385,26 +385,36 @@ def test_a_fresh_run_with_another_config_leaves_the_directory_as_it_was(tmp_path
     assert after == before      # run.json, checkpoint.pt and the log untouched
 
 
-def test_two_default_run_directories_started_in_one_second_differ():
-    import time
+def test_two_default_run_directories_started_in_one_second_differ(monkeypatch):
+    """Two starts 1 us apart within one second of the clock: the clock Hydra's `now`
+    resolver reads is set to those two instants, so the case happens on every run."""
+    import datetime as dt
+    import hydra.core.utils
+    import mjvar.config  # noqa: F401 (registers the schema config.yaml is composed onto)
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
     conf = pathlib.Path(__file__).resolve().parents[1] / "conf"
+    instants = iter([dt.datetime(2026, 1, 2, 3, 4, 5, 1), dt.datetime(2026, 1, 2, 3, 4, 5, 2)])
+
+    class Clock(dt.datetime):
+        @classmethod
+        def now(cls, tz=None):
+            return current
+
+    monkeypatch.setattr(hydra.core.utils, "datetime", Clock)
 
     def dirs():   # what Hydra resolves for a run (and a sweep) started now
         with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
             cfg = compose("config", overrides=["task=ant", "reward=rl"], return_hydra_config=True)
         return OmegaConf.select(cfg, "hydra.run.dir"), OmegaConf.select(cfg, "hydra.sweep.dir")
-    for _ in range(20):   # two starts a few ms apart, within one second of the clock
-        t0, first = int(time.time()), dirs()
-        time.sleep(0.001)
-        second = dirs()
-        if int(time.time()) == t0:
-            break
+    current = next(instants)
+    first = dirs()
+    current = next(instants)
+    second = dirs()
     for a, b in zip(first, second):
         assert a != b and a.split("/")[:3] == b.split("/")[:3], (a, b)
-    assert first[0].endswith("_ant_rl") and first[0].startswith("outputs/runs/")
-    assert first[1].startswith("outputs/multirun/")
+    assert first[0] == "outputs/runs/2026-01-02/03-04-05-000001_ant_rl", first   # the clock is the one set
+    assert first[1] == "outputs/multirun/2026-01-02/03-04-05-000001", first
 
 
 def test_the_kernels_errors_are_one_line_exits_of_train(tmp_path):
