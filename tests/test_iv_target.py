@@ -74,13 +74,29 @@ def test_scheduled_names_what_its_schedule_can_move(fields, message):
     assert message in str(e.value)
 
 
-def test_every_schedule_accepts_what_it_moves():
-    from mjvar.variations import BODY_KINDS, VARIATIONS
-    for kind in ("action",) + BODY_KINDS:
-        NoiseConfig(scheduled=kind, schedule="inc_generation", action_max=0.5)
-    for kind in VARIATIONS:
-        NoiseConfig(scheduled=kind, schedule="iv_target", amplitude_max=0.5)
-    NoiseConfig(scheduled="action", schedule="inc_episode", action_max=0.5)
+def _amplitudes(n, progress=0.0, step=0):
+    """Every variation's amplitude as an episode sees it at `progress` and control step `step`."""
+    from mjvar.variations import BODY_KINDS, action_sigma
+    return {"init": n.init, "action": float(action_sigma(n, step, progress)),
+            **{k: n.body_amplitude(k, progress) for k in BODY_KINDS}}
+
+
+def test_every_schedule_accepts_what_it_moves_and_moves_it_alone():
+    from mjvar.variations import BODY_KINDS, VARIATIONS, amplitude, with_amplitude
+    start = _amplitudes(NoiseConfig())     # init 0.1, action 0.01, the body kinds 0
+    for kind in ("action",) + BODY_KINDS:  # inc_generation: from its own value to action_max at the end
+        n = NoiseConfig(scheduled=kind, schedule="inc_generation", action_max=0.5)
+        assert _amplitudes(n, progress=0.0) == start
+        assert _amplitudes(n, progress=0.5) == {**start, kind: max(start[kind], 0.25)}
+        assert _amplitudes(n, progress=1.0) == {**start, kind: 0.5}
+    for kind in VARIATIONS:                # iv_target: each generation runs at its amplitude of `kind`
+        n = NoiseConfig(scheduled=kind, schedule="iv_target", amplitude_max=0.5)
+        assert amplitude(n, kind) == start[kind]
+        moved = with_amplitude(n, kind, 0.3)
+        assert _amplitudes(moved) == {**start, kind: 0.3}
+    n = NoiseConfig(scheduled="action", schedule="inc_episode", action_max=0.5)   # within the episode
+    assert [_amplitudes(n, step=s) for s in (0, 500, 1000)] == [start, {**start, "action": 0.255},
+                                                              {**start, "action": 0.5}]
 
 
 @pytest.mark.parametrize("fields,message", BAD_NOISE)
