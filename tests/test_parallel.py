@@ -129,26 +129,42 @@ def _cpus_free(ray, n, timeout=60):
 
 
 def test_ray_with_every_actor_lost_and_no_cpu_for_a_replacement_stops_after_its_timeout(ray_local):
-    """No stall: the run waits REPLACE_TIMEOUT_S for a replacement, then a one-line error."""
+    """No stall: the run waits REPLACE_TIMEOUT_S for a replacement, then a one-line error.
+    Every wait it asks Ray for is finite and ends by the deadline (each recorded with the
+    moment it was asked, against REPLACE_TIMEOUT_S after the call began, give or take 1 s:
+    the call's start to its deadline took 0.03-0.08 s in 3 runs here); the wall clock is held
+    to the deadline from below and, from above, to 120 s, far beyond what Ray adds to its own
+    timeouts (3.03-3.09 s in all in those runs) and far below the hogs' 600 s: a run waiting
+    for a free CPU would get one only when a hog ends, and would evaluate instead of raising."""
     import time
     from mjvar.evaluation.parallel import BackendLost, RayBackend
     spec, params, norm, seeds = _setup("hopper")
     backend = RayBackend("hopper", "ea", NOISE, paper_task("hopper").hidden, actors=1)
     backend.REPLACE_TIMEOUT_S = 3.0
+    waits, promote = [], backend._promote
+
+    def counted(timeout=0.0, every=False):
+        waits.append((time.monotonic(), timeout))
+        return promote(timeout=timeout, every=every)
+    backend._promote = counted
     hog = ray_local.remote(num_cpus=1)(lambda s: time.sleep(s))     # a task holding a CPU while it sleeps
-    hogs = [hog.remote(120)]
+    hogs = [hog.remote(600)]
     try:
         ray_local.get(backend.actors[0].ready.remote())
         _cpus_free(ray_local, 0)
         ray_local.kill(backend.actors[0])              # its node is lost ...
         _cpus_free(ray_local, 1)
-        hogs.append(hog.remote(120))
+        hogs.append(hog.remote(600))
         _cpus_free(ray_local, 0)                       # ... and its CPU taken: none is free
         t0 = time.monotonic()
+        waits.clear()
         with pytest.raises(BackendLost, match=r"Ray lost every evaluation actor and no replacement started "
                                               r"within 3 s \(the cluster has no free CPU for one\)"):
             backend.evaluate(params, norm, seeds)
-        assert 3.0 <= time.monotonic() - t0 < 30
+        raised = time.monotonic()
+        deadline = t0 + backend.REPLACE_TIMEOUT_S
+        assert waits and all(w is not None and 0 <= w and t + w <= deadline + 1.0 for t, w in waits), (t0, waits)
+        assert 3.0 <= raised - t0 < 120, raised - t0
     finally:
         backend.close()
         for h in hogs:

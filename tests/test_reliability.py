@@ -499,21 +499,29 @@ def test_kill_9_during_any_write_then_resume_gives_the_uninterrupted_run(tmp_pat
     assert p.wait(timeout=300) == 0, p.stderr.read()
     run = tmp_path / "killed"
     rng = np.random.default_rng(0)
-    kills = 0
+    resumes = 0
     p = _train_cli(f"hydra.run.dir={run}", *KILL_ARGS)
-    for _ in range(4):
-        time.sleep(rng.uniform(1.5, 4.0))   # interpreter start is ~1.5 s; a kill can land anywhere after
+    # the first kill lands as soon as the first checkpoint is there, the run still going (its
+    # last checkpoint is generations away): every run of the test kills and resumes at least once
+    deadline = time.monotonic() + 300
+    while not (run / "checkpoint.pt").exists() and p.poll() is None:
+        assert time.monotonic() < deadline, "no checkpoint within 300 s"
+        time.sleep(0.005)
+    assert p.poll() is None, "the run ended before its first kill"
+    for i in range(4):
+        if i:   # the others at random moments: interpreter start is ~1.5 s, a kill can land anywhere after
+            time.sleep(rng.uniform(1.5, 4.0))
         if p.poll() is not None:
             break
         p.send_signal(signal.SIGKILL)
         p.wait()
-        kills += 1
         if (run / "checkpoint.pt").exists():
+            resumes += 1
             p = _train_cli(f"resume={run}")
         else:                                # killed before its first checkpoint: start it again
             p = _train_cli(f"hydra.run.dir={run}", *KILL_ARGS)
     assert p.wait(timeout=300) == 0, p.stderr.read()
-    assert kills >= 1
+    assert resumes >= 1
     a, b = _result(ref), _result(run)
     assert a[0] == b[0]                                   # every generation's row
     np.testing.assert_array_equal(a[1], b[1])             # the best controller
