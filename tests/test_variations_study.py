@@ -133,3 +133,47 @@ def test_a_kind_that_behaves_as_the_action_arm_of_its_level_has_the_same_picture
     assert n["performance_vs_action0.01"]["category"] == rules.DISAGREES
     assert n["same_picture_as_action_noise"] == "different"
     assert "performance_vs_action0.6" in s and "action0.6_robustness_to_it_vs_action0.01" in s
+
+
+def _columns_arm(name, kind, post, robust):
+    """Rows of one arm whose robustness differs by column: `robust` maps a column's test
+    ("action" or a kind) to its values; the kinds not named are at 300 +- 4."""
+    tight = [-4, -2, 0, 2, 4]
+    cols = {t: robust.get(t, 300) for t in study.TESTS}
+    return [{"arm": name, "kind": kind, "posteval_mean": post + d, **{f"robust_{t}": cols[t] + d for t in cols}}
+            for d in tight]
+
+
+def test_a_kinds_own_robustness_is_read_under_that_kind_and_its_three_tests_are_holm_adjusted_together():
+    """mass gains robustness to mass only (not to action noise), friction gains nothing; the
+    action arm gains robustness to action noise only. Each kind's own robustness must be
+    read in robust_<kind> (robust_action would give mass no gain), so mass has the action
+    arm's picture and friction, which keeps performance but gains nothing, has not."""
+    rows = (_columns_arm("action0.01", "action", 1000, {})
+            + _columns_arm("action0.3", "action", 1000, {"action": 600})
+            + _columns_arm("mass0.5", "mass", 1000, {"mass": 600})
+            + _columns_arm("friction0.2", "friction", 1000, {}))
+    v = study.equal_iv_verdicts(rows)
+    assert v["arms"] == {"action0.01": 5, "action0.3": 5, "mass0.5": 5, "friction0.2": 5}
+    assert v["action0.3"]["own_robustness_vs_action0.01"]["category"] == rules.AGREES
+    mass, friction = v["kinds"]["mass"], v["kinds"]["friction"]
+    own = mass["own_robustness_vs_action0.01"]
+    assert own["category"] == rules.AGREES and own["delta"] == 300
+    # the smallest p of 5 against 5 (2/252), Holm over the kind's three robustness tests: x 3
+    assert own["p"] == pytest.approx(2 / 252) and own["p_holm"] == pytest.approx(3 * 2 / 252)
+    assert mass["action_robustness_vs_action0.01"]["category"] == rules.NO_DIFFERENCE
+    assert mass["action0.3_robustness_to_it_vs_action0.01"]["category"] == rules.NO_DIFFERENCE
+    assert mass["performance_vs_action0.01"]["category"] == rules.AGREES
+    assert mass["same_picture_as_action_noise"] == "same"
+    assert friction["performance_vs_action0.01"]["category"] == rules.AGREES
+    assert friction["own_robustness_vs_action0.01"]["category"] == rules.NO_DIFFERENCE
+    assert friction["same_picture_as_action_noise"] == "different"
+
+
+def test_a_kind_with_too_few_runs_has_no_picture():
+    rows = (_columns_arm("action0.01", "action", 1000, {})
+            + _columns_arm("action0.3", "action", 1000, {"action": 600})
+            + _columns_arm("mass0.5", "mass", 1000, {"mass": 600})[:2])       # 2 runs: fewer than rules.MIN_RUNS
+    k = study.equal_iv_verdicts(rows)["kinds"]["mass"]
+    assert k["own_robustness_vs_action0.01"]["category"] == rules.TOO_WEAK
+    assert k["same_picture_as_action_noise"] == "too weak"
