@@ -21,12 +21,14 @@ import pathlib
 import shutil
 import subprocess
 import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 CPU_LIMIT = 12.0
+WALL_LIMIT = 300.0   # s: a case still running then is killed (it computes instead of refusing)
 TINY = ["es.pop_size=4", "task.hidden=4", "es.max_steps=2000", "log.console=false", "parallel.workers=1"]
 
 
@@ -408,12 +410,19 @@ def run_cli_case(item, cwd: pathlib.Path):
     with open(err_path, "w") as err:
         proc = subprocess.Popen([sys.executable, "-m", module, *args], cwd=cwd, env=env,
                                 stdout=subprocess.DEVNULL, stderr=err)
+        # a case that trains instead of refusing (`resume=` once started a fresh 50 M-step run)
+        # is stopped: held cases end in seconds
+        timer = threading.Timer(WALL_LIMIT, proc.kill)
+        timer.start()
         _, status, usage = os.wait4(proc.pid, 0)
+        timer.cancel()
     rc = os.waitstatus_to_exitcode(status)
     cpu = usage.ru_utime + usage.ru_stime
     lines = [ln for ln in err_path.read_text(errors="replace").splitlines() if ln.strip()]
     why = None
-    if rc != 2:
+    if rc == -9:
+        why = f"still running after {WALL_LIMIT:.0f} s (killed): it computed instead of refusing"
+    elif rc != 2:
         why = f"exit status {rc}"
     elif len(lines) != 1 or "Traceback" in lines[0]:
         why = f"{len(lines)} lines on stderr"
