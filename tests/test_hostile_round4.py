@@ -448,6 +448,17 @@ def test_evaluate_never_writes_through_a_link_out_of_the_run(capsys, run_copy, t
     assert snapshot(tmp_path / "elsewhere") == before and not (run_copy / "evaluation.json").exists()
 
 
+def test_render_never_writes_through_a_link_out_of_the_run(capsys, run_copy, tmp_path):
+    from mjvar.apps.render import main
+    shutil.move(str(run_copy / "tb"), str(tmp_path / "elsewhere"))
+    (run_copy / "tb").symlink_to(tmp_path / "elsewhere")
+    before = snapshot(tmp_path / "elsewhere")
+    assert main([f"run={run_copy}", "tensorboard=true", "steps=2", "width=32", "height=32"]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1 and "tb is a symbolic link" in err[0], err
+    assert snapshot(tmp_path / "elsewhere") == before
+
+
 def test_bench_refuses_an_empty_task_list(capsys):
     from mjvar.apps.bench import main
     assert main(["task=[]"]) == 2

@@ -187,6 +187,12 @@ def check_job(cfg: RenderConfig) -> pathlib.Path:
     """Every job's check before any job starts: its settings, its controller file, and
     that its video can be written where it goes (before any frame is rendered)."""
     path = controller_path(check_config(cfg))
+    if cfg.run is not None and cfg.tensorboard:   # the clip goes into <run>/tb: never through a link out of it
+        from mjvar.store.fileio import RunDirError, check_run_dir
+        try:
+            check_run_dir(_path(cfg.run))
+        except RunDirError as e:
+            raise UsageError(str(e)) from None
     if cfg.out is not None:
         check_writable_file(cfg.out, "out")
     else:   # the default name needs the controller's task; its folder does not
