@@ -185,7 +185,7 @@ def test_a_keys_rule_is_checked_on_the_command_line_and_shown_in_help(arg, messa
 def test_the_same_rule_holds_a_library_value_object():
     from mjvar.evaluation.protocol import EvalSettings, EvaluationError
     from mjvar.render.camera import RenderSettings
-    with pytest.raises(EvaluationError, match=r"^episodes=0 is not allowed: it must be an integer >= 1$"):
+    with pytest.raises(EvaluationError, match=r"^episodes=0 is not allowed: it must be an integer in \[1, 1000000\]$"):
         EvalSettings(episodes=0)
     with pytest.raises(UsageError, match=r"^width=95 is not allowed: .*even"):
         RenderSettings(width=95)

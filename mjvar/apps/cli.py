@@ -97,7 +97,8 @@ def check_overrides(overrides: Sequence[str], schema, multirun: bool) -> Command
             raise UsageError(f"unknown key {name!r}; allowed keys: {allowed}")
         if o.is_delete():
             raise UsageError(f"{arg!r}: keys cannot be removed; give {name}=<value>")
-        if o.is_add() or o.is_force_add():
+        listed = is_list(hints[name])
+        if (o.is_add() or o.is_force_add()) and not listed:   # +run=a adds to a list (a list form)
             raise UsageError(f"{arg!r}: {name} already exists (+ adds a key, and these tools take only their own); "
                              f"give {arg.lstrip('+')}")
         listed = is_list(hints[name])
