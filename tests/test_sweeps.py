@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
+import mjvar.config  # noqa: F401  (registers the schema conf/config.yaml names in Hydra's ConfigStore)
 from mjvar.store.checkpoint import load_checkpoint, load_controller
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
